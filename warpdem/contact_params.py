@@ -1,0 +1,125 @@
+"""Material-pair contact parameters and the critical time step (host, float64).
+
+Mixing rules between materials a and b, unless ``Scene.set_pair`` overrides them:
+
+- friction, rolling friction, restitution: the smaller of the two (the slipperier / more
+  dissipative surface governs, as in YADE's default).
+- Hertz-Mindlin: E* = 1/((1-nu_a^2)/E_a + (1-nu_b^2)/E_b),
+  G* = 1/(2(2-nu_a)(1+nu_a)/E_a + 2(2-nu_b)(1+nu_b)/E_b) (Mindlin; Chung & Ooi 2011).
+- linear: each material's ``normal_stiffness`` k is the stiffness of a contact between two bodies
+  of that material, so a mixed contact takes the series value kn = 2 k_a k_b / (k_a + k_b) (equal
+  materials give k); the same rule for kt = stiffness_ratio * kn.
+
+Damping is mapped from restitution e so that an unclipped contact restitutes exactly e:
+linear, F_d = 2 zeta sqrt(kn m*) v_n with zeta = -ln e / sqrt(pi^2 + ln^2 e); Hertz (Tsuji type),
+F_d = 2 sqrt(5/6) |beta| sqrt(S_n m*) v_n, S_n = 2 E* sqrt(R* delta), beta = ln e / sqrt(ln^2 e + pi^2).
+The tangential dashpot uses the same coefficient with kt (linear) or S_t = 8 G* sqrt(R* delta).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .scene import Scene
+
+# Column layout of one row of the pair table (shared with the kernels in laws.py).
+PAIR_STIFFNESS_NORMAL = 0  # Hertz: E* [Pa]; linear: kn [N/m]
+PAIR_STIFFNESS_TANGENTIAL = 1  # Hertz: G* [Pa]; linear: kt [N/m]
+PAIR_DAMPING = 2  # dimensionless: 2 sqrt(5/6)|beta| (Hertz) or 2 zeta (linear)
+PAIR_FRICTION = 3  # Coulomb mu [-]
+PAIR_ROLLING_FRICTION = 4  # mu_r [-]
+PAIR_RESTITUTION = 5  # e [-] (kept for reports)
+PAIR_PARAM_COUNT = 6
+
+RAYLEIGH_COEFFS = (0.1631, 0.8766)  # dt_R = pi R sqrt(rho/G) / (0.1631 nu + 0.8766)
+
+
+def damping_ratio(restitution: float) -> float:
+    """|ln e| / sqrt(ln^2 e + pi^2): zeta of the linear law, |beta| of the Hertz law [-]."""
+    if restitution >= 1.0:
+        return 0.0
+    log_e = math.log(restitution)
+    return -log_e / math.sqrt(log_e * log_e + math.pi * math.pi)
+
+
+def pair_table(scene: Scene) -> np.ndarray:
+    """Contact parameters for every ordered pair of materials, shape (M, M, PAIR_PARAM_COUNT)."""
+    mats = list(scene.materials.values())
+    table = np.zeros((len(mats), len(mats), PAIR_PARAM_COUNT))
+    for ia, a in enumerate(mats):
+        for ib, b in enumerate(mats):
+            over = scene.pairs.get((a.name, b.name) if a.name <= b.name else (b.name, a.name))
+            friction = min(a.friction, b.friction)
+            rolling = min(a.rolling_friction, b.rolling_friction)
+            restitution = min(a.restitution, b.restitution)
+            kn_override = None
+            if over is not None:
+                friction = friction if over.friction is None else over.friction
+                rolling = rolling if over.rolling_friction is None else over.rolling_friction
+                restitution = restitution if over.restitution is None else over.restitution
+                kn_override = over.normal_stiffness
+            row = table[ia, ib]
+            if scene.contact == "hertz_mindlin":
+                if None in (a.young, a.poisson, b.young, b.poisson):
+                    continue  # unused pair with incomplete data; Scene.validate guards used ones
+                row[PAIR_STIFFNESS_NORMAL] = 1.0 / ((1 - a.poisson**2) / a.young + (1 - b.poisson**2) / b.young)
+                row[PAIR_STIFFNESS_TANGENTIAL] = 1.0 / (
+                    2 * (2 - a.poisson) * (1 + a.poisson) / a.young + 2 * (2 - b.poisson) * (1 + b.poisson) / b.young
+                )
+                row[PAIR_DAMPING] = 2.0 * math.sqrt(5.0 / 6.0) * damping_ratio(restitution)
+            else:
+                if a.normal_stiffness is None or b.normal_stiffness is None:
+                    continue
+                kn = kn_override or _series(a.normal_stiffness, b.normal_stiffness)
+                ratio = _series(a.stiffness_ratio * a.normal_stiffness, b.stiffness_ratio * b.normal_stiffness) / _series(
+                    a.normal_stiffness, b.normal_stiffness
+                )
+                row[PAIR_STIFFNESS_NORMAL] = kn
+                row[PAIR_STIFFNESS_TANGENTIAL] = ratio * kn
+                row[PAIR_DAMPING] = 2.0 * damping_ratio(restitution)
+            row[PAIR_FRICTION] = friction
+            row[PAIR_ROLLING_FRICTION] = rolling
+            row[PAIR_RESTITUTION] = restitution
+    return table
+
+
+def _series(ka: float, kb: float) -> float:
+    return 2.0 * ka * kb / (ka + kb)
+
+
+def sphere_mass(radius, density):
+    """Mass of spheres [kg] from radius [m] and density [kg/m^3]."""
+    return density * (4.0 / 3.0) * math.pi * np.asarray(radius) ** 3
+
+
+def critical_time_step(scene: Scene) -> float:
+    """Critical time step [s] of the scene's contact law over all particles and materials.
+
+    Hertz-Mindlin: the Rayleigh time pi R sqrt(rho/G) / (0.1631 nu + 0.8766) of the smallest
+    particle of each material. Linear: sqrt(m*/k) over every pair of materials in contact (and
+    particle-wall), with the lightest particles and k = max(kn, 3.5 kt): 3.5 kt is the stiffness of
+    the coupled tangential-rotational mode of two spheres, which is stiffer than kn when kt > kn/3.5.
+    """
+    p = scene.particles
+    mats = list(scene.materials.values())
+    used = sorted(set(p.material.tolist()))
+    if scene.contact == "hertz_mindlin":
+        dt = math.inf
+        for k in used:
+            m = mats[k]
+            r_min = float(p.radius[p.material == k].min())
+            shear = m.young / (2.0 * (1.0 + m.poisson))
+            dt = min(dt, math.pi * r_min * math.sqrt(m.density / shear) / (RAYLEIGH_COEFFS[0] * m.poisson + RAYLEIGH_COEFFS[1]))
+        return dt
+    table = pair_table(scene)
+    lightest = {k: float(sphere_mass(p.radius[p.material == k].min(), mats[k].density)) for k in used}
+    dt = math.inf
+    for a in used:
+        partners = [(b, lightest[a] * lightest[b] / (lightest[a] + lightest[b])) for b in used]
+        partners += [(list(scene.materials).index(w.material), lightest[a]) for w in scene.planes]
+        for b, m_eff in partners:
+            k = max(table[a, b, PAIR_STIFFNESS_NORMAL], 3.5 * table[a, b, PAIR_STIFFNESS_TANGENTIAL])
+            dt = min(dt, math.sqrt(m_eff / k))
+    return dt

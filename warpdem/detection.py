@@ -1,0 +1,169 @@
+"""Broad phase: the cell grid, the persistent Verlet list with contact history, and its rebuild.
+
+A rebuild sorts particles by cell (stable radix sort, so the order is deterministic), reorders
+every per-particle array into that order (neighbours then sit close in memory), finds each
+particle's neighbours within r_i + r_j + skin and carries each pair's tangential spring over from
+the old list. It is needed only when some particle has moved more than skin/2 since the last one;
+the step kernel raises ``rebuild_flag`` and ``wp.capture_if`` runs the rebuild on the device.
+
+Cost note: there is one grid with cells of at least 2 r_max + skin. With a radius ratio of 10 a
+small particle sees up to ~1000x more candidates than in a monodisperse packing and the list
+capacity is set by the largest particle's neighbour count (memory N x capacity); correct, but
+slow. Multi-level grids are the subject of the GPU-throughput issue.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import warp as wp
+
+from . import status as st
+from .detection_kernels import detection_kernels
+from .model import Model, State
+
+MAX_CELLS_PER_PARTICLE = 4  # the grid is coarsened beyond this many cells per particle
+INITIAL_CAPACITY = 16
+GROWTH = 1.25
+
+
+@dataclass
+class CellGrid:
+    """Uniform grid over [lo, lo + dims * cell] [m]."""
+
+    lo: np.ndarray
+    cell: np.ndarray  # (3,) cell edge [m]
+    dims: tuple  # (3,) cells per axis
+
+    @property
+    def cell_count(self) -> int:
+        return int(np.prod(self.dims))
+
+    @classmethod
+    def build(cls, model: Model, skin: float) -> "CellGrid":
+        reach = 2.0 * model.radius_max + skin
+        extent = np.maximum(model.domain_hi - model.domain_lo, reach)
+        budget = max(4096, MAX_CELLS_PER_PARTICLE * model.particle_count)
+        cell = reach
+        while True:
+            dims = [
+                max(1, int(math.floor(extent[a] / cell))) if model.periodic[a] else max(1, int(math.ceil(extent[a] / cell)))
+                for a in range(3)
+            ]
+            if np.prod(dims, dtype=np.float64) <= budget:
+                break
+            cell *= 1.26
+        for a in range(3):
+            if model.periodic[a] and extent[a] < 2.0 * reach:
+                raise ValueError(
+                    f"periodic length along axis {'xyz'[a]} = {extent[a]:.6g} m: must be at least "
+                    f"2 (2 r_max + skin) = {2 * reach:.6g} m so that each pair has one nearest image"
+                )
+        cell_vec = np.array([extent[a] / dims[a] if model.periodic[a] else cell for a in range(3)])
+        return cls(lo=np.array(model.domain_lo, dtype=np.float64), cell=cell_vec, dims=tuple(dims))
+
+
+class NeighborList:
+    """Persistent full Verlet list with tangential springs, plus the buffers a rebuild needs.
+
+    ``neighbor[k, i]`` is the sorted index of i's k-th neighbour (k < ``count[i]``), ``spring[k, i]``
+    that pair's tangential spring [m], ``wall_spring[w, i]`` the spring of i against wall w.
+    """
+
+    def __init__(self, model: Model, skin: float, capacity: int = INITIAL_CAPACITY):
+        self.model = model
+        self.skin = float(skin)
+        self.grid = CellGrid.build(model, self.skin)
+        self.kernels = detection_kernels(model.config.float_type, model.periodic)
+        n, dev, v3 = model.particle_count, model.device, model.vec3
+        self.keep_springs = model.config.friction
+        self.count = wp.zeros(n, dtype=wp.int32, device=dev)
+        self.new_count = wp.zeros(n, dtype=wp.int32, device=dev)
+        self.reference_position = wp.zeros(n, dtype=v3, device=dev)
+        walls = model.wall_count if self.keep_springs else 0
+        self.wall_spring = wp.zeros((walls, n), dtype=v3, device=dev)
+        self.sorted_wall_spring = wp.zeros((walls, n), dtype=v3, device=dev)
+        self.keys = wp.zeros(2 * n, dtype=wp.int32, device=dev)
+        self.order = wp.zeros(2 * n, dtype=wp.int32, device=dev)
+        self.cell_start = wp.zeros(self.grid.cell_count, dtype=wp.int32, device=dev)
+        self.cell_end = wp.zeros(self.grid.cell_count, dtype=wp.int32, device=dev)
+        self.key_bits = max(1, int(self.grid.cell_count - 1).bit_length())
+        self.capacity = 0
+        self._allocate_lists(capacity)
+
+    def _allocate_lists(self, capacity: int) -> None:
+        n, dev, v3 = self.model.particle_count, self.model.device, self.model.vec3
+        spring_shape = (capacity, n) if self.keep_springs else (1, 1)
+        old = (self.capacity, getattr(self, "neighbor", None), getattr(self, "spring", None))
+        self.neighbor = wp.zeros((capacity, n), dtype=wp.int32, device=dev)
+        self.spring = wp.zeros(spring_shape, dtype=v3, device=dev)
+        self.new_neighbor = wp.zeros((capacity, n), dtype=wp.int32, device=dev)
+        self.new_spring = wp.zeros(spring_shape, dtype=v3, device=dev)
+        old_capacity, old_neighbor, old_spring = old
+        if old_capacity:
+            wp.copy(self.neighbor, old_neighbor, count=old_capacity * n)
+            if self.keep_springs:
+                wp.copy(self.spring, old_spring, count=old_capacity * n)
+        self.capacity = capacity
+
+    def grow(self, needed: int) -> None:
+        """Reallocate for at least ``needed`` neighbours per particle, keeping the current list."""
+        self._allocate_lists(int(math.ceil(needed * GROWTH)) + 2)
+
+    @property
+    def bytes_per_particle(self) -> float:
+        arrays = [self.count, self.new_count, self.reference_position, self.wall_spring, self.sorted_wall_spring,
+                  self.keys, self.order, self.neighbor, self.spring, self.new_neighbor, self.new_spring,
+                  self.cell_start, self.cell_end]
+        return sum(a.capacity for a in arrays) / self.model.particle_count
+
+    def rebuild(self, state: State, scratch: State, status: wp.array, rebuild_flag: wp.array, block_step: int = 0):
+        """Reorder ``state`` by cell and rebuild the list; ``scratch`` is overwritten.
+
+        Launches only (no host synchronisation), so it can be captured in a CUDA graph.
+        """
+        m, g, dev = self.model, self.grid, self.model.device
+        n = m.particle_count
+        keys_k, ranges_k, gather_k, build_k, commit_k = self.kernels
+        v3 = m.vec3
+        lo, inv_cell = v3(*g.lo), v3(*(1.0 / g.cell))
+        dims = wp.vec3i(*g.dims)
+        wp.launch(keys_k, n, inputs=[state.position, lo, inv_cell, dims], outputs=[self.keys, self.order], device=dev)
+        wp.utils.radix_sort_pairs(self.keys, self.order, n, end_bit=self.key_bits)
+        self.cell_start.zero_()
+        self.cell_end.zero_()
+        wp.launch(ranges_k, n, inputs=[self.keys, n], outputs=[self.cell_start, self.cell_end], device=dev)
+        wp.launch(
+            gather_k,
+            n,
+            inputs=[self.order, status, state.position, state.velocity, state.angular_velocity, state.radius,
+                    state.material, state.particle_id, self.wall_spring],
+            outputs=[scratch.position, scratch.velocity, scratch.angular_velocity, scratch.radius, scratch.material,
+                     scratch.particle_id, self.sorted_wall_spring],
+            device=dev,
+        )
+        wp.launch(
+            build_k,
+            n,
+            inputs=[scratch.position, scratch.radius, scratch.particle_id, self.cell_start, self.cell_end, lo, inv_cell,
+                    dims, v3(*m.box_length), m.config.float_type(self.skin), self.order, self.count, self.neighbor,
+                    self.spring, state.particle_id, self.keep_springs, block_step, status],
+            outputs=[self.new_count, self.new_neighbor, self.new_spring],
+            device=dev,
+        )
+        wp.launch(
+            commit_k,
+            n,
+            inputs=[status, rebuild_flag, self.keep_springs, scratch.position, scratch.velocity,
+                    scratch.angular_velocity, scratch.radius, scratch.material, scratch.particle_id,
+                    self.sorted_wall_spring, self.new_count, self.new_neighbor, self.new_spring],
+            outputs=[state.position, state.velocity, state.angular_velocity, state.radius, state.material,
+                     state.particle_id, self.wall_spring, self.reference_position, self.count, self.neighbor,
+                     self.spring],
+            device=dev,
+        )
+
+
+__all__ = ["CellGrid", "NeighborList", "st"]

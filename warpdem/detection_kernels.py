@@ -1,0 +1,242 @@
+"""Warp kernels of the broad phase: cell keys, cell ranges, reordering, Verlet-list build.
+
+The list is a full list (every pair appears in both particles' rows) so that forces are gathered
+per particle without atomics. It is stored column-major, ``neighbor[k, i]``, so that on a GPU the
+k-th entries of consecutive particles are adjacent in memory. Kernels with ``status`` and
+``block_step`` arguments take part in the frozen-block protocol of :mod:`warpdem.status`.
+"""
+
+
+import functools
+
+import warp as wp
+
+from . import status as st
+from .laws import make_minimum_image
+
+
+@functools.cache
+def detection_kernels(ft, periodic: tuple):
+    """Kernels for one precision ``ft`` (wp.float32/64) and periodicity (three bools)."""
+    vec3 = wp.types.vector(3, ft)
+    minimum_image = make_minimum_image(ft, periodic)
+
+    @wp.func
+    def cell_coord(x: ft, lo: ft, inv_cell: ft, dims: int, is_periodic: wp.bool):
+        c = wp.clamp(wp.floor((x - lo) * inv_cell), ft(-1.0e9), ft(1.0e9))
+        ci = int(c)
+        if is_periodic:
+            ci = ((ci % dims) + dims) % dims
+        else:
+            ci = wp.clamp(ci, 0, dims - 1)
+        return ci
+
+    @wp.func
+    def cell_of(x: vec3, lo: vec3, inv_cell: vec3, dims: wp.vec3i):
+        return wp.vec3i(
+            cell_coord(x[0], lo[0], inv_cell[0], dims[0], wp.static(periodic[0])),
+            cell_coord(x[1], lo[1], inv_cell[1], dims[1], wp.static(periodic[1])),
+            cell_coord(x[2], lo[2], inv_cell[2], dims[2], wp.static(periodic[2])),
+        )
+
+    @wp.func
+    def linear_cell(c: wp.vec3i, dims: wp.vec3i):
+        return (c[2] * dims[1] + c[1]) * dims[0] + c[0]
+
+    @wp.func
+    def visit_range(c: int, dims: int, is_periodic: wp.bool):
+        # Cells to visit along one axis, as (first offset, last offset); periodic axes with fewer
+        # than three cells visit each cell exactly once.
+        if is_periodic:
+            if dims < 3:
+                return -c, dims - 1 - c
+            return -1, 1
+        return wp.max(-1, -c), wp.min(1, dims - 1 - c)
+
+    @wp.func
+    def wrap(c: int, dims: int, is_periodic: wp.bool):
+        if is_periodic:
+            return ((c % dims) + dims) % dims
+        return c
+
+    @wp.kernel(module="unique")
+    def compute_cell_keys(
+        position: wp.array(dtype=vec3),
+        grid_lo: vec3,
+        grid_inv_cell: vec3,
+        grid_dims: wp.vec3i,
+        keys: wp.array(dtype=wp.int32),
+        values: wp.array(dtype=wp.int32),
+    ):
+        i = wp.tid()
+        keys[i] = linear_cell(cell_of(position[i], grid_lo, grid_inv_cell, grid_dims), grid_dims)
+        values[i] = i
+
+    @wp.kernel(module="unique")
+    def find_cell_ranges(
+        sorted_keys: wp.array(dtype=wp.int32),
+        count: int,
+        cell_start: wp.array(dtype=wp.int32),
+        cell_end: wp.array(dtype=wp.int32),
+    ):
+        q = wp.tid()
+        c = sorted_keys[q]
+        if q == 0 or sorted_keys[q - 1] != c:
+            cell_start[c] = q
+        if q == count - 1 or sorted_keys[q + 1] != c:
+            cell_end[c] = q + 1
+
+    @wp.kernel(module="unique")
+    def gather_particles(
+        order: wp.array(dtype=wp.int32),
+        status: wp.array(dtype=wp.int32),
+        position: wp.array(dtype=vec3),
+        velocity: wp.array(dtype=vec3),
+        angular_velocity: wp.array(dtype=vec3),
+        radius: wp.array(dtype=ft),
+        material: wp.array(dtype=wp.int32),
+        particle_id: wp.array(dtype=wp.int32),
+        wall_spring: wp.array2d(dtype=vec3),
+        out_position: wp.array(dtype=vec3),
+        out_velocity: wp.array(dtype=vec3),
+        out_angular_velocity: wp.array(dtype=vec3),
+        out_radius: wp.array(dtype=ft),
+        out_material: wp.array(dtype=wp.int32),
+        out_particle_id: wp.array(dtype=wp.int32),
+        out_wall_spring: wp.array2d(dtype=vec3),
+    ):
+        q = wp.tid()
+        if status[st.FROZEN] != 0:
+            return
+        p = order[q]
+        out_position[q] = position[p]
+        out_velocity[q] = velocity[p]
+        out_angular_velocity[q] = angular_velocity[p]
+        out_radius[q] = radius[p]
+        out_material[q] = material[p]
+        out_particle_id[q] = particle_id[p]
+        for w in range(wall_spring.shape[0]):
+            out_wall_spring[w, q] = wall_spring[w, p]
+
+    @wp.kernel(module="unique")
+    def build_neighbors(
+        position: wp.array(dtype=vec3),  # sorted order (output of gather_particles)
+        radius: wp.array(dtype=ft),
+        particle_id: wp.array(dtype=wp.int32),
+        cell_start: wp.array(dtype=wp.int32),
+        cell_end: wp.array(dtype=wp.int32),
+        grid_lo: vec3,
+        grid_inv_cell: vec3,
+        grid_dims: wp.vec3i,
+        box_length: vec3,
+        skin: ft,
+        order: wp.array(dtype=wp.int32),
+        old_count: wp.array(dtype=wp.int32),
+        old_neighbor: wp.array2d(dtype=wp.int32),
+        old_spring: wp.array2d(dtype=vec3),
+        old_particle_id: wp.array(dtype=wp.int32),
+        keep_springs: wp.bool,
+        block_step: int,
+        status: wp.array(dtype=wp.int32),
+        new_count: wp.array(dtype=wp.int32),
+        new_neighbor: wp.array2d(dtype=wp.int32),
+        new_spring: wp.array2d(dtype=vec3),
+    ):
+        q = wp.tid()
+        if status[st.FROZEN] != 0:
+            return
+        capacity = new_neighbor.shape[0]
+        xq = position[q]
+        rq = radius[q]
+        c = cell_of(xq, grid_lo, grid_inv_cell, grid_dims)
+        x0, x1 = visit_range(c[0], grid_dims[0], wp.static(periodic[0]))
+        y0, y1 = visit_range(c[1], grid_dims[1], wp.static(periodic[1]))
+        z0, z1 = visit_range(c[2], grid_dims[2], wp.static(periodic[2]))
+        p_old = order[q]
+        n_old = old_count[p_old]
+        count = int(0)
+        for oz in range(z0, z1 + 1):
+            for oy in range(y0, y1 + 1):
+                for ox in range(x0, x1 + 1):
+                    cell = wp.vec3i(
+                        wrap(c[0] + ox, grid_dims[0], wp.static(periodic[0])),
+                        wrap(c[1] + oy, grid_dims[1], wp.static(periodic[1])),
+                        wrap(c[2] + oz, grid_dims[2], wp.static(periodic[2])),
+                    )
+                    lc = linear_cell(cell, grid_dims)
+                    for j in range(cell_start[lc], cell_end[lc]):
+                        if j == q:
+                            continue
+                        d = minimum_image(position[j] - xq, box_length)
+                        reach = rq + radius[j] + skin
+                        if wp.dot(d, d) < reach * reach:
+                            if count < capacity:
+                                new_neighbor[count, q] = j
+                                if keep_springs:
+                                    # carry this pair's tangential spring over from the old list
+                                    s = vec3(ft(0.0))
+                                    target = particle_id[j]
+                                    for k in range(n_old):
+                                        if old_particle_id[old_neighbor[k, p_old]] == target:
+                                            s = old_spring[k, p_old]
+                                    new_spring[count, q] = s
+                            count += 1
+        new_count[q] = count
+        if count > capacity:
+            wp.atomic_max(status, st.OVERFLOW_NEED, count)
+            wp.atomic_min(status, st.OVERFLOW_STEP, block_step)
+            status[st.FROZEN] = 1
+
+    @wp.kernel(module="unique")
+    def commit_rebuild(
+        status: wp.array(dtype=wp.int32),
+        rebuild_flag: wp.array(dtype=wp.int32),
+        keep_springs: wp.bool,
+        sorted_position: wp.array(dtype=vec3),
+        sorted_velocity: wp.array(dtype=vec3),
+        sorted_angular_velocity: wp.array(dtype=vec3),
+        sorted_radius: wp.array(dtype=ft),
+        sorted_material: wp.array(dtype=wp.int32),
+        sorted_particle_id: wp.array(dtype=wp.int32),
+        sorted_wall_spring: wp.array2d(dtype=vec3),
+        new_count: wp.array(dtype=wp.int32),
+        new_neighbor: wp.array2d(dtype=wp.int32),
+        new_spring: wp.array2d(dtype=vec3),
+        position: wp.array(dtype=vec3),
+        velocity: wp.array(dtype=vec3),
+        angular_velocity: wp.array(dtype=vec3),
+        radius: wp.array(dtype=ft),
+        material: wp.array(dtype=wp.int32),
+        particle_id: wp.array(dtype=wp.int32),
+        wall_spring: wp.array2d(dtype=vec3),
+        reference_position: wp.array(dtype=vec3),
+        count: wp.array(dtype=wp.int32),
+        neighbor: wp.array2d(dtype=wp.int32),
+        spring: wp.array2d(dtype=vec3),
+    ):
+        # The new order and list replace the old ones only when the build did not overflow, so an
+        # overflow leaves a consistent (old) state for the host to regrow from.
+        q = wp.tid()
+        if status[st.FROZEN] != 0:
+            return
+        x = sorted_position[q]
+        position[q] = x
+        reference_position[q] = x
+        velocity[q] = sorted_velocity[q]
+        angular_velocity[q] = sorted_angular_velocity[q]
+        radius[q] = sorted_radius[q]
+        material[q] = sorted_material[q]
+        particle_id[q] = sorted_particle_id[q]
+        for w in range(wall_spring.shape[0]):
+            wall_spring[w, q] = sorted_wall_spring[w, q]
+        n = new_count[q]
+        count[q] = n
+        for k in range(n):
+            neighbor[k, q] = new_neighbor[k, q]
+            if keep_springs:
+                spring[k, q] = new_spring[k, q]
+        if q == 0:
+            rebuild_flag[0] = 0
+            status[st.REBUILD_COUNT] = status[st.REBUILD_COUNT] + 1
+
+    return compute_cell_keys, find_cell_ranges, gather_particles, build_neighbors, commit_rebuild

@@ -1,0 +1,69 @@
+"""Exceptions and input checks shared by the host modules.
+
+Every check names the field, the value, the allowed range and the unit, so a user can fix the
+scene without reading the source.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+class SimulationError(RuntimeError):
+    """A run went wrong (non-finite values, lost contacts, ...); the message names step and remedy."""
+
+
+class NumericalSafetyWarning(UserWarning):
+    """A run may be inaccurate (large overlaps, ...). Turn into errors with ``warnings.simplefilter``."""
+
+
+def check_positive(field: str, value, unit: str) -> float:
+    """Return ``value`` as float if it is finite and > 0, else raise ``ValueError``."""
+    v = float(value)
+    if not math.isfinite(v) or v <= 0.0:
+        raise ValueError(f"{field} = {value!r}: must be a finite number > 0 [{unit}]")
+    return v
+
+
+def check_range(field: str, value, lo: float, hi: float, unit: str, lo_open=False, hi_open=False) -> float:
+    """Return ``value`` as float if it lies in the interval, else raise ``ValueError``."""
+    v = float(value)
+    bad_lo = v <= lo if lo_open else v < lo
+    bad_hi = v >= hi if hi_open else v > hi
+    if not math.isfinite(v) or bad_lo or bad_hi:
+        interval = f"{'(' if lo_open else '['}{lo}, {hi}{')' if hi_open else ']'}"
+        raise ValueError(f"{field} = {value!r}: must lie in {interval} [{unit}]")
+    return v
+
+
+def check_vectors(field: str, values, count: int | None, unit: str) -> np.ndarray:
+    """Return ``values`` as a finite float64 array of shape (count, 3) (count=None: any)."""
+    try:
+        a = np.asarray(values, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{field}: expected numbers of shape (N, 3) [{unit}], got {values!r}") from exc
+    if a.ndim == 1 and a.shape[0] == 3:
+        a = a[None, :]
+    if a.ndim != 2 or a.shape[1] != 3 or (count is not None and a.shape[0] != count):
+        want = f"({count}, 3)" if count is not None else "(N, 3)"
+        raise ValueError(f"{field}: expected shape {want} [{unit}], got {a.shape}")
+    bad = ~np.isfinite(a).all(axis=1)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise ValueError(f"{field}[{k}] = {a[k].tolist()}: must be finite [{unit}] ({int(bad.sum())} such rows)")
+    return a
+
+
+def check_vector3(field: str, value, unit: str) -> tuple[float, float, float]:
+    """Return one finite 3-vector as a tuple."""
+    a = check_vectors(field, value, 1, unit)[0]
+    return (float(a[0]), float(a[1]), float(a[2]))
+
+
+def check_choice(field: str, value, choices) -> str:
+    """Return ``value`` if it is one of ``choices``, else raise ``ValueError`` listing them."""
+    if value not in choices:
+        raise ValueError(f"{field} = {value!r}: must be one of {', '.join(repr(c) for c in choices)}")
+    return value

@@ -1,0 +1,2 @@
+def read_results(*a): pass
+class HDF5Writer: pass

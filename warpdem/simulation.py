@@ -1,0 +1,304 @@
+"""The host facade: build a scene on a device, run it, watch it, read results back as NumPy."""
+
+from __future__ import annotations
+
+import time as _time
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+import warp as wp
+
+from .contact_params import critical_time_step
+from .errors import NumericalSafetyWarning, SimulationError, check_positive, check_range
+from .model import build_model
+from .progress import ProgressBar
+from .scene import Scene
+from .solver import Solver
+
+OVERLAP_TOUCH_TOLERANCE = 1e-6  # initial overlaps below this fraction of the smaller radius are ignored
+
+
+@dataclass
+class Monitor:
+    """Scalar health figures of the current state (host, float64)."""
+
+    time: float  # [s]
+    step: int
+    kinetic_energy: float  # translational + rotational [J]
+    coordination_number: float  # 2 x particle-particle contacts / N
+    max_overlap_ratio: float  # max overlap / smaller radius (walls: / radius)
+    contact_count: int  # particle-particle contacts
+    wall_forces: np.ndarray  # (W, 3) force on each wall [N]
+
+
+@dataclass
+class RunSummary:
+    steps: int
+    wall_time: float  # [s]
+    particle_count: int
+    dt: float
+    dt_critical: float
+    rebuilds: int
+    monitor: Monitor
+
+    @property
+    def particle_steps_per_second(self) -> float:
+        return self.steps * self.particle_count / max(self.wall_time, 1e-12)
+
+    def __str__(self) -> str:
+        m = self.monitor
+        return "\n".join(
+            [
+                f"steps                 {self.steps} (to t = {m.time:.6g} s, {self.rebuilds} neighbour-list rebuilds)",
+                f"wall time             {self.wall_time:.2f} s",
+                f"particle-steps/s      {self.particle_steps_per_second:.3e}",
+                f"dt                    {self.dt:.4e} s = {self.dt / self.dt_critical:.3f} x critical ({self.dt_critical:.4e} s)",
+                f"max overlap ratio     {m.max_overlap_ratio:.4f}",
+                f"coordination number   {m.coordination_number:.3f}",
+                f"kinetic energy        {m.kinetic_energy:.6e} J",
+            ]
+        )
+
+
+class Simulation:
+    """A scene running on one device.
+
+    Args:
+        scene: the Scene (validated here).
+        device: Warp device, e.g. ``"cpu"`` or ``"cuda:0"`` (default: Warp's default device).
+        dt: time step [s]; default ``dt_factor * dt_critical``. Above ``dt_critical`` is an error.
+        dt_factor: fraction of the critical time step used when ``dt`` is None.
+        skin: Verlet skin [m]; default half the smallest radius.
+        allow_overlap: accept particles that overlap at the start.
+        overlap_warning: overlap / radius above which monitors warn (``NumericalSafetyWarning``).
+        block_steps: steps per device block (one CUDA graph each on CUDA).
+    """
+
+    def __init__(
+        self,
+        scene: Scene,
+        device=None,
+        dt: float | None = None,
+        dt_factor: float = 0.2,
+        skin: float | None = None,
+        allow_overlap: bool = False,
+        overlap_warning: float = 0.05,
+        block_steps: int = 64,
+    ):
+        self.scene = scene
+        self.model, state = build_model(scene, device)
+        self.device = self.model.device
+        self.dt_critical = critical_time_step(scene)
+        if dt is None:
+            dt = check_range("dt_factor", dt_factor, 0.0, 1.0, "-", lo_open=True) * self.dt_critical
+        dt = check_positive("dt", dt, "s")
+        if dt > self.dt_critical:
+            raise ValueError(
+                f"dt = {dt:.6g} s: above the critical time step {self.dt_critical:.6g} s of this scene "
+                f"(allowed (0, {self.dt_critical:.6g}] s; codes use 0.1-0.4 of it)"
+            )
+        self.dt = dt
+        self.skin = 0.5 * self.model.radius_min if skin is None else check_positive("skin", skin, "m")
+        self.overlap_warning = overlap_warning
+        self.step_count = 0
+        self.solver = Solver(self.model, state, self.dt, self.skin, block_steps=block_steps)
+        self.solver.rebuild_now()
+        self._contact_buffers = None
+        if not allow_overlap:
+            self._check_initial_overlaps()
+
+    # ------------------------------------------------------------------ time
+    @property
+    def time(self) -> float:
+        """Simulated time [s]."""
+        return self.step_count * self.dt
+
+    @property
+    def particle_count(self) -> int:
+        return self.model.particle_count
+
+    def step(self, count: int = 1) -> None:
+        """Advance ``count`` time steps."""
+        count = int(count)
+        if count < 0:
+            raise ValueError(f"step count = {count}: must be >= 0")
+        try:
+            self.solver.advance(count, self.time, self.step_count)
+        finally:
+            self.step_count += self.solver.steps_done
+
+    def run(self, duration: float | None = None, steps: int | None = None, progress: bool = False,
+            output=None, output_interval: float | None = None) -> RunSummary:
+        """Run for ``duration`` [s] (or ``steps``), writing snapshots and monitors.
+
+        Args:
+            output: a :class:`warpdem.output.HDF5Writer` or None.
+            output_interval: simulated time between snapshots [s] (default: 20 per run).
+            progress: show a progress bar with ETA on stderr.
+        """
+        if (duration is None) == (steps is None):
+            raise ValueError("run: give exactly one of duration [s] or steps")
+        total = int(steps) if steps is not None else int(round(check_positive("duration", duration, "s") / self.dt))
+        interval = total if output_interval is None and output is None else None
+        if interval is None:
+            interval = max(1, int(round((output_interval or total * self.dt / 20) / self.dt)))
+        chunk = max(self.solver.block_steps, min(interval, 4096))
+        bar = ProgressBar(total, enabled=progress)
+        rebuilds0 = self.solver.rebuild_count
+        t0 = _time.perf_counter()
+        done, next_output = 0, 0
+        if output is not None:
+            output.write(self)
+            next_output = interval
+        try:
+            while done < total:
+                n = min(chunk, total - done, (next_output - done) if output is not None else total)
+                self.step(n)
+                done += n
+                bar.update(done, self.time)
+                if output is not None and done >= next_output:
+                    output.write(self)
+                    next_output += interval
+        except SimulationError:
+            if output is not None:
+                output.write(self)
+            raise
+        finally:
+            bar.close()
+        wp.synchronize_device(self.device)
+        wall = _time.perf_counter() - t0
+        return RunSummary(
+            steps=total, wall_time=wall, particle_count=self.particle_count, dt=self.dt,
+            dt_critical=self.dt_critical, rebuilds=self.solver.rebuild_count - rebuilds0, monitor=self.monitor(),
+        )
+
+    # ------------------------------------------------------------------ results
+    def _scene_order(self, array: wp.array) -> np.ndarray:
+        ids = self.solver.state.particle_id.numpy()
+        values = array.numpy().astype(np.float64)
+        out = np.empty_like(values)
+        out[ids] = values
+        return out
+
+    def positions(self) -> np.ndarray:
+        """Particle centres, shape (N, 3) [m], in scene order."""
+        return self._scene_order(self.solver.state.position)
+
+    def velocities(self) -> np.ndarray:
+        """Particle velocities, shape (N, 3) [m/s] (leapfrog: at t - dt/2)."""
+        return self._scene_order(self.solver.state.velocity)
+
+    def angular_velocities(self) -> np.ndarray:
+        """Angular velocities, shape (N, 3) [rad/s] (at t - dt/2)."""
+        return self._scene_order(self.solver.state.angular_velocity)
+
+    def radii(self) -> np.ndarray:
+        return self.scene.particles.radius.copy()
+
+    def masses(self) -> np.ndarray:
+        p = self.scene.particles
+        density = np.array([m.density for m in self.scene.materials.values()], dtype=np.float64)
+        return density[p.material] * (4.0 / 3.0) * np.pi * p.radius**3
+
+    def kinetic_energy(self) -> float:
+        """Translational plus rotational kinetic energy [J] (float64 on the host)."""
+        m = self.masses()
+        v, w = self.velocities(), self.angular_velocities()
+        inertia = 0.4 * m * self.scene.particles.radius**2
+        return float(0.5 * (m * (v * v).sum(axis=1)).sum() + 0.5 * (inertia * (w * w).sum(axis=1)).sum())
+
+    def _evaluate_contacts(self):
+        """Launch the evaluate kernel; returns host arrays of per-entry and per-wall results."""
+        m, nl = self.model, self.solver.neighbors
+        n, dev, ft, v3 = m.particle_count, m.device, m.config.float_type, m.vec3
+        shape, wshape = (nl.capacity, n), (m.wall_count, n)
+        if self._contact_buffers is None or self._contact_buffers[0].shape != shape:
+            self._contact_buffers = (
+                wp.zeros(shape, dtype=ft, device=dev), wp.zeros(shape, dtype=v3, device=dev),
+                wp.zeros(shape, dtype=ft, device=dev), wp.zeros(shape, dtype=v3, device=dev),
+                wp.zeros(wshape, dtype=ft, device=dev), wp.zeros(wshape, dtype=ft, device=dev),
+                wp.zeros(wshape, dtype=v3, device=dev),
+            )
+        s = self.solver.state
+        wp.launch(
+            self.solver.evaluate_kernel, n,
+            inputs=[s.position, s.velocity, s.angular_velocity, s.radius, s.material, nl.count, nl.neighbor,
+                    nl.spring, m.wall_origin, m.wall_normal, m.wall_velocity, m.wall_material, nl.wall_spring,
+                    m.pair_params, m.material_density, v3(*m.box_length), ft(self.time), ft(self.dt)],
+            outputs=list(self._contact_buffers), device=dev,
+        )
+        return [b.numpy().astype(np.float64) for b in self._contact_buffers]
+
+    def contacts(self) -> dict:
+        """Current contacts (the forces the next step applies), each pair once.
+
+        Returns a dict of NumPy arrays, one row per contact: ``i`` (particle id), ``j`` (particle id,
+        -1 for a wall), ``wall`` (wall index, -1 for a particle), ``normal`` (N, 3) unit vector from
+        i to j or to the wall, ``overlap`` [m], ``normal_force`` magnitude [N] (pushes i along
+        -normal), ``tangential_force`` (N, 3) on i [N].
+        """
+        ov, nrm, fn, ftan, w_ov, w_fn, w_ft = self._evaluate_contacts()
+        s = self.solver.state
+        ids = s.particle_id.numpy()
+        count = self.solver.neighbors.count.numpy()
+        nbr = self.solver.neighbors.neighbor.numpy()
+        k_idx, i_idx = np.nonzero(np.arange(nbr.shape[0])[:, None] < count[None, :])
+        j_idx = nbr[k_idx, i_idx]
+        keep = (ov[k_idx, i_idx] > 0) & (ids[i_idx] < ids[j_idx])
+        k_idx, i_idx, j_idx = k_idx[keep], i_idx[keep], j_idx[keep]
+        w_idx, wi_idx = np.nonzero(w_ov > 0)
+        wall_normal = -self.model.wall_normal.numpy().astype(np.float64)
+        return {
+            "i": np.concatenate([ids[i_idx], ids[wi_idx]]).astype(np.int64),
+            "j": np.concatenate([ids[j_idx], np.full(len(w_idx), -1)]).astype(np.int64),
+            "wall": np.concatenate([np.full(len(i_idx), -1), w_idx]).astype(np.int64),
+            "normal": np.concatenate([nrm[k_idx, i_idx], wall_normal[w_idx]]).reshape(-1, 3),
+            "overlap": np.concatenate([ov[k_idx, i_idx], w_ov[w_idx, wi_idx]]),
+            "normal_force": np.concatenate([fn[k_idx, i_idx], w_fn[w_idx, wi_idx]]),
+            "tangential_force": np.concatenate([ftan[k_idx, i_idx], w_ft[w_idx, wi_idx]]).reshape(-1, 3),
+        }
+
+    def wall_forces(self) -> np.ndarray:
+        """Total contact force on each wall, shape (W, 3) [N]."""
+        return self.monitor().wall_forces
+
+    def monitor(self, warn: bool = True) -> Monitor:
+        """Compute the health figures; warns (NumericalSafetyWarning) on large overlaps."""
+        c = self.contacts()
+        n = self.particle_count
+        radius = self.scene.particles.radius
+        pair = c["wall"] < 0
+        r_small = np.where(pair, np.minimum(radius[c["i"]], radius[np.maximum(c["j"], 0)]), radius[c["i"]])
+        ratio = float((c["overlap"] / r_small).max()) if len(r_small) else 0.0
+        forces = np.zeros((self.model.wall_count, 3))
+        on_particle = -c["normal_force"][:, None] * c["normal"] + c["tangential_force"]
+        np.add.at(forces, c["wall"][~pair], -on_particle[~pair])
+        mon = Monitor(
+            time=self.time, step=self.step_count, kinetic_energy=self.kinetic_energy(),
+            coordination_number=2.0 * int(pair.sum()) / n, max_overlap_ratio=ratio,
+            contact_count=int(pair.sum()), wall_forces=forces,
+        )
+        if warn and ratio > self.overlap_warning:
+            warnings.warn(
+                f"step {self.step_count} (t = {self.time:.6g} s): max overlap {ratio:.3f} of the radius exceeds "
+                f"{self.overlap_warning}; stiffen the material, lower the impact speed or reduce dt_factor",
+                NumericalSafetyWarning, stacklevel=2,
+            )
+        return mon
+
+    def _check_initial_overlaps(self) -> None:
+        c = self.contacts()
+        radius = self.scene.particles.radius
+        pair = c["wall"] < 0
+        r_small = np.where(pair, np.minimum(radius[c["i"]], radius[np.maximum(c["j"], 0)]), radius[c["i"]])
+        ratio = c["overlap"] / r_small
+        bad = ratio > OVERLAP_TOUCH_TOLERANCE
+        if bad.any():
+            k = int(np.argmax(ratio))
+            other = f"particle {c['j'][k]}" if c["wall"][k] < 0 else f"wall {c['wall'][k]}"
+            raise ValueError(
+                f"initial overlaps: {int(bad.sum())} contacts overlap at the start; worst is particle {c['i'][k]} "
+                f"with {other}, overlap {c['overlap'][k]:.4g} m = {ratio[k]:.4g} of the radius. Place particles "
+                "apart (overlap must be 0 m) or pass allow_overlap=True"
+            )

@@ -1,0 +1,178 @@
+"""The time stepper: rebuild-if-needed, then one fused force-and-integrate kernel, per step.
+
+Steps run in blocks. On CUDA a block is captured once as a CUDA graph (the rebuild sits in a
+conditional node, ``wp.capture_if``) and replayed; on the CPU the same launches run from Python.
+Nothing inside a block allocates or synchronises with the host; after each block the host reads
+the status word once (see :mod:`warpdem.status`) and regrows the neighbour list or raises.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import warp as wp
+
+from . import status as st
+from .detection import NeighborList
+from .errors import SimulationError
+from .model import Model, State
+from .step_kernels import step_kernels
+
+
+class Solver:
+    """Advances a Model's state with a fixed time step ``dt`` [s].
+
+    Args:
+        model, state: from :func:`warpdem.model.build_model` (state in scene order).
+        dt: time step [s].
+        skin: Verlet skin [m]; the list is rebuilt once a particle moved more than skin/2.
+        block_steps: steps per block (even); one CUDA graph per block on CUDA.
+    """
+
+    def __init__(self, model: Model, state: State, dt: float, skin: float, block_steps: int = 64, use_graph=None):
+        if block_steps % 2:
+            raise ValueError(f"block_steps = {block_steps}: must be even (state buffers alternate)")
+        self.model = model
+        self.dt = float(dt)
+        self.block_steps = int(block_steps)
+        dev = model.device
+        self.use_graph = dev.is_cuda if use_graph is None else bool(use_graph)
+        self.neighbors = NeighborList(model, skin)
+        other = State.allocate(model)
+        scratch = State.allocate(model)
+        # views: (current, scratch-for-rebuild) for each parity of the step counter
+        self._views = [
+            (state, State(other.position, other.velocity, other.angular_velocity, scratch.radius, scratch.material,
+                          scratch.particle_id)),
+            (State(other.position, other.velocity, other.angular_velocity, state.radius, state.material,
+                   state.particle_id),
+             State(state.position, state.velocity, state.angular_velocity, scratch.radius, scratch.material,
+                   scratch.particle_id)),
+        ]
+        self.parity = 0
+        self.status = wp.array(st.initial_status(), dtype=wp.int32, device=dev)
+        self.rebuild_flag = wp.ones(1, dtype=wp.int32, device=dev)
+        self.clock = wp.zeros(1, dtype=wp.float64, device=dev)
+        self.step_kernel, self.evaluate_kernel = step_kernels(model.config)
+        self._graph = None
+        self._launches = None
+
+    @property
+    def state(self) -> State:
+        """The current state (sorted order)."""
+        return self._views[self.parity][0]
+
+    # ------------------------------------------------------------------ launches
+    def _rebuild(self, block_step: int) -> None:
+        current, scratch = self._views[self.parity]
+        self.neighbors.rebuild(current, scratch, self.status, self.rebuild_flag, block_step)
+
+    def _record_step_launches(self):
+        m, nl = self.model, self.neighbors
+        ft, v3 = m.config.float_type, m.vec3
+        launches = []
+        for parity in (0, 1):
+            cur = self._views[parity][0]
+            out = self._views[1 - parity][0]
+            launches.append(
+                wp.launch(
+                    self.step_kernel,
+                    m.particle_count,
+                    inputs=[
+                        cur.position, cur.velocity, cur.angular_velocity, cur.radius, cur.material, cur.particle_id,
+                        nl.count, nl.neighbor, nl.spring, m.wall_origin, m.wall_normal, m.wall_velocity,
+                        m.wall_material, nl.wall_spring, m.pair_params, m.material_density, v3(*m.gravity),
+                        ft(m.local_damping), v3(*m.domain_lo), v3(*m.box_length), nl.reference_position,
+                        ft((0.5 * nl.skin) ** 2), self.clock, ft(self.dt), 0, self.status, self.rebuild_flag,
+                    ],
+                    outputs=[out.position, out.velocity, out.angular_velocity],
+                    device=m.device,
+                    record_cmd=True,
+                )
+            )
+        return launches
+
+    def _launch_steps(self, count: int) -> None:
+        """Launch ``count`` steps from the current parity (no host synchronisation)."""
+        if self._launches is None:
+            self._launches = self._record_step_launches()
+        for k in range(count):
+            wp.capture_if(self.rebuild_flag, on_true=self._rebuild, block_step=k)
+            launch = self._launches[self.parity]
+            launch.set_param_by_name("block_step", k)
+            launch.launch()
+            self.parity ^= 1
+
+    def _launch_block(self) -> None:
+        if not self.use_graph:
+            self._launch_steps(self.block_steps)
+            return
+        if self._graph is None:
+            start = self.parity
+            with wp.ScopedCapture(device=self.model.device, force_module_load=False) as capture:
+                self._launch_steps(self.block_steps)
+            self._graph = capture.graph
+            self.parity = start  # capture only recorded the launches
+        wp.capture_launch(self._graph)
+
+    def _invalidate(self) -> None:
+        self._graph = None
+        self._launches = None
+
+    # ------------------------------------------------------------------ public
+    def rebuild_now(self) -> None:
+        """Force a neighbour-list rebuild (used at start and after regrowth), growing as needed."""
+        self.rebuild_flag.fill_(1)
+        while True:
+            self._rebuild(0)
+            s = self.status.numpy()
+            if not s[st.FROZEN]:
+                return
+            self._recover_overflow(s)
+
+    def _recover_overflow(self, s: np.ndarray) -> None:
+        self.neighbors.grow(int(s[st.OVERFLOW_NEED]))
+        rebuilds = int(s[st.REBUILD_COUNT])
+        fresh = st.initial_status()
+        fresh[st.REBUILD_COUNT] = rebuilds
+        self.status.assign(fresh)
+        self.rebuild_flag.fill_(1)
+        self._invalidate()
+
+    def advance(self, steps: int, start_time: float, start_step: int) -> None:
+        """Run ``steps`` steps starting at ``start_time`` [s] (step index ``start_step``).
+
+        Raises SimulationError on a non-finite value, with the state left at the last good step
+        (``self.state``) and ``self.steps_done`` set to the number of good steps.
+        """
+        done = 0
+        self.steps_done = 0
+        while done < steps:
+            block = min(self.block_steps, steps - done)
+            start_parity = self.parity
+            self.clock.assign(np.array([start_time + done * self.dt]))
+            if block == self.block_steps and start_parity == 0:
+                self._launch_block()
+                self.parity = 0
+            else:
+                self._launch_steps(block)
+            s = self.status.numpy()
+            if not s[st.FROZEN]:
+                done += block
+                self.steps_done = done
+                continue
+            completed = int(min(s[st.OVERFLOW_STEP], s[st.BAD_STEP]))
+            self.parity = (start_parity + completed) % 2
+            done += completed
+            self.steps_done = done
+            if s[st.BAD_STEP] != st.NOT_SET and s[st.BAD_STEP] <= s[st.OVERFLOW_STEP]:
+                raise SimulationError(
+                    f"non-finite position, velocity or angular velocity at step {start_step + done + 1} "
+                    f"(t = {start_time + (done + 1) * self.dt:.6g} s), particle {int(s[st.BAD_PARTICLE])}. "
+                    "Usual causes: a time step too large for the stiffness (lower dt_factor), "
+                    "particles created overlapping, or a wall moving into a dense packing too fast."
+                )
+            self._recover_overflow(s)
+
+    @property
+    def rebuild_count(self) -> int:
+        return int(self.status.numpy()[st.REBUILD_COUNT])

@@ -1,0 +1,281 @@
+"""Warp kernels of one time step: contact forces gathered per particle, fused with integration.
+
+Time integration is leapfrog (velocity Verlet in kick-drift form), second order for translation
+and rotation: with forces F(x_n, v_{n-1/2}),
+
+    v_{n+1/2} = v_{n-1/2} + dt F / m,   w_{n+1/2} = w_{n-1/2} + dt T / I,   x_{n+1} = x_n + dt v_{n+1/2}.
+
+Stored velocities are therefore half-step velocities. One kernel does the whole step for a
+particle: it reads the current state of its neighbours (``*_in``) and writes its own next state
+(``*_out``), so there are no float atomics and a run is bitwise reproducible. The contact
+computation seen from j is the exact negative of the one seen from i (same operations on negated
+operands), so pair forces are equal and opposite to the last bit. ``evaluate_contacts`` computes
+the same forces without committing anything, for reports.
+"""
+
+
+import functools
+import math
+
+import warp as wp
+
+from . import status as st
+from .contact_params import PAIR_PARAM_COUNT
+from .laws import KernelConfig, make_contact_law, make_minimum_image
+
+SPHERE_VOLUME_FACTOR = 4.0 / 3.0 * math.pi
+SPHERE_INERTIA_FACTOR = 0.4  # I = 2/5 m r^2
+
+
+@functools.cache
+def step_kernels(cfg: KernelConfig):
+    """The step and evaluate kernels for one scene configuration."""
+    ft = cfg.float_type
+    vec3 = wp.types.vector(3, ft)
+    params_t = wp.types.vector(PAIR_PARAM_COUNT, ft)
+    contact = make_contact_law(cfg)
+    minimum_image = make_minimum_image(ft, cfg.periodic)
+    px, py, pz = cfg.periodic
+
+    @wp.func
+    def sphere_mass(r: ft, density: ft):
+        return density * ft(SPHERE_VOLUME_FACTOR) * r * r * r
+
+    @wp.func
+    def pair_contact(
+        d: vec3, dist2: ft, ri: ft, rj: ft, mi: ft, mj: ft, vi: vec3, vj: vec3, wi: vec3, wj: vec3,
+        spring: vec3, p: params_t, dt: ft,
+    ):
+        # Two touching spheres; d = x_j - x_i (minimum image). Returns the normal, the overlap,
+        # the normal force magnitude, the force and torque on i, and the new spring.
+        dist = wp.sqrt(dist2)
+        n = d / dist
+        rsum = ri + rj
+        delta = rsum - dist
+        lever_i = (ri - ft(0.5) * delta) * n
+        lever_j = -((rj - ft(0.5) * delta) * n)
+        v_rel = (vi + wp.cross(wi, lever_i)) - (vj + wp.cross(wj, lever_j))
+        m_eff = mi * mj / (mi + mj)
+        ii = ft(SPHERE_INERTIA_FACTOR) * mi * ri * ri
+        ij = ft(SPHERE_INERTIA_FACTOR) * mj * rj * rj
+        fn, f_t, t_roll, s = contact(
+            n, delta, ri * rj / rsum, m_eff, ii * ij / (ii + ij), v_rel, wi - wj, spring, p, dt
+        )
+        return n, delta, fn, f_t - fn * n, wp.cross(lever_i, f_t) + t_roll, s
+
+    @wp.func
+    def wall_contact(
+        signed_distance: ft, normal: vec3, wall_velocity: vec3, ri: ft, mi: ft, vi: vec3, wi: vec3,
+        spring: vec3, p: params_t, dt: ft,
+    ):
+        # A sphere touching a plane (normal points to the particle side).
+        n = -normal
+        delta = ri - signed_distance
+        lever = (ri - ft(0.5) * delta) * n
+        v_rel = vi + wp.cross(wi, lever) - wall_velocity
+        ii = ft(SPHERE_INERTIA_FACTOR) * mi * ri * ri
+        fn, f_t, t_roll, s = contact(n, delta, ri, mi, ii, v_rel, wi, spring, p, dt)
+        return n, delta, fn, f_t - fn * n, wp.cross(lever, f_t) + t_roll, s
+
+    @wp.func
+    def wall_state(t: ft, w: int, wall_origin: wp.array(dtype=vec3), wall_velocity: wp.array(dtype=vec3)):
+        return wall_origin[w] + t * wall_velocity[w]
+
+    @wp.func
+    def wrap_periodic(x: vec3, lo: vec3, box_length: vec3):
+        r = x
+        if wp.static(px):
+            r[0] = r[0] - box_length[0] * wp.floor((r[0] - lo[0]) / box_length[0])
+        if wp.static(py):
+            r[1] = r[1] - box_length[1] * wp.floor((r[1] - lo[1]) / box_length[1])
+        if wp.static(pz):
+            r[2] = r[2] - box_length[2] * wp.floor((r[2] - lo[2]) / box_length[2])
+        return r
+
+    @wp.func
+    def local_damping(f: vec3, v: vec3, alpha: ft):
+        # Cundall: each component reduced by alpha |f| in the direction of motion.
+        r = f
+        for c in range(3):
+            r[c] = f[c] - alpha * wp.abs(f[c]) * wp.sign(v[c])
+        return r
+
+    @wp.kernel(module="unique")
+    def step(
+        position_in: wp.array(dtype=vec3),
+        velocity_in: wp.array(dtype=vec3),
+        angular_velocity_in: wp.array(dtype=vec3),
+        radius: wp.array(dtype=ft),
+        material: wp.array(dtype=wp.int32),
+        particle_id: wp.array(dtype=wp.int32),
+        neighbor_count: wp.array(dtype=wp.int32),
+        neighbor: wp.array2d(dtype=wp.int32),
+        spring: wp.array2d(dtype=vec3),
+        wall_origin: wp.array(dtype=vec3),
+        wall_normal: wp.array(dtype=vec3),
+        wall_velocity: wp.array(dtype=vec3),
+        wall_material: wp.array(dtype=wp.int32),
+        wall_spring: wp.array2d(dtype=vec3),
+        pair_params: wp.array2d(dtype=params_t),
+        material_density: wp.array(dtype=ft),
+        gravity: vec3,
+        alpha_local: ft,
+        domain_lo: vec3,
+        box_length: vec3,
+        reference_position: wp.array(dtype=vec3),
+        half_skin_squared: ft,
+        clock: wp.array(dtype=wp.float64),
+        dt: ft,
+        block_step: int,
+        status: wp.array(dtype=wp.int32),
+        rebuild_flag: wp.array(dtype=wp.int32),
+        position_out: wp.array(dtype=vec3),
+        velocity_out: wp.array(dtype=vec3),
+        angular_velocity_out: wp.array(dtype=vec3),
+    ):
+        i = wp.tid()
+        if status[st.FROZEN] != 0:
+            return
+        xi = position_in[i]
+        vi = velocity_in[i]
+        wi = angular_velocity_in[i]
+        ri = radius[i]
+        mat_i = material[i]
+        mi = sphere_mass(ri, material_density[mat_i])
+        force = mi * gravity
+        torque = vec3(ft(0.0))
+        for k in range(neighbor_count[i]):
+            j = neighbor[k, i]
+            d = minimum_image(position_in[j] - xi, box_length)
+            dist2 = wp.dot(d, d)
+            rj = radius[j]
+            if dist2 >= (ri + rj) * (ri + rj):
+                if wp.static(cfg.friction):
+                    if wp.length_sq(spring[k, i]) > ft(0.0):
+                        spring[k, i] = vec3(ft(0.0))  # history dropped at separation
+                continue
+            mat_j = material[j]
+            s = vec3(ft(0.0))
+            if wp.static(cfg.friction):
+                s = spring[k, i]
+            n, delta, fn, f, t, s_new = pair_contact(
+                d, dist2, ri, rj, mi, sphere_mass(rj, material_density[mat_j]), vi, velocity_in[j], wi,
+                angular_velocity_in[j], s, pair_params[mat_i, mat_j], dt,
+            )
+            if wp.static(cfg.friction):
+                spring[k, i] = s_new
+            force = force + f
+            torque = torque + t
+        t_now = ft(clock[0] + wp.float64(block_step) * wp.float64(dt))
+        for w in range(wall_normal.shape[0]):
+            normal = wall_normal[w]
+            h = wp.dot(xi - wall_state(t_now, w, wall_origin, wall_velocity), normal)
+            if h >= ri:
+                if wp.static(cfg.friction):
+                    if wp.length_sq(wall_spring[w, i]) > ft(0.0):
+                        wall_spring[w, i] = vec3(ft(0.0))
+                continue
+            s = vec3(ft(0.0))
+            if wp.static(cfg.friction):
+                s = wall_spring[w, i]
+            n, delta, fn, f, t, s_new = wall_contact(
+                h, normal, wall_velocity[w], ri, mi, vi, wi, s, pair_params[mat_i, wall_material[w]], dt
+            )
+            if wp.static(cfg.friction):
+                wall_spring[w, i] = s_new
+            force = force + f
+            torque = torque + t
+        if wp.static(cfg.local_damping):
+            force = local_damping(force, vi, alpha_local)
+            torque = local_damping(torque, wi, alpha_local)
+        v_new = vi + (dt / mi) * force
+        w_new = wi + (dt / (ft(SPHERE_INERTIA_FACTOR) * mi * ri * ri)) * torque
+        x_new = wrap_periodic(xi + dt * v_new, domain_lo, box_length)
+        if not (wp.isfinite(x_new) and wp.isfinite(v_new) and wp.isfinite(w_new)):
+            wp.atomic_min(status, st.BAD_STEP, block_step)
+            wp.atomic_min(status, st.BAD_PARTICLE, particle_id[i])
+            status[st.FROZEN] = 1
+        position_out[i] = x_new
+        velocity_out[i] = v_new
+        angular_velocity_out[i] = w_new
+        moved = minimum_image(x_new - reference_position[i], box_length)
+        if wp.dot(moved, moved) > half_skin_squared:
+            rebuild_flag[0] = 1
+
+    @wp.kernel(module="unique")
+    def evaluate_contacts(
+        position: wp.array(dtype=vec3),
+        velocity: wp.array(dtype=vec3),
+        angular_velocity: wp.array(dtype=vec3),
+        radius: wp.array(dtype=ft),
+        material: wp.array(dtype=wp.int32),
+        neighbor_count: wp.array(dtype=wp.int32),
+        neighbor: wp.array2d(dtype=wp.int32),
+        spring: wp.array2d(dtype=vec3),
+        wall_origin: wp.array(dtype=vec3),
+        wall_normal: wp.array(dtype=vec3),
+        wall_velocity: wp.array(dtype=vec3),
+        wall_material: wp.array(dtype=wp.int32),
+        wall_spring: wp.array2d(dtype=vec3),
+        pair_params: wp.array2d(dtype=params_t),
+        material_density: wp.array(dtype=ft),
+        box_length: vec3,
+        time: ft,
+        dt: ft,
+        contact_overlap: wp.array2d(dtype=ft),
+        contact_normal: wp.array2d(dtype=vec3),
+        contact_normal_force: wp.array2d(dtype=ft),
+        contact_tangential_force: wp.array2d(dtype=vec3),
+        wall_overlap: wp.array2d(dtype=ft),
+        wall_normal_force: wp.array2d(dtype=ft),
+        wall_tangential_force: wp.array2d(dtype=vec3),
+    ):
+        # The forces the next step would apply, per list entry and per wall; overlap 0: no contact.
+        i = wp.tid()
+        xi = position[i]
+        vi = velocity[i]
+        wi = angular_velocity[i]
+        ri = radius[i]
+        mat_i = material[i]
+        mi = sphere_mass(ri, material_density[mat_i])
+        zero = vec3(ft(0.0))
+        for k in range(neighbor_count[i]):
+            j = neighbor[k, i]
+            d = minimum_image(position[j] - xi, box_length)
+            dist2 = wp.dot(d, d)
+            rj = radius[j]
+            contact_overlap[k, i] = ft(0.0)
+            contact_normal_force[k, i] = ft(0.0)
+            contact_tangential_force[k, i] = zero
+            contact_normal[k, i] = zero
+            if dist2 < (ri + rj) * (ri + rj):
+                mat_j = material[j]
+                s = zero
+                if wp.static(cfg.friction):
+                    s = spring[k, i]
+                n, delta, fn, f, t, s_new = pair_contact(
+                    d, dist2, ri, rj, mi, sphere_mass(rj, material_density[mat_j]), vi, velocity[j], wi,
+                    angular_velocity[j], s, pair_params[mat_i, mat_j], dt,
+                )
+                contact_overlap[k, i] = delta
+                contact_normal[k, i] = n
+                contact_normal_force[k, i] = fn
+                contact_tangential_force[k, i] = f + fn * n
+        for w in range(wall_normal.shape[0]):
+            normal = wall_normal[w]
+            h = wp.dot(xi - wall_state(time, w, wall_origin, wall_velocity), normal)
+            wall_overlap[w, i] = ft(0.0)
+            wall_normal_force[w, i] = ft(0.0)
+            wall_tangential_force[w, i] = zero
+            if h < ri:
+                s = zero
+                if wp.static(cfg.friction):
+                    s = wall_spring[w, i]
+                n, delta, fn, f, t, s_new = wall_contact(
+                    h, normal, wall_velocity[w], ri, mi, vi, wi, s, pair_params[mat_i, wall_material[w]], dt
+                )
+                wall_overlap[w, i] = delta
+                wall_normal_force[w, i] = fn
+                wall_tangential_force[w, i] = f + fn * n
+
+    return step, evaluate_contacts
