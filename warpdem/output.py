@@ -1,2 +1,153 @@
-def read_results(*a): pass
-class HDF5Writer: pass
+"""HDF5 results (schema in ``docs/output.md``), written so a killed run leaves a readable file.
+
+The file is opened in HDF5's single-writer/multiple-reader (SWMR) mode: every dataset is created
+up front with an unlimited first axis, and each snapshot only appends and flushes. HDF5 orders
+SWMR metadata writes so that the file is consistent at every moment, so a run killed at any point
+leaves a file holding every completed snapshot (and it can be read while the run goes on).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+FORMAT = "warpdem-results"
+FORMAT_VERSION = 1
+
+_CONTACT_FIELDS = {
+    "i": ((), np.int64),
+    "j": ((), np.int64),
+    "wall": ((), np.int64),
+    "normal": ((3,), np.float64),
+    "overlap": ((), np.float64),
+    "normal_force": ((), np.float64),
+    "tangential_force": ((3,), np.float64),
+}
+
+
+class HDF5Writer:
+    """Append particle snapshots, monitors and (optionally) contacts to one HDF5 file.
+
+    Args:
+        path: file to create (overwritten).
+        contacts: also store every contact at each snapshot.
+        scene_text: the scene as TOML text, stored for provenance (optional).
+    """
+
+    def __init__(self, path, contacts: bool = False, scene_text: str | None = None):
+        self.path = Path(path)
+        self.store_contacts = contacts
+        self.scene_text = scene_text
+        self.file = None
+        self.snapshots = 0
+
+    def _open(self, sim) -> None:
+        from . import __version__
+
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        f = h5py.File(self.path, "w", libver="latest")
+        f.attrs.update(
+            format=FORMAT, format_version=FORMAT_VERSION, warpdem_version=__version__, dt=sim.dt,
+            dt_critical=sim.dt_critical, device=str(sim.device), precision=sim.scene.precision,
+            contact=sim.scene.contact, particle_count=sim.particle_count, scene=self.scene_text or "",
+            material_names=json.dumps(sim.scene.material_names()),
+        )
+        n, w = sim.particle_count, sim.model.wall_count
+        p = f.create_group("particles")
+        p["radius"] = sim.scene.particles.radius
+        p["material"] = sim.scene.particles.material
+        walls = f.create_group("walls")
+        walls["point"] = np.array([pl.point for pl in sim.scene.planes], dtype=np.float64).reshape(w, 3)
+        walls["normal"] = np.array([pl.normal for pl in sim.scene.planes], dtype=np.float64).reshape(w, 3)
+        walls["velocity"] = np.array([pl.velocity for pl in sim.scene.planes], dtype=np.float64).reshape(w, 3)
+        s = f.create_group("snapshots")
+        for name in ("time", "kinetic_energy", "coordination_number", "max_overlap_ratio"):
+            s.create_dataset(name, (0,), maxshape=(None,), dtype=np.float64, chunks=(256,))
+        s.create_dataset("step", (0,), maxshape=(None,), dtype=np.int64, chunks=(256,))
+        s.create_dataset("wall_force", (0, w, 3), maxshape=(None, w, 3), dtype=np.float64, chunks=(64, max(w, 1), 3))
+        for name in ("position", "velocity", "angular_velocity"):
+            s.create_dataset(name, (0, n, 3), maxshape=(None, n, 3), dtype=np.float64, chunks=(1, n, 3))
+        if self.store_contacts:
+            c = f.create_group("contacts")
+            c.create_dataset("first", (0,), maxshape=(None,), dtype=np.int64, chunks=(256,))
+            c.create_dataset("count", (0,), maxshape=(None,), dtype=np.int64, chunks=(256,))
+            for name, (shape, dtype) in _CONTACT_FIELDS.items():
+                c.create_dataset(name, (0, *shape), maxshape=(None, *shape), dtype=dtype, chunks=(4096, *shape))
+        f.swmr_mode = True
+        self.file = f
+
+    def write(self, sim) -> None:
+        """Append the current state of ``sim`` as one snapshot and flush it to disk."""
+        if self.file is None:
+            self._open(sim)
+        f = self.file
+        mon = sim.monitor()
+        s = f["snapshots"]
+        k = self.snapshots
+        row = {
+            "time": mon.time, "step": mon.step, "kinetic_energy": mon.kinetic_energy,
+            "coordination_number": mon.coordination_number, "max_overlap_ratio": mon.max_overlap_ratio,
+            "wall_force": mon.wall_forces, "position": sim.positions(), "velocity": sim.velocities(),
+            "angular_velocity": sim.angular_velocities(),
+        }
+        for name, value in row.items():
+            _append(s[name], k, value)
+        if self.store_contacts:
+            c = f["contacts"]
+            contacts = sim.contacts()
+            first = c["i"].shape[0]
+            m = len(contacts["i"])
+            for name in _CONTACT_FIELDS:
+                ds = c[name]
+                ds.resize(first + m, axis=0)
+                ds[first:] = contacts[name]
+                ds.flush()
+            _append(c["first"], k, first)
+            _append(c["count"], k, m)
+        self.snapshots += 1
+
+    def close(self) -> None:
+        if self.file is not None:
+            self.file.close()
+            self.file = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def _append(ds, index: int, value) -> None:
+    ds.resize(index + 1, axis=0)
+    ds[index] = value
+    ds.flush()
+
+
+def read_results(path) -> dict:
+    """Read a results file into NumPy arrays: ``{"time", "step", "position", ..., "attrs"}``.
+
+    Contacts, when stored, come as ``result["contacts"][k]``: a dict of arrays for snapshot k.
+    """
+    with h5py.File(path, "r", libver="latest", swmr=True) as f:
+        if f.attrs.get("format") != FORMAT:
+            raise ValueError(f"{path}: not a warpdem results file (format attribute {f.attrs.get('format')!r})")
+        out = {name: ds[()] for name, ds in f["snapshots"].items()}
+        # a run killed between two appends may leave one dataset a row longer than another
+        complete = min(len(v) for v in out.values())
+        out = {name: v[:complete] for name, v in out.items()}
+        out["radius"] = f["particles/radius"][()]
+        out["material"] = f["particles/material"][()]
+        out["attrs"] = dict(f.attrs)
+        if "contacts" in f:
+            c = f["contacts"]
+            complete = min(complete, len(c["first"]), len(c["count"]))
+            firsts, counts = c["first"][:complete], c["count"][:complete]
+            fields = {name: c[name][()] for name in _CONTACT_FIELDS}
+            out["contacts"] = [
+                {name: a[first:first + count] for name, a in fields.items()} for first, count in zip(firsts, counts)
+            ]
+    return out

@@ -122,6 +122,9 @@ class Scene:
         self.particles = Particles()
         self.planes: list[Plane] = []
         self.domain: Domain | None = None
+        self.source_text: str | None = None  # the TOML text, when read from a file
+        self.run_settings: dict = {}  # [run] table of a scene file (used by the CLI)
+        self.output_settings: dict = {}  # [output] table of a scene file
 
     # ------------------------------------------------------------------ materials
     def add_material(

@@ -73,6 +73,7 @@ class Simulation:
         allow_overlap: accept particles that overlap at the start.
         overlap_warning: overlap / radius above which monitors warn (``NumericalSafetyWarning``).
         block_steps: steps per device block (one CUDA graph each on CUDA).
+        rebuild_every_step: rebuild the neighbour list before every step (testing aid; slow).
     """
 
     def __init__(
@@ -85,6 +86,7 @@ class Simulation:
         allow_overlap: bool = False,
         overlap_warning: float = 0.05,
         block_steps: int = 64,
+        rebuild_every_step: bool = False,
     ):
         self.scene = scene
         self.model, state = build_model(scene, device)
@@ -102,7 +104,8 @@ class Simulation:
         self.skin = 0.5 * self.model.radius_min if skin is None else check_positive("skin", skin, "m")
         self.overlap_warning = overlap_warning
         self.step_count = 0
-        self.solver = Solver(self.model, state, self.dt, self.skin, block_steps=block_steps)
+        self.solver = Solver(self.model, state, self.dt, self.skin, block_steps=block_steps,
+                             rebuild_every_step=rebuild_every_step)
         self.solver.rebuild_now()
         self._contact_buffers = None
         if not allow_overlap:

@@ -26,9 +26,11 @@ class Solver:
         dt: time step [s].
         skin: Verlet skin [m]; the list is rebuilt once a particle moved more than skin/2.
         block_steps: steps per block (even); one CUDA graph per block on CUDA.
+        rebuild_every_step: rebuild the list before every step (for tests of the rebuild logic).
     """
 
-    def __init__(self, model: Model, state: State, dt: float, skin: float, block_steps: int = 64, use_graph=None):
+    def __init__(self, model: Model, state: State, dt: float, skin: float, block_steps: int = 64, use_graph=None,
+                 rebuild_every_step: bool = False):
         if block_steps % 2:
             raise ValueError(f"block_steps = {block_steps}: must be even (state buffers alternate)")
         self.model = model
@@ -55,6 +57,8 @@ class Solver:
         self.step_kernel, self.evaluate_kernel = step_kernels(model.config)
         self._graph = None
         self._launches = None
+        # squared displacement that triggers a rebuild; negative: every step
+        self._trigger = -1.0 if rebuild_every_step else (0.5 * self.neighbors.skin) ** 2
 
     @property
     def state(self) -> State:
@@ -82,7 +86,7 @@ class Solver:
                         nl.count, nl.neighbor, nl.spring, m.wall_origin, m.wall_normal, m.wall_velocity,
                         m.wall_material, nl.wall_spring, m.pair_params, m.material_density, v3(*m.gravity),
                         ft(m.local_damping), v3(*m.domain_lo), v3(*m.box_length), nl.reference_position,
-                        ft((0.5 * nl.skin) ** 2), self.clock, ft(self.dt), 0, self.status, self.rebuild_flag,
+                        ft(self._trigger), self.clock, ft(self.dt), 0, self.status, self.rebuild_flag,
                     ],
                     outputs=[out.position, out.velocity, out.angular_velocity],
                     device=m.device,

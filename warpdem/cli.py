@@ -1,0 +1,154 @@
+"""Command line: ``warpdem run | demo | info | bench``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from importlib import resources
+from pathlib import Path
+
+DEMO_SCENE = "demo.toml"
+
+
+def _quiet_warp():
+    import warp as wp
+
+    # the CLI is an application: it may set Warp's options (the library never does)
+    wp.config.quiet = True
+    wp.config.log_level = wp.LOG_WARNING
+    return wp
+
+
+def run_scene(scene, device, out_dir: Path, progress: bool = True, duration=None) -> int:
+    """Run a scene with its [run] and [output] settings; print the summary. Returns an exit code."""
+    import warpdem as wd
+
+    run = dict(scene.run_settings)
+    device = device or run.pop("device", None)
+    run.pop("device", None)
+    duration = duration if duration is not None else run.pop("duration", None)
+    steps = run.pop("steps", None)
+    if duration is None and steps is None:
+        raise ValueError("[run]: give duration [s] or steps")
+    out = scene.output_settings
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / out.get("file", "results.h5")
+    print(f"warpdem {wd.__version__}: {scene.summary()}")
+    sim = wd.Simulation(scene, device=device, **run)
+    print(f"device {sim.device} ({sim.device.name}), dt = {sim.dt:.4e} s ({sim.dt / sim.dt_critical:.3f} x critical), "
+          f"skin = {sim.skin:.3e} m, neighbour capacity {sim.solver.neighbors.capacity}")
+    with wd.HDF5Writer(path, contacts=bool(out.get("contacts", False)), scene_text=scene.source_text) as writer:
+        summary = sim.run(duration=duration if steps is None else None, steps=steps, progress=progress,
+                          output=writer, output_interval=out.get("interval"))
+    print(summary)
+    print(f"results               {path}")
+    return 0
+
+
+def cmd_run(args) -> int:
+    _quiet_warp()
+    import warpdem as wd
+
+    scene = wd.Scene.from_toml(args.scene)
+    return run_scene(scene, args.device, Path(args.out), progress=not args.no_progress, duration=args.duration)
+
+
+def cmd_demo(args) -> int:
+    _quiet_warp()
+    import warpdem as wd
+    from .scene_toml import scene_from_dict, tomllib
+
+    text = resources.files("warpdem").joinpath("scenes", DEMO_SCENE).read_text()
+    if args.write_scene:
+        Path(args.write_scene).write_text(text)
+        print(f"wrote {args.write_scene}")
+        return 0
+    scene = scene_from_dict(tomllib.loads(text))
+    scene.source_text = text
+    code = run_scene(scene, args.device, Path(args.out), progress=not args.no_progress, duration=args.duration)
+    if code == 0:
+        _print_packing(Path(args.out) / "results.h5")
+    return code
+
+
+def _print_packing(path: Path) -> None:
+    """Packing fraction of the deposited bed (bulk region away from walls and free surface)."""
+    import numpy as np
+
+    import warpdem as wd
+
+    res = wd.read_results(path)
+    x, r = res["position"][-1], res["radius"]
+    top = np.percentile(x[:, 2] + r, 95)
+    lo, hi = np.array([0.004, 0.004, 0.004]), np.array([0.026, 0.026, top - 0.004])
+    if (hi <= lo).any():
+        return
+    from .analysis import packing_fraction_in_box
+
+    phi = packing_fraction_in_box(x, r, lo, hi)
+    print(f"bed height            {top * 1000:.1f} mm; packing fraction in the bulk {phi:.3f}")
+
+
+def cmd_info(args) -> int:
+    wp = _quiet_warp()
+    import platform
+
+    import h5py
+    import numpy as np
+
+    import warpdem as wd
+
+    wp.init()
+    print(f"warpdem {wd.__version__}")
+    print(f"python  {platform.python_version()} ({platform.machine()})")
+    print(f"warp    {wp.__version__}; numpy {np.__version__}; h5py {h5py.__version__}")
+    for d in wp.get_devices():
+        print(f"device  {d.alias}: {d.name}" + (f", {d.total_memory / 2**30:.1f} GiB" if d.is_cuda else ""))
+    return 0
+
+
+def cmd_bench(args) -> int:
+    _quiet_warp()
+    from .bench import main as bench_main
+
+    return bench_main(args)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="warpdem", description="DEM for granular soils on NVIDIA Warp")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    def common(p):
+        p.add_argument("--device", default=None, help="Warp device: cpu, cuda:0, ... (default: Warp's default)")
+        p.add_argument("--out", default="results", help="output directory (default: results)")
+        p.add_argument("--duration", type=float, default=None, help="override the run duration [s]")
+        p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    p = sub.add_parser("run", help="run a scene file")
+    p.add_argument("scene", help="scene TOML file")
+    common(p)
+    p.set_defaults(func=cmd_run)
+    p = sub.add_parser("demo", help="run the embedded demo (gravity deposition of 5000 spheres)")
+    common(p)
+    p.add_argument("--write-scene", metavar="PATH", help="write the demo scene file and exit")
+    p.set_defaults(func=cmd_demo)
+    p = sub.add_parser("info", help="versions and devices")
+    p.set_defaults(func=cmd_info)
+    p = sub.add_parser("bench", help="throughput benchmark (particle-steps/s, contacts/s)")
+    from .bench import add_arguments
+
+    add_arguments(p)
+    p.set_defaults(func=cmd_bench)
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except (ValueError, OSError) as exc:
+        print(f"warpdem: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("warpdem: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

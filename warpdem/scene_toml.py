@@ -1,0 +1,168 @@
+"""Scene files: TOML with the same names as the Python API (``docs/scene.md``).
+
+Top-level keys are the ``Scene(...)`` arguments; tables ``[materials.NAME]``, ``[[pairs]]``,
+``[[spheres]]``, ``[[planes]]``, ``[[boxes]]``, ``[domain]`` mirror ``add_material``, ``set_pair``,
+``add_spheres``, ``add_plane``, ``add_box`` and ``set_domain``; ``[run]`` and ``[output]`` hold
+the ``Simulation`` and run settings the CLI uses. Unknown keys are errors that list the valid ones.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .packing import lattice_positions, uniform_radii
+from .scene import Scene
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+SCENE_KEYS = ("gravity", "contact", "precision", "rolling", "local_damping", "clip_normal_force")
+TOP_KEYS = SCENE_KEYS + ("materials", "pairs", "spheres", "planes", "boxes", "domain", "run", "output")
+MATERIAL_KEYS = ("density", "young", "poisson", "friction", "restitution", "rolling_friction", "normal_stiffness",
+                 "stiffness_ratio")
+PAIR_KEYS = ("materials", "friction", "restitution", "rolling_friction", "normal_stiffness")
+SPHERE_KEYS = ("material", "positions", "radius", "radii", "velocities", "angular_velocities", "lattice",
+               "radius_range", "seed", "file", "velocity")
+LATTICE_KEYS = ("lo", "hi", "spacing", "jitter", "count")
+PLANE_KEYS = ("point", "normal", "material", "velocity")
+BOX_KEYS = ("lo", "hi", "material")
+DOMAIN_KEYS = ("lo", "hi", "periodic")
+RUN_KEYS = ("duration", "steps", "dt", "dt_factor", "skin", "allow_overlap", "device", "block_steps")
+OUTPUT_KEYS = ("interval", "contacts", "file")
+
+
+def _check_keys(where: str, table: dict, allowed) -> None:
+    if not isinstance(table, dict):
+        raise ValueError(f"{where}: expected a table, got {table!r}")
+    unknown = sorted(set(table) - set(allowed))
+    if unknown:
+        raise ValueError(f"{where}: unknown key(s) {', '.join(unknown)}; valid keys are {', '.join(allowed)}")
+
+
+def scene_from_toml(path) -> Scene:
+    """Read a scene file; ``scene.run_settings`` and ``scene.output_settings`` keep [run] and [output]."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ValueError(f"scene file {str(path)!r}: cannot be read ({exc.strerror})") from exc
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"scene file {str(path)!r}: not valid TOML ({exc})") from exc
+    scene = scene_from_dict(data, base_dir=path.parent)
+    scene.source_text = text
+    return scene
+
+
+def scene_from_dict(data: dict, base_dir=Path(".")) -> Scene:
+    _check_keys("scene file", data, TOP_KEYS)
+    scene = Scene(**{k: data[k] for k in SCENE_KEYS if k in data})
+    materials = data.get("materials", {})
+    if not isinstance(materials, dict):
+        raise ValueError(f"materials = {materials!r}: expected tables [materials.NAME]")
+    for name, props in materials.items():
+        _check_keys(f"[materials.{name}]", props, MATERIAL_KEYS)
+        scene.add_material(name, **props)
+    for k, pair in enumerate(data.get("pairs", [])):
+        _check_keys(f"[[pairs]] #{k + 1}", pair, PAIR_KEYS)
+        mats = pair.get("materials")
+        if not (isinstance(mats, list) and len(mats) == 2):
+            raise ValueError(f"[[pairs]] #{k + 1} materials = {mats!r}: expected two material names")
+        scene.set_pair(mats[0], mats[1], **{key: v for key, v in pair.items() if key != "materials"})
+    for k, block in enumerate(data.get("spheres", [])):
+        _add_sphere_block(scene, block, f"[[spheres]] #{k + 1}", base_dir)
+    for k, plane in enumerate(data.get("planes", [])):
+        _check_keys(f"[[planes]] #{k + 1}", plane, PLANE_KEYS)
+        scene.add_plane(**plane)
+    for k, box in enumerate(data.get("boxes", [])):
+        _check_keys(f"[[boxes]] #{k + 1}", box, BOX_KEYS)
+        scene.add_box(**box)
+    if "domain" in data:
+        _check_keys("[domain]", data["domain"], DOMAIN_KEYS)
+        scene.set_domain(**data["domain"])
+    run = data.get("run", {})
+    _check_keys("[run]", run, RUN_KEYS)
+    output = data.get("output", {})
+    _check_keys("[output]", output, OUTPUT_KEYS)
+    scene.run_settings = dict(run)
+    scene.output_settings = dict(output)
+    return scene
+
+
+def _add_sphere_block(scene: Scene, block: dict, where: str, base_dir: Path) -> None:
+    _check_keys(where, block, SPHERE_KEYS)
+    sources = [k for k in ("positions", "lattice", "file") if k in block]
+    if len(sources) != 1:
+        raise ValueError(f"{where}: give exactly one of positions, lattice or file (got {sources or 'none'})")
+    seed = int(block.get("seed", 0))
+    radii = None
+    if "positions" in block:
+        positions = block["positions"]
+    elif "lattice" in block:
+        _check_keys(f"{where} lattice", block["lattice"], LATTICE_KEYS)
+        positions = lattice_positions(seed=seed, **block["lattice"])
+    else:
+        table = np.loadtxt(base_dir / block["file"], delimiter=",", ndmin=2, comments="#")
+        if table.shape[1] not in (3, 4):
+            raise ValueError(f"{where} file = {block['file']!r}: expected columns x, y, z[, radius] [m]")
+        positions, radii = table[:, :3], (table[:, 3] if table.shape[1] == 4 else None)
+    n = len(positions)
+    given = [k for k in ("radius", "radii", "radius_range") if k in block]
+    if radii is None and len(given) != 1:
+        raise ValueError(f"{where}: give exactly one of radius, radii or radius_range (got {given or 'none'})")
+    if "radius" in block:
+        radii = block["radius"]
+    elif "radii" in block:
+        radii = block["radii"]
+    elif "radius_range" in block:
+        lo, hi = block["radius_range"]
+        radii = uniform_radii(n, lo, hi, seed=seed + 1)
+    velocities = block.get("velocities")
+    if "velocity" in block:
+        velocities = np.tile(np.asarray(block["velocity"], dtype=np.float64), (n, 1))
+    scene.add_spheres(positions, radii, block.get("material"), velocities=velocities,
+                      angular_velocities=block.get("angular_velocities"))
+
+
+def scene_to_dict(scene: Scene, include_particles: bool = True) -> dict:
+    """The scene as plain data in the TOML schema (particles as explicit lists)."""
+    out = {
+        "gravity": list(scene.gravity), "contact": scene.contact, "precision": scene.precision,
+        "rolling": scene.rolling, "local_damping": scene.local_damping, "clip_normal_force": scene.clip_normal_force,
+        "materials": {
+            m.name: {k: getattr(m, k) for k in MATERIAL_KEYS if getattr(m, k) is not None}
+            for m in scene.materials.values()
+        },
+        "pairs": [
+            {"materials": list(key), **{k: v for k, v in vars(p).items() if v is not None}}
+            for key, p in scene.pairs.items()
+        ],
+        "planes": [
+            {"point": list(w.point), "normal": list(w.normal), "material": w.material, "velocity": list(w.velocity)}
+            for w in scene.planes
+        ],
+    }
+    if scene.domain is not None:
+        out["domain"] = {"lo": list(scene.domain.lo), "hi": list(scene.domain.hi), "periodic": list(scene.domain.periodic)}
+    if include_particles:
+        p = scene.particles
+        names = scene.material_names()
+        # one block per run of equal material, so that particle order (the ids) is kept
+        cuts = np.flatnonzero(np.diff(p.material)) + 1
+        out["spheres"] = [
+            {
+                "material": names[int(p.material[a])],
+                "positions": p.position[a:b].tolist(),
+                "radii": p.radius[a:b].tolist(),
+                "velocities": p.velocity[a:b].tolist(),
+                "angular_velocities": p.angular_velocity[a:b].tolist(),
+            }
+            for a, b in zip(np.r_[0, cuts], np.r_[cuts, p.count])
+        ]
+    return out
