@@ -74,6 +74,7 @@ class Simulation:
         overlap_warning: overlap / radius above which monitors warn (``NumericalSafetyWarning``).
         block_steps: steps per device block (one CUDA graph each on CUDA).
         rebuild_every_step: rebuild the neighbour list before every step (testing aid; slow).
+        neighbor_capacity: initial neighbours per particle; the list regrows by itself when full.
     """
 
     def __init__(
@@ -87,6 +88,7 @@ class Simulation:
         overlap_warning: float = 0.05,
         block_steps: int = 64,
         rebuild_every_step: bool = False,
+        neighbor_capacity: int = 16,
     ):
         self.scene = scene
         self.model, state = build_model(scene, device)
@@ -105,7 +107,7 @@ class Simulation:
         self.overlap_warning = overlap_warning
         self.step_count = 0
         self.solver = Solver(self.model, state, self.dt, self.skin, block_steps=block_steps,
-                             rebuild_every_step=rebuild_every_step)
+                             rebuild_every_step=rebuild_every_step, neighbor_capacity=neighbor_capacity)
         self.solver.rebuild_now()
         self._contact_buffers = None
         if not allow_overlap:
@@ -261,6 +263,28 @@ class Simulation:
             "normal_force": np.concatenate([fn[k_idx, i_idx], w_fn[w_idx, wi_idx]]),
             "tangential_force": np.concatenate([ftan[k_idx, i_idx], w_ft[w_idx, wi_idx]]).reshape(-1, 3),
         }
+
+    def contact_forces(self) -> tuple[np.ndarray, np.ndarray]:
+        """Total contact force [N] and torque [N m] on each particle, shapes (N, 3), scene order.
+
+        These are the contact forces the next step applies (gravity excluded), summed on the host
+        in float64 from :meth:`contacts`.
+        """
+        c = self.contacts()
+        n = self.particle_count
+        radius = self.scene.particles.radius
+        on_i = -c["normal_force"][:, None] * c["normal"] + c["tangential_force"]
+        force, torque = np.zeros((n, 3)), np.zeros((n, 3))
+        pair = c["wall"] < 0
+        delta = c["overlap"]
+        lever_i = (radius[c["i"]] - 0.5 * delta)[:, None] * c["normal"]
+        np.add.at(force, c["i"], on_i)
+        np.add.at(torque, c["i"], np.cross(lever_i, c["tangential_force"]))
+        j = c["j"][pair]
+        lever_j = -(radius[j] - 0.5 * delta[pair])[:, None] * c["normal"][pair]
+        np.add.at(force, j, -on_i[pair])
+        np.add.at(torque, j, np.cross(lever_j, -c["tangential_force"][pair]))
+        return force, torque
 
     def wall_forces(self) -> np.ndarray:
         """Total contact force on each wall, shape (W, 3) [N]."""

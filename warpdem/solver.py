@@ -30,7 +30,7 @@ class Solver:
     """
 
     def __init__(self, model: Model, state: State, dt: float, skin: float, block_steps: int = 64, use_graph=None,
-                 rebuild_every_step: bool = False):
+                 rebuild_every_step: bool = False, neighbor_capacity: int = 16):
         if block_steps % 2:
             raise ValueError(f"block_steps = {block_steps}: must be even (state buffers alternate)")
         self.model = model
@@ -38,7 +38,7 @@ class Solver:
         self.block_steps = int(block_steps)
         dev = model.device
         self.use_graph = dev.is_cuda if use_graph is None else bool(use_graph)
-        self.neighbors = NeighborList(model, skin)
+        self.neighbors = NeighborList(model, skin, capacity=neighbor_capacity)
         other = State.allocate(model)
         scratch = State.allocate(model)
         # views: (current, scratch-for-rebuild) for each parity of the step counter
