@@ -67,7 +67,7 @@ class HDF5Writer:
         for name in ("time", "kinetic_energy", "coordination_number", "max_overlap_ratio"):
             s.create_dataset(name, (0,), maxshape=(None,), dtype=np.float64, chunks=(256,))
         s.create_dataset("step", (0,), maxshape=(None,), dtype=np.int64, chunks=(256,))
-        s.create_dataset("wall_force", (0, w, 3), maxshape=(None, w, 3), dtype=np.float64, chunks=(64, max(w, 1), 3))
+        s.create_dataset("wall_force", (0, w, 3), maxshape=(None, w, 3), dtype=np.float64, chunks=True)
         for name in ("position", "velocity", "angular_velocity"):
             s.create_dataset(name, (0, n, 3), maxshape=(None, n, 3), dtype=np.float64, chunks=(1, n, 3))
         if self.store_contacts:
@@ -131,23 +131,26 @@ def read_results(path) -> dict:
     """Read a results file into NumPy arrays: ``{"time", "step", "position", ..., "attrs"}``.
 
     Contacts, when stored, come as ``result["contacts"][k]``: a dict of arrays for snapshot k.
+    A file from a killed run is cut to the snapshots that were completely written.
     """
     with h5py.File(path, "r", libver="latest", swmr=True) as f:
         if f.attrs.get("format") != FORMAT:
             raise ValueError(f"{path}: not a warpdem results file (format attribute {f.attrs.get('format')!r})")
         out = {name: ds[()] for name, ds in f["snapshots"].items()}
-        # a run killed between two appends may leave one dataset a row longer than another
-        complete = min(len(v) for v in out.values())
+        lengths = [len(v) for v in out.values()]
+        if "contacts" in f:
+            c = f["contacts"]
+            firsts, counts = c["first"][()], c["count"][()]
+            lengths += [len(firsts), len(counts)]
+        complete = min(lengths)  # a kill between two appends leaves some datasets a row longer
         out = {name: v[:complete] for name, v in out.items()}
+        if "contacts" in f:
+            fields = {name: c[name][()] for name in _CONTACT_FIELDS}
+            out["contacts"] = [
+                {name: a[first:first + count] for name, a in fields.items()}
+                for first, count in zip(firsts[:complete], counts[:complete])
+            ]
         out["radius"] = f["particles/radius"][()]
         out["material"] = f["particles/material"][()]
         out["attrs"] = dict(f.attrs)
-        if "contacts" in f:
-            c = f["contacts"]
-            complete = min(complete, len(c["first"]), len(c["count"]))
-            firsts, counts = c["first"][:complete], c["count"][:complete]
-            fields = {name: c[name][()] for name in _CONTACT_FIELDS}
-            out["contacts"] = [
-                {name: a[first:first + count] for name, a in fields.items()} for first, count in zip(firsts, counts)
-            ]
     return out

@@ -162,8 +162,8 @@ class Simulation:
                 self.step(n)
                 done += n
                 bar.update(done, self.time)
-                if output is not None and done >= next_output:
-                    output.write(self)
+                if output is not None and (done >= next_output or done == total):
+                    output.write(self)  # every interval, and always the final state
                     next_output += interval
         except SimulationError:
             if output is not None:

@@ -1,0 +1,157 @@
+"""HDF5 results, their survival of a killed run, scene files and the command line."""
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import h5py
+import numpy as np
+import pytest
+
+import warpdem as wd
+from helpers import periodic_gas
+
+SCENE_TOML = textwrap.dedent(
+    """
+    gravity = [0.0, 0.0, -9.81]
+    contact = "linear"
+
+    [materials.sand]
+    density = 2650.0
+    normal_stiffness = 1.0e4
+    friction = 0.5
+    restitution = 0.4
+
+    [materials.steel]
+    normal_stiffness = 1.0e6
+    friction = 0.3
+
+    [[pairs]]
+    materials = ["sand", "steel"]
+    friction = 0.2
+
+    [[spheres]]
+    material = "sand"
+    lattice = { lo = [0.0, 0.0, 0.0], hi = [0.02, 0.02, 0.02], spacing = 0.0025, jitter = 0.0002 }
+    radius = 0.001
+    seed = 4
+
+    [[boxes]]
+    lo = [-0.0001, -0.0001, -0.0001]
+    hi = [0.0201, 0.0201, 0.03]
+    material = "steel"
+
+    [run]
+    duration = 0.02
+    dt_factor = 0.3
+
+    [output]
+    interval = 0.005
+    contacts = true
+    """
+)
+
+
+def test_results_file_round_trip(tmp_path):
+    sim = wd.Simulation(periodic_gas(friction=0.3, restitution=0.5), device="cpu")
+    with wd.HDF5Writer(tmp_path / "r.h5", contacts=True) as w:
+        sim.run(steps=400, output=w, output_interval=100 * sim.dt)
+    res = wd.read_results(tmp_path / "r.h5")
+    assert list(res["step"]) == [0, 100, 200, 300, 400]
+    assert np.array_equal(res["position"][-1], sim.positions())
+    assert np.array_equal(res["velocity"][-1], sim.velocities())
+    assert res["radius"] == pytest.approx(sim.radii())
+    assert res["kinetic_energy"][-1] == pytest.approx(sim.kinetic_energy())
+    c = sim.contacts()
+    assert np.array_equal(res["contacts"][-1]["i"], c["i"])
+    assert res["contacts"][-1]["normal_force"] == pytest.approx(c["normal_force"])
+    assert res["attrs"]["format_version"] == 1 and res["attrs"]["contact"] == "hertz_mindlin"
+
+
+KILL_SCRIPT = textwrap.dedent(
+    """
+    import sys, warp as wp
+    wp.config.quiet = True
+    sys.path.insert(0, {tests!r})
+    import warpdem as wd
+    from helpers import periodic_gas
+    sim = wd.Simulation(periodic_gas(count_per_axis=10, length=0.06), device="cpu")
+    with wd.HDF5Writer(sys.argv[1], contacts=True) as w:
+        print("started", flush=True)
+        sim.run(steps=10**7, output=w, output_interval=sim.dt * 5)
+    """
+)
+
+
+@pytest.mark.parametrize("delay", [0.3, 0.7, 1.1])
+def test_killed_run_leaves_readable_file(tmp_path, delay):
+    """SIGKILL at an arbitrary moment while snapshots are being appended."""
+    script = tmp_path / "run.py"
+    script.write_text(KILL_SCRIPT.format(tests=os.path.dirname(__file__)))
+    path = tmp_path / "killed.h5"
+    proc = subprocess.Popen([sys.executable, str(script), str(path)], stdout=subprocess.PIPE, text=True)
+    while proc.stdout.readline().strip() != "started":  # skip anything Warp prints first
+        assert proc.poll() is None
+    time.sleep(delay)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    res = wd.read_results(path)
+    k = len(res["step"])
+    assert k >= 1
+    assert list(res["step"]) == [5 * i for i in range(k)]
+    assert res["position"].shape == (k, 1000, 3) and np.isfinite(res["position"]).all()
+    assert len(res["contacts"]) == k
+
+
+def _cli(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "warpdem.cli", *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=600)
+
+
+def test_cli_run_scene_file(tmp_path):
+    (tmp_path / "scene.toml").write_text(SCENE_TOML)
+    out = _cli("run", "scene.toml", "--device", "cpu", "--out", "res", "--no-progress", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    for line in ("particle-steps/s", "dt ", "x critical", "max overlap ratio", "kinetic energy"):
+        assert line in out.stdout
+    res = wd.read_results(tmp_path / "res" / "results.h5")
+    assert len(res["step"]) == 5 and res["position"].shape[1] == 512
+    assert res["attrs"]["scene"].startswith("\ngravity")
+    assert (res["contacts"][-1]["wall"] >= 0).any()  # particles rest on the floor
+
+
+def test_cli_errors_and_info(tmp_path):
+    (tmp_path / "bad.toml").write_text("gravty = [0, 0, 1]\n")
+    out = _cli("run", "bad.toml", cwd=tmp_path)
+    assert out.returncode == 2 and "unknown key(s) gravty" in out.stderr
+    out = _cli("run", "missing.toml", cwd=tmp_path)
+    assert out.returncode == 2 and "cannot be read" in out.stderr
+    out = _cli("info", cwd=tmp_path)
+    assert out.returncode == 0 and "warp    1.19.0" in out.stdout and "cpu" in out.stdout
+
+
+def test_demo_scene_is_valid(tmp_path):
+    out = _cli("demo", "--write-scene", "demo.toml", cwd=tmp_path)
+    assert out.returncode == 0
+    scene = wd.Scene.from_toml(tmp_path / "demo.toml")
+    assert scene.particles.count == 5000 and len(scene.planes) == 6
+    scene.validate()
+
+
+def test_scene_to_dict_round_trip():
+    from warpdem.scene_toml import scene_from_dict
+
+    a = periodic_gas(friction=0.3)
+    b = scene_from_dict(a.to_dict())
+    assert np.array_equal(a.particles.position, b.particles.position)
+    assert np.array_equal(a.particles.angular_velocity, b.particles.angular_velocity)
+    assert b.domain == a.domain and b.materials == a.materials
+
+
+def test_import_does_not_load_jax():
+    code = "import sys, warpdem, coupling; assert 'jax' not in sys.modules; print('ok')"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.stdout.strip() == "ok", out.stderr
