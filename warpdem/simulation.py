@@ -75,6 +75,7 @@ class Simulation:
         block_steps: steps per device block (one CUDA graph each on CUDA).
         rebuild_every_step: rebuild the neighbour list before every step (testing aid; slow).
         neighbor_capacity: initial neighbours per particle; the list regrows by itself when full.
+        cuda_graph: on CUDA, replay each block of steps as one CUDA graph (default True).
     """
 
     def __init__(
@@ -89,6 +90,7 @@ class Simulation:
         block_steps: int = 64,
         rebuild_every_step: bool = False,
         neighbor_capacity: int = 16,
+        cuda_graph: bool = True,
     ):
         self.scene = scene
         self.model, state = build_model(scene, device)
@@ -107,7 +109,8 @@ class Simulation:
         self.overlap_warning = overlap_warning
         self.step_count = 0
         self.solver = Solver(self.model, state, self.dt, self.skin, block_steps=block_steps,
-                             rebuild_every_step=rebuild_every_step, neighbor_capacity=neighbor_capacity)
+                             rebuild_every_step=rebuild_every_step, neighbor_capacity=neighbor_capacity,
+                             use_graph=self.device.is_cuda and cuda_graph)
         self.solver.rebuild_now()
         self._contact_buffers = None
         if not allow_overlap:

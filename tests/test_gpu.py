@@ -1,0 +1,60 @@
+"""CUDA checks (opt-in: ``python -m pytest -m gpu``): graphs, determinism, agreement with the CPU."""
+
+import numpy as np
+import pytest
+import warp as wp
+
+import warpdem as wd
+from helpers import periodic_gas
+
+pytestmark = pytest.mark.gpu
+
+
+@pytest.fixture(scope="module")
+def cuda():
+    if not wp.get_cuda_device_count():
+        pytest.skip("no CUDA device")
+    return "cuda:0"
+
+
+def _run(device, steps=600, **kw):
+    scene_kw = {k: kw.pop(k) for k in list(kw) if k in ("precision",)}
+    sim = wd.Simulation(periodic_gas(friction=0.5, restitution=0.5, speed=0.5, **scene_kw), device=device, **kw)
+    sim.step(steps)
+    return sim
+
+
+@pytest.mark.parametrize("precision", ["float32", "float64"])
+def test_cuda_runs_are_bitwise_reproducible(cuda, precision):
+    a, b = _run(cuda, precision=precision), _run(cuda, precision=precision)
+    assert a.solver.rebuild_count > 5
+    assert np.array_equal(a.positions(), b.positions())
+    assert np.array_equal(a.angular_velocities(), b.angular_velocities())
+
+
+def test_graph_replay_equals_plain_launches(cuda):
+    a, b = _run(cuda, cuda_graph=True), _run(cuda, cuda_graph=False)
+    assert a.solver._graph is not None and b.solver._graph is None
+    assert np.array_equal(a.positions(), b.positions())
+
+
+def test_overflow_inside_a_graph_block_regrows(cuda):
+    a, b = _run(cuda, neighbor_capacity=1), _run(cuda, neighbor_capacity=64)
+    assert np.array_equal(a.positions(), b.positions())
+
+
+def test_cuda_agrees_with_cpu_in_float64(cuda):
+    """Same kernels; only the compilers' floating-point contraction differs: round-off only."""
+    a, b = _run(cuda, steps=300, precision="float64"), _run("cpu", steps=300, precision="float64")
+    assert np.abs(a.positions() - b.positions()).max() < 1e-12
+    assert np.abs(a.velocities() - b.velocities()).max() < 1e-8
+
+
+def test_cuda_non_finite_value_raises(cuda):
+    sim = _run(cuda, steps=64)
+    v = sim.solver.state.velocity.numpy()
+    v[3] = np.inf
+    sim.solver.state.velocity.assign(v)
+    with pytest.raises(wd.SimulationError, match="at step 65"):
+        sim.step(128)
+    assert sim.step_count == 64 and np.isfinite(sim.positions()).all()
