@@ -49,3 +49,12 @@ def test_neighbor_overflow_regrows_without_changing_the_result():
     assert small.solver.neighbors.capacity < big.solver.neighbors.capacity
     assert np.array_equal(small.positions(), big.positions())
     assert np.array_equal(small.angular_velocities(), big.angular_velocities())
+
+
+def test_graph_replay_equals_plain_launches():
+    """Blocks replayed as captured graphs give the same bits as launches from Python."""
+    kw = {"precision": "float32", "friction": 0.5, "restitution": 0.5, "speed": 0.5}
+    replayed, launched = _run(kw, 300, graph=True), _run(kw, 300, graph=False)
+    assert replayed.solver._graph is not None and launched.solver._graph is None
+    assert np.array_equal(replayed.positions(), launched.positions())
+    assert np.array_equal(replayed.angular_velocities(), launched.angular_velocities())

@@ -33,7 +33,7 @@ def test_cuda_runs_are_bitwise_reproducible(cuda, precision):
 
 
 def test_graph_replay_equals_plain_launches(cuda):
-    a, b = _run(cuda, cuda_graph=True), _run(cuda, cuda_graph=False)
+    a, b = _run(cuda, graph=True), _run(cuda, graph=False)
     assert a.solver._graph is not None and b.solver._graph is None
     assert np.array_equal(a.positions(), b.positions())
 

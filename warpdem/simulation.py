@@ -72,10 +72,10 @@ class Simulation:
         skin: Verlet skin [m]; default half the smallest radius.
         allow_overlap: accept particles that overlap at the start.
         overlap_warning: overlap / radius above which monitors warn (``NumericalSafetyWarning``).
-        block_steps: steps per device block (one CUDA graph each on CUDA).
+        block_steps: steps per block (one graph each).
         rebuild_every_step: rebuild the neighbour list before every step (testing aid; slow).
         neighbor_capacity: initial neighbours per particle; the list regrows by itself when full.
-        cuda_graph: on CUDA, replay each block of steps as one CUDA graph (default True).
+        graph: replay each block of steps as one captured graph (CUDA graph, or Warp's CPU graph).
     """
 
     def __init__(
@@ -90,7 +90,7 @@ class Simulation:
         block_steps: int = 64,
         rebuild_every_step: bool = False,
         neighbor_capacity: int = 16,
-        cuda_graph: bool = True,
+        graph: bool = True,
     ):
         self.scene = scene
         self.model, state = build_model(scene, device)
@@ -110,7 +110,7 @@ class Simulation:
         self.step_count = 0
         self.solver = Solver(self.model, state, self.dt, self.skin, block_steps=block_steps,
                              rebuild_every_step=rebuild_every_step, neighbor_capacity=neighbor_capacity,
-                             use_graph=self.device.is_cuda and cuda_graph)
+                             use_graph=graph)
         self.solver.rebuild_now()
         self._contact_buffers = None
         if not allow_overlap:
