@@ -45,6 +45,8 @@ def test_overflow_inside_a_graph_block_regrows(cuda):
 
 def test_cuda_agrees_with_cpu_in_float64(cuda):
     """Same kernels; only the compilers' floating-point contraction differs: round-off only."""
+    if getattr(wp._src.context.runtime, "llvm", None) is None:  # a Warp build without its CPU compiler
+        pytest.skip("this Warp installation cannot compile CPU kernels")
     a, b = _run(cuda, steps=300, precision="float64"), _run("cpu", steps=300, precision="float64")
     assert np.abs(a.positions() - b.positions()).max() < 1e-12
     assert np.abs(a.velocities() - b.velocities()).max() < 1e-8

@@ -93,11 +93,13 @@ def test_killed_run_leaves_readable_file(tmp_path, delay):
     script.write_text(KILL_SCRIPT.format(tests=os.path.dirname(__file__)))
     path = tmp_path / "killed.h5"
     proc = subprocess.Popen([sys.executable, str(script), str(path)], stdout=subprocess.PIPE, text=True)
-    while proc.stdout.readline().strip() != "started":  # skip anything Warp prints first
-        assert proc.poll() is None
-    time.sleep(delay)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
+    try:
+        while proc.stdout.readline().strip() != "started":  # skip anything Warp prints first
+            assert proc.poll() is None
+        time.sleep(delay)
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
     res = wd.read_results(path)
     k = len(res["step"])
     assert k >= 1

@@ -17,7 +17,8 @@ import numpy as np
 RADIUS = 1e-3
 
 
-def bench_scene(n: int, precision: str = "float32", law: str = "hertz_mindlin"):
+def bench_scene(n: int, precision: str = "float32", law: str = "hertz_mindlin", friction: float = 0.5,
+                rolling: str = "none"):
     """The benchmark scene for ``n`` spheres and the settling time it needs [s]."""
     import warpdem as wd
     from .packing import lattice_positions
@@ -27,10 +28,11 @@ def bench_scene(n: int, precision: str = "float32", law: str = "hertz_mindlin"):
     layers = int(np.ceil(n / side**2))
     width = side * spacing
     pos = lattice_positions((0, 0, 0), (width, width, layers * spacing), spacing, jitter=0.2 * RADIUS, seed=1, count=n)
-    scene = wd.Scene(gravity=(0, 0, -9.81), contact=law, precision=precision)
-    scene.add_material("glass", density=2500.0, young=5e7, poisson=0.25, friction=0.5, restitution=0.5,
+    scene = wd.Scene(gravity=(0, 0, -9.81), contact=law, precision=precision, rolling=rolling)
+    scene.add_material("glass", density=2500.0, young=5e7, poisson=0.25, friction=friction, restitution=0.5,
                        normal_stiffness=5e7 * RADIUS)
-    scene.add_material("steel", young=2e11, poisson=0.3, friction=0.4, restitution=0.6, normal_stiffness=2e11 * RADIUS)
+    scene.add_material("steel", young=2e11, poisson=0.3, friction=friction, restitution=0.6,
+                       normal_stiffness=2e11 * RADIUS)
     scene.add_spheres(pos, RADIUS, "glass")
     pad = 0.1 * RADIUS
     scene.add_box((-pad, -pad, -pad), (width + pad, width + pad, layers * spacing + 5 * RADIUS), "steel")
@@ -39,13 +41,14 @@ def bench_scene(n: int, precision: str = "float32", law: str = "hertz_mindlin"):
     return scene, 1.5 * math.sqrt(2 * drop / 9.81)
 
 
-def measure(n: int, device, steps: int, settle_time=None, precision: str = "float32", law: str = "hertz_mindlin") -> dict:
+def measure(n: int, device, steps: int, settle_time=None, precision: str = "float32", law: str = "hertz_mindlin",
+            friction: float = 0.5, rolling: str = "none") -> dict:
     """Settle, then time ``steps`` steps; returns the figures as a dict."""
     import warp as wp
 
     import warpdem as wd
 
-    scene, auto_settle = bench_scene(n, precision, law)
+    scene, auto_settle = bench_scene(n, precision, law, friction, rolling)
     t_build = time.perf_counter()
     sim = wd.Simulation(scene, device=device, dt_factor=0.2)
     settle = auto_settle if settle_time is None else settle_time
@@ -65,7 +68,7 @@ def measure(n: int, device, steps: int, settle_time=None, precision: str = "floa
         "device": f"{sim.device.alias} ({sim.device.name})",
         "n": n,
         "shape": "sphere",
-        "law": law,
+        "law": law + ("" if rolling == "none" else "+rolling") + ("" if friction > 0 else " mu=0"),
         "precision": precision,
         "steps": steps,
         "seconds": elapsed,
@@ -103,11 +106,14 @@ def add_arguments(p) -> None:
                    help="untimed settling first [s of simulated time] (default: until the top layer has landed)")
     p.add_argument("--precision", nargs="+", default=["float32"], choices=["float32", "float64"])
     p.add_argument("--law", nargs="+", default=["hertz_mindlin"], choices=["hertz_mindlin", "linear"])
+    p.add_argument("--friction", nargs="+", type=float, default=[0.5],
+                   help="friction coefficients (0: the kernels carry no tangential history)")
+    p.add_argument("--rolling", nargs="+", default=["none"], choices=["none", "constant_torque"])
 
 
 def format_row(r: dict) -> str:
     return (
-        f"{r['device']:<28} N={r['n']:<9d} {r['shape']:<7} {r['law']:<14} {r['precision']:<8} "
+        f"{r['device']:<28} N={r['n']:<9d} {r['shape']:<7} {r['law']:<22} {r['precision']:<8} "
         f"{r['particle_steps_per_s']:.3e} particle-steps/s  {r['contacts_per_s']:.3e} contacts/s  "
         f"Z={r['contacts_per_particle']:.2f}  rebuilds={r['rebuilds']}  {r['bytes_per_particle']:.0f} B/particle  "
         f"(settled {r['settle_s']:.3f} s in {r['setup_wall_s']:.1f} s wall)"
@@ -116,9 +122,10 @@ def format_row(r: dict) -> str:
 
 def main(args) -> int:
     print("warpdem bench: dense deposited packing in a walled box, neighbour rebuilds included")
-    for n in args.n:
-        for precision in args.precision:
-            for law in args.law:
-                r = measure(n, args.device, args.steps, args.settle_time, precision, law)
-                print(format_row(r), flush=True)
+    import itertools
+
+    for n, precision, law, friction, rolling in itertools.product(args.n, args.precision, args.law, args.friction,
+                                                                  args.rolling):
+        r = measure(n, args.device, args.steps, args.settle_time, precision, law, friction, rolling)
+        print(format_row(r), flush=True)
     return 0
