@@ -75,3 +75,32 @@ def test_constant_torque_rolling_resistance():
     # and it stops and stays stopped (the torque is limited to what stops the relative rotation)
     sim.run(duration=v0 / (5 / 7 * mu_r * G))
     assert abs(sim.velocities()[0, 0]) < 1e-4 and abs(sim.angular_velocities()[0, 1]) < 1e-4 / R
+
+
+def test_sphere_on_a_moving_belt_ends_rolling_at_two_sevenths():
+    """A plane moving tangentially at V (a belt) drags a sphere at rest: in the belt frame it is
+    the sliding-to-rolling problem, so the sphere ends at 2/7 V, rolling on the belt."""
+    belt = 0.4
+    wall = {"young": RIGID, "poisson": 0.3, "friction": 0.3, "restitution": 0.3}
+    scene = single_sphere_on_plane({**BALL, "friction": 0.3}, R, R, 0.0, gravity=(0, 0, -G), wall=wall)
+    scene.planes[0].velocity = (belt, 0.0, 0.0)
+    sim = wd.Simulation(scene, device="cpu", dt_factor=0.1)
+    sim.run(duration=3 * 2 * belt / (7 * 0.3 * G))
+    v, w = sim.velocities()[0, 0], sim.angular_velocities()[0, 1]
+    assert v == pytest.approx(2 / 7 * belt, rel=5e-3)
+    assert v - R * w == pytest.approx(belt, rel=1e-3)  # contact point moves with the belt
+
+
+def test_rising_floor_lifts_a_resting_sphere():
+    """A plane moving along its normal at constant speed carries the sphere resting on it."""
+    lift = 0.05
+    scene = single_sphere_on_plane({**BALL, "friction": 0.3}, R, R, 0.0, gravity=(0, 0, -G))
+    scene.planes[0].velocity = (0.0, 0.0, lift)
+    sim = wd.Simulation(scene, device="cpu", dt_factor=0.1)
+    sim.run(duration=0.2)
+    assert sim.velocities()[0, 2] == pytest.approx(lift, rel=1e-3)
+    floor = lift * sim.time
+    overlap = R - (sim.positions()[0, 2] - floor)
+    mass = 2500.0 * 4 / 3 * math.pi * R**3
+    assert overlap == pytest.approx((3 * mass * G / (4 * 1e7 / (1 - 0.25**2) * math.sqrt(R))) ** (2 / 3), rel=1e-3)
+    assert sim.wall_forces()[0, 2] == pytest.approx(-mass * G, rel=1e-3)

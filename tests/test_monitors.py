@@ -30,12 +30,12 @@ def test_non_finite_value_raises_with_step_particle_and_keeps_last_good_state(tm
     assert list(res["step"]) == [10, 10]  # the start, and the last good state written on failure
 
 
-def test_large_overlap_warns():
-    def colliding_pair():
+def test_large_overlap_warns(tmp_path):
+    def colliding_pair(**kw):
         scene = wd.Scene(gravity=(0, 0, 0))
         scene.add_material("soft", density=2500.0, young=1e6, poisson=0.25, friction=0.0, restitution=0.9)
         scene.add_spheres([[0, 0, 0], [0.0021, 0, 0]], 0.001, "soft", velocities=[[1, 0, 0], [-1, 0, 0]])
-        return wd.Simulation(scene, device="cpu", dt_factor=0.1)
+        return wd.Simulation(scene, device="cpu", dt_factor=0.1, **kw)
 
     sim = colliding_pair()  # the Hertz estimate of the peak overlap is 0.3 of the radius
     with pytest.warns(wd.NumericalSafetyWarning, match=r"max overlap .* of the radius exceeds 0.05; stiffen"):
@@ -49,6 +49,9 @@ def test_large_overlap_warns():
             for _ in range(50):
                 sim.step(1)
                 sim.monitor()
+    sim = colliding_pair(overlap_action="error")  # or asks for an error directly
+    with pytest.raises(wd.SimulationError, match="max overlap"):
+        sim.run(duration=0.01, output_interval=sim.dt, output=wd.HDF5Writer(tmp_path / "o.h5"))
 
 
 def test_monitor_reports_coordination_and_wall_force():

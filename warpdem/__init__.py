@@ -8,6 +8,7 @@
     sim.run(duration=0.1, progress=True)
 """
 
+from . import analysis, packing
 from .errors import NumericalSafetyWarning, SimulationError
 from .output import HDF5Writer, read_results
 from .scene import Scene
@@ -24,5 +25,7 @@ __all__ = [
     "RunSummary",
     "SimulationError",
     "NumericalSafetyWarning",
+    "analysis",
+    "packing",
     "__version__",
 ]

@@ -79,12 +79,12 @@ class HDF5Writer:
         f.swmr_mode = True
         self.file = f
 
-    def write(self, sim) -> None:
-        """Append the current state of ``sim`` as one snapshot and flush it to disk."""
+    def write(self, sim, monitor=None) -> None:
+        """Append the current state of ``sim`` (and its ``monitor``, computed if not given)."""
         if self.file is None:
             self._open(sim)
         f = self.file
-        mon = sim.monitor()
+        mon = monitor if monitor is not None else sim.monitor(warn=False)
         s = f["snapshots"]
         k = self.snapshots
         row = {

@@ -10,7 +10,7 @@ import numpy as np
 import warp as wp
 
 from .contact_params import critical_time_step
-from .errors import NumericalSafetyWarning, SimulationError, check_positive, check_range
+from .errors import NumericalSafetyWarning, SimulationError, check_choice, check_positive, check_range
 from .model import build_model
 from .progress import ProgressBar
 from .scene import Scene
@@ -71,7 +71,8 @@ class Simulation:
         dt_factor: fraction of the critical time step used when ``dt`` is None.
         skin: Verlet skin [m]; default half the smallest radius.
         allow_overlap: accept particles that overlap at the start.
-        overlap_warning: overlap / radius above which monitors warn (``NumericalSafetyWarning``).
+        overlap_warning: overlap / radius above which monitors act (default 0.05).
+        overlap_action: ``"warn"`` (a ``NumericalSafetyWarning``) or ``"error"`` (a SimulationError).
         block_steps: steps per block (one graph each).
         rebuild_every_step: rebuild the neighbour list before every step (testing aid; slow).
         neighbor_capacity: initial neighbours per particle; the list regrows by itself when full.
@@ -87,6 +88,7 @@ class Simulation:
         skin: float | None = None,
         allow_overlap: bool = False,
         overlap_warning: float = 0.05,
+        overlap_action: str = "warn",
         block_steps: int = 64,
         rebuild_every_step: bool = False,
         neighbor_capacity: int = 16,
@@ -106,8 +108,10 @@ class Simulation:
             )
         self.dt = dt
         self.skin = 0.5 * self.model.radius_min if skin is None else check_positive("skin", skin, "m")
-        self.overlap_warning = overlap_warning
+        self.overlap_warning = check_positive("overlap_warning", overlap_warning, "-")
+        self.overlap_action = check_choice("overlap_action", overlap_action, ("warn", "error"))
         self.step_count = 0
+        self.monitors: list[Monitor] = []  # one per monitor interval of run(), oldest first
         self.solver = Solver(self.model, state, self.dt, self.skin, block_steps=block_steps,
                              rebuild_every_step=rebuild_every_step, neighbor_capacity=neighbor_capacity,
                              use_graph=graph)
@@ -142,35 +146,39 @@ class Simulation:
 
         Args:
             output: a :class:`warpdem.output.HDF5Writer` or None.
-            output_interval: simulated time between snapshots [s] (default: 20 per run).
+            output_interval: simulated time between monitor checks and snapshots [s] (default:
+                20 per run). Each check computes a :class:`Monitor` (appended to ``monitors``),
+                which warns or raises on large overlaps.
             progress: show a progress bar with ETA on stderr.
         """
         if (duration is None) == (steps is None):
             raise ValueError("run: give exactly one of duration [s] or steps")
         total = int(steps) if steps is not None else int(round(check_positive("duration", duration, "s") / self.dt))
-        interval = total if output_interval is None and output is None else None
-        if interval is None:
-            interval = max(1, int(round((output_interval or total * self.dt / 20) / self.dt)))
+        # monitors (and snapshots, with an output) every interval; 20 per run by default
+        interval_time = output_interval if output_interval is not None else total * self.dt / 20
+        interval = max(1, int(round(check_positive("output_interval", interval_time, "s") / self.dt)))
         chunk = max(self.solver.block_steps, min(interval, 4096))
         bar = ProgressBar(total, enabled=progress)
         rebuilds0 = self.solver.rebuild_count
         t0 = _time.perf_counter()
-        done, next_output = 0, 0
+        done, next_check = 0, interval
         if output is not None:
-            output.write(self)
-            next_output = interval
+            output.write(self, self.monitor())
         try:
             while done < total:
-                n = min(chunk, total - done, (next_output - done) if output is not None else total)
+                n = min(chunk, total - done, next_check - done)
                 self.step(n)
                 done += n
                 bar.update(done, self.time)
-                if output is not None and (done >= next_output or done == total):
-                    output.write(self)  # every interval, and always the final state
-                    next_output += interval
+                if done >= next_check or done == total:
+                    mon = self.monitor()  # warns (or raises) on large overlaps
+                    self.monitors.append(mon)
+                    if output is not None:
+                        output.write(self, mon)  # every interval, and always the final state
+                    next_check += interval
         except SimulationError:
             if output is not None:
-                output.write(self)
+                output.write(self)  # the last good state (a non-finite step is never committed)
             raise
         finally:
             bar.close()
@@ -178,7 +186,8 @@ class Simulation:
         wall = _time.perf_counter() - t0
         return RunSummary(
             steps=total, wall_time=wall, particle_count=self.particle_count, dt=self.dt,
-            dt_critical=self.dt_critical, rebuilds=self.solver.rebuild_count - rebuilds0, monitor=self.monitor(),
+            dt_critical=self.dt_critical, rebuilds=self.solver.rebuild_count - rebuilds0,
+            monitor=self.monitors[-1] if self.monitors and self.monitors[-1].step == self.step_count else self.monitor(),
         )
 
     # ------------------------------------------------------------------ results
@@ -297,10 +306,9 @@ class Simulation:
         """Compute the health figures; warns (NumericalSafetyWarning) on large overlaps."""
         c = self.contacts()
         n = self.particle_count
-        radius = self.scene.particles.radius
         pair = c["wall"] < 0
-        r_small = np.where(pair, np.minimum(radius[c["i"]], radius[np.maximum(c["j"], 0)]), radius[c["i"]])
-        ratio = float((c["overlap"] / r_small).max()) if len(r_small) else 0.0
+        ratios = self._overlap_ratios(c)
+        ratio = float(ratios.max()) if len(ratios) else 0.0
         forces = np.zeros((self.model.wall_count, 3))
         on_particle = -c["normal_force"][:, None] * c["normal"] + c["tangential_force"]
         np.add.at(forces, c["wall"][~pair], -on_particle[~pair])
@@ -310,19 +318,24 @@ class Simulation:
             contact_count=int(pair.sum()), wall_forces=forces,
         )
         if warn and ratio > self.overlap_warning:
-            warnings.warn(
+            message = (
                 f"step {self.step_count} (t = {self.time:.6g} s): max overlap {ratio:.3f} of the radius exceeds "
-                f"{self.overlap_warning}; stiffen the material, lower the impact speed or reduce dt_factor",
-                NumericalSafetyWarning, stacklevel=2,
+                f"{self.overlap_warning}; stiffen the material, lower the impact speed or reduce dt_factor"
             )
+            if self.overlap_action == "error":
+                raise SimulationError(message)
+            warnings.warn(message, NumericalSafetyWarning, stacklevel=2)
         return mon
+
+    def _overlap_ratios(self, c: dict) -> np.ndarray:
+        """Overlap of each contact over the smaller radius (the particle's, for a wall)."""
+        radius = self.scene.particles.radius
+        partner = np.where(c["wall"] < 0, radius[np.maximum(c["j"], 0)], np.inf)
+        return c["overlap"] / np.minimum(radius[c["i"]], partner)
 
     def _check_initial_overlaps(self) -> None:
         c = self.contacts()
-        radius = self.scene.particles.radius
-        pair = c["wall"] < 0
-        r_small = np.where(pair, np.minimum(radius[c["i"]], radius[np.maximum(c["j"], 0)]), radius[c["i"]])
-        ratio = c["overlap"] / r_small
+        ratio = self._overlap_ratios(c)
         bad = ratio > OVERLAP_TOUCH_TOLERANCE
         if bad.any():
             k = int(np.argmax(ratio))
