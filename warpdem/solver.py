@@ -18,6 +18,8 @@ from .errors import SimulationError
 from .model import Model, State
 from .step_kernels import step_kernels
 
+MAX_CACHED_GRAPHS = 16
+
 
 class Solver:
     """Advances a Model's state with a fixed time step ``dt`` [s].
@@ -57,7 +59,7 @@ class Solver:
         self.rebuild_flag = wp.ones(1, dtype=wp.int32, device=dev)
         self.clock = wp.zeros(1, dtype=wp.float64, device=dev)
         self.step_kernel, self.evaluate_kernel = step_kernels(model.config)
-        self._graph = None
+        self._graphs = {}  # (parity, length) -> captured graph
         self._launches = None
         # squared displacement that triggers a rebuild; negative: every step
         self._trigger = -1.0 if rebuild_every_step else (0.5 * self.neighbors.skin) ** 2
@@ -108,20 +110,29 @@ class Solver:
             launch.launch()
             self.parity ^= 1
 
-    def _launch_block(self) -> None:
+    def _launch_block(self, length: int) -> None:
+        """Launch ``length`` steps, replaying a graph captured once per (parity, length)."""
         if not self.use_graph:
-            self._launch_steps(self.block_steps)
+            self._launch_steps(length)
             return
-        if self._graph is None:
-            start = self.parity
+        start = self.parity
+        key = (start, length)
+        if key not in self._graphs:
+            if len(self._graphs) >= MAX_CACHED_GRAPHS:  # many different step counts: start afresh
+                self._graphs = {}
             with wp.ScopedCapture(device=self.model.device, force_module_load=False) as capture:
-                self._launch_steps(self.block_steps)
-            self._graph = capture.graph
-            self.parity = start  # capture only recorded the launches
-        wp.capture_launch(self._graph)
+                self._launch_steps(length)
+            self._graphs[key] = capture.graph
+        wp.capture_launch(self._graphs[key])
+        self.parity = (start + length) % 2
+
+    @property
+    def _graph(self):
+        """The graph of a full block from parity 0, if captured (tests look at it)."""
+        return self._graphs.get((0, self.block_steps))
 
     def _invalidate(self) -> None:
-        self._graph = None
+        self._graphs = {}
         self._launches = None
 
     # ------------------------------------------------------------------ public
@@ -156,11 +167,7 @@ class Solver:
             block = min(self.block_steps, steps - done)
             start_parity = self.parity
             self.clock.assign(np.array([start_time + done * self.dt]))
-            if block == self.block_steps and start_parity == 0:
-                self._launch_block()
-                self.parity = 0
-            else:
-                self._launch_steps(block)
+            self._launch_block(block)
             s = self.status.numpy()
             if not s[st.FROZEN]:
                 done += block
