@@ -116,8 +116,11 @@ def critical_time_step(scene: Scene) -> float:
     table = pair_table(scene)
     lightest = {k: float(sphere_mass(p.radius[p.material == k].min(), mats[k].density)) for k in used}
     dt = math.inf
+    counts = {k: int((p.material == k).sum()) for k in used}
     for a in used:
-        partners = [(b, lightest[a] * lightest[b] / (lightest[a] + lightest[b])) for b in used]
+        # particle pairs that can exist (a material with itself needs two particles of it)
+        partners = [(b, lightest[a] * lightest[b] / (lightest[a] + lightest[b])) for b in used
+                    if b != a or counts[a] > 1]
         partners += [(list(scene.materials).index(w.material), lightest[a]) for w in scene.planes]
         for b, m_eff in partners:
             k = max(table[a, b, PAIR_STIFFNESS_NORMAL], 3.5 * table[a, b, PAIR_STIFFNESS_TANGENTIAL])
