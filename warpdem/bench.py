@@ -18,10 +18,12 @@ RADIUS = 1e-3
 
 
 def bench_scene(n: int, precision: str = "float32", law: str = "hertz_mindlin", friction: float = 0.5,
-                rolling: str = "none"):
-    """The benchmark scene for ``n`` spheres and the settling time it needs [s]."""
+                rolling: str = "none", radius_ratio: float = 1.0):
+    """The benchmark scene for ``n`` spheres and the settling time it needs [s].
+
+    ``radius_ratio`` > 1: radii uniform in [r/ratio, r] (r = 1 mm) on the same lattice."""
     import warpdem as wd
-    from .packing import lattice_positions
+    from .packing import lattice_positions, uniform_radii
 
     spacing = 2.2 * RADIUS
     side = max(4, int(round((n * 0.6) ** (1 / 3))))  # footprint sites per axis
@@ -33,22 +35,24 @@ def bench_scene(n: int, precision: str = "float32", law: str = "hertz_mindlin", 
                        normal_stiffness=5e7 * RADIUS)
     scene.add_material("steel", young=2e11, poisson=0.3, friction=friction, restitution=0.6,
                        normal_stiffness=2e11 * RADIUS)
-    scene.add_spheres(pos, RADIUS, "glass")
+    radii = RADIUS if radius_ratio == 1.0 else uniform_radii(n, RADIUS / radius_ratio, RADIUS, seed=2)
+    scene.add_spheres(pos, radii, "glass")
     pad = 0.1 * RADIUS
     scene.add_box((-pad, -pad, -pad), (width + pad, width + pad, layers * spacing + 5 * RADIUS), "steel")
-    # the lattice (solid fraction ~0.39) compacts to ~0.6: the top falls ~1/3 of the height
-    drop = layers * spacing / 3
+    # the top layer falls from the lattice height to the bed height (solid fraction ~0.6)
+    bed = float(np.sum(4.0 / 3.0 * np.pi * np.broadcast_to(radii, (n,)) ** 3)) / (0.6 * width**2)
+    drop = max(layers * spacing - bed, spacing)
     return scene, 1.5 * math.sqrt(2 * drop / 9.81)
 
 
 def measure(n: int, device, steps: int, settle_time=None, precision: str = "float32", law: str = "hertz_mindlin",
-            friction: float = 0.5, rolling: str = "none") -> dict:
+            friction: float = 0.5, rolling: str = "none", radius_ratio: float = 1.0) -> dict:
     """Settle, then time ``steps`` steps; returns the figures as a dict."""
     import warp as wp
 
     import warpdem as wd
 
-    scene, auto_settle = bench_scene(n, precision, law, friction, rolling)
+    scene, auto_settle = bench_scene(n, precision, law, friction, rolling, radius_ratio)
     t_build = time.perf_counter()
     sim = wd.Simulation(scene, device=device, dt_factor=0.2)
     settle = auto_settle if settle_time is None else settle_time
@@ -67,7 +71,7 @@ def measure(n: int, device, steps: int, settle_time=None, precision: str = "floa
     return {
         "device": f"{sim.device.alias} ({sim.device.name})",
         "n": n,
-        "shape": "sphere",
+        "shape": "sphere" if radius_ratio == 1.0 else f"sphere 1:{radius_ratio:g}",
         "law": law + ("" if rolling == "none" else "+rolling") + ("" if friction > 0 else " mu=0"),
         "precision": precision,
         "steps": steps,
@@ -109,11 +113,13 @@ def add_arguments(p) -> None:
     p.add_argument("--friction", nargs="+", type=float, default=[0.5],
                    help="friction coefficients (0: the kernels carry no tangential history)")
     p.add_argument("--rolling", nargs="+", default=["none"], choices=["none", "constant_torque"])
+    p.add_argument("--radius-ratio", nargs="+", type=float, default=[1.0],
+                   help="largest/smallest radius (radii uniform in between; default 1: monodisperse)")
 
 
 def format_row(r: dict) -> str:
     return (
-        f"{r['device']:<28} N={r['n']:<9d} {r['shape']:<7} {r['law']:<22} {r['precision']:<8} "
+        f"{r['device']:<28} N={r['n']:<9d} {r['shape']:<12} {r['law']:<22} {r['precision']:<8} "
         f"{r['particle_steps_per_s']:.3e} particle-steps/s  {r['contacts_per_s']:.3e} contacts/s  "
         f"Z={r['contacts_per_particle']:.2f}  rebuilds={r['rebuilds']}  {r['bytes_per_particle']:.0f} B/particle  "
         f"(settled {r['settle_s']:.3f} s in {r['setup_wall_s']:.1f} s wall)"
@@ -124,8 +130,9 @@ def main(args) -> int:
     print("warpdem bench: dense deposited packing in a walled box, neighbour rebuilds included")
     import itertools
 
-    for n, precision, law, friction, rolling in itertools.product(args.n, args.precision, args.law, args.friction,
-                                                                  args.rolling):
-        r = measure(n, args.device, args.steps, args.settle_time, precision, law, friction, rolling)
+    for n, precision, law, friction, rolling, ratio in itertools.product(
+        args.n, args.precision, args.law, args.friction, args.rolling, args.radius_ratio
+    ):
+        r = measure(n, args.device, args.steps, args.settle_time, precision, law, friction, rolling, ratio)
         print(format_row(r), flush=True)
     return 0
