@@ -140,6 +140,9 @@ def main(argv=None) -> int:
     add_arguments(p)
     p.set_defaults(func=cmd_bench)
     args = parser.parse_args(argv)
+    import warnings
+
+    warnings.formatwarning = lambda message, category, *rest, **kw: f"warpdem: {category.__name__}: {message}\n"
     try:
         return args.func(args)
     except (ValueError, OSError) as exc:
