@@ -117,6 +117,10 @@ def test_cli_run_scene_file(tmp_path):
     (tmp_path / "scene.toml").write_text(SCENE_TOML)
     out = _cli("run", "scene.toml", "--device", "cpu", "--out", "res", "--no-progress", cwd=tmp_path)
     assert out.returncode == 0, out.stderr
+    short = _cli("run", "scene.toml", "--device", "cpu", "--out", "short", "--duration", "0.002", cwd=tmp_path)
+    assert short.returncode == 0, short.stderr
+    end = float(short.stdout.split("(to t = ")[1].split(" s")[0])
+    assert abs(end - 0.002) < 1e-5  # --duration overrides the file's [run] duration
     for line in ("particle-steps/s", "dt ", "x critical", "max overlap ratio", "kinetic energy"):
         assert line in out.stdout
     res = wd.read_results(tmp_path / "res" / "results.h5")

@@ -26,8 +26,11 @@ def run_scene(scene, device, out_dir: Path, progress: bool = True, duration=None
     run = dict(scene.run_settings)
     device = device or run.pop("device", None)
     run.pop("device", None)
-    duration = duration if duration is not None else run.pop("duration", None)
-    steps = run.pop("steps", None)
+    file_duration, steps = run.pop("duration", None), run.pop("steps", None)
+    if duration is None:
+        duration = file_duration
+    else:
+        steps = None  # --duration overrides the file's duration or steps
     if duration is None and steps is None:
         raise ValueError("[run]: give duration [s] or steps")
     out = scene.output_settings
