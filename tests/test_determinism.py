@@ -58,3 +58,11 @@ def test_graph_replay_equals_plain_launches():
     assert replayed.solver._graph is not None and launched.solver._graph is None
     assert np.array_equal(replayed.positions(), launched.positions())
     assert np.array_equal(replayed.angular_velocities(), launched.angular_velocities())
+
+
+def test_block_length_does_not_change_the_result():
+    """Blocks of 7 steps (odd: the state buffers end swapped) give the same bits as blocks of 64."""
+    kw = {"precision": "float32", "friction": 0.5, "restitution": 0.5, "speed": 0.5}
+    odd, even = _run(kw, 300, block_steps=7), _run(kw, 300, block_steps=64)
+    assert np.array_equal(odd.positions(), even.positions())
+    assert np.array_equal(odd.velocities(), even.velocities())

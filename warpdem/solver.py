@@ -28,15 +28,15 @@ class Solver:
         model, state: from :func:`warpdem.model.build_model` (state in scene order).
         dt: time step [s].
         skin: Verlet skin [m]; the list is rebuilt once a particle moved more than skin/2.
-        block_steps: steps per block (even); one graph per block.
+        block_steps: steps per block; one graph per block length and parity.
         use_graph: capture and replay blocks as graphs (default True; False launches from Python).
         rebuild_every_step: rebuild the list before every step (for tests of the rebuild logic).
     """
 
     def __init__(self, model: Model, state: State, dt: float, skin: float, block_steps: int = 64, use_graph=None,
                  rebuild_every_step: bool = False, neighbor_capacity: int = 16):
-        if block_steps % 2:
-            raise ValueError(f"block_steps = {block_steps}: must be even (state buffers alternate)")
+        if block_steps < 1:
+            raise ValueError(f"block_steps = {block_steps}: must be >= 1")
         self.model = model
         self.dt = float(dt)
         self.block_steps = int(block_steps)
