@@ -85,6 +85,11 @@ class NeighborList:
         walls = model.wall_count if self.keep_springs else 0
         self.wall_spring = wp.zeros((walls, n), dtype=v3, device=dev)
         self.sorted_wall_spring = wp.zeros((walls, n), dtype=v3, device=dev)
+        # bit k: entry k (wall k) was touching after the last step, so its spring may be set
+        self.contact_mask = wp.zeros(n, dtype=wp.uint32, device=dev)
+        self.new_contact_mask = wp.zeros(n, dtype=wp.uint32, device=dev)
+        self.wall_contact_mask = wp.zeros(n, dtype=wp.uint32, device=dev)
+        self.sorted_wall_contact_mask = wp.zeros(n, dtype=wp.uint32, device=dev)
         self.keys = wp.zeros(2 * n, dtype=wp.int32, device=dev)
         self.order = wp.zeros(2 * n, dtype=wp.int32, device=dev)
         self.cell_start = wp.zeros(self.grid.cell_count, dtype=wp.int32, device=dev)
@@ -115,6 +120,7 @@ class NeighborList:
     @property
     def bytes_per_particle(self) -> float:
         arrays = [self.count, self.new_count, self.reference_position, self.wall_spring, self.sorted_wall_spring,
+                  self.contact_mask, self.new_contact_mask, self.wall_contact_mask, self.sorted_wall_contact_mask,
                   self.keys, self.order, self.neighbor, self.spring, self.new_neighbor, self.new_spring,
                   self.cell_start, self.cell_end]
         return sum(a.capacity for a in arrays) / self.model.particle_count
@@ -139,9 +145,9 @@ class NeighborList:
             gather_k,
             n,
             inputs=[self.order, status, state.position, state.velocity, state.angular_velocity, state.radius,
-                    state.material, state.particle_id, self.wall_spring],
+                    state.material, state.particle_id, self.wall_spring, self.wall_contact_mask],
             outputs=[scratch.position, scratch.velocity, scratch.angular_velocity, scratch.radius, scratch.material,
-                     scratch.particle_id, self.sorted_wall_spring],
+                     scratch.particle_id, self.sorted_wall_spring, self.sorted_wall_contact_mask],
             device=dev,
         )
         wp.launch(
@@ -150,7 +156,7 @@ class NeighborList:
             inputs=[scratch.position, scratch.radius, scratch.particle_id, self.cell_start, self.cell_end, lo, inv_cell,
                     dims, v3(*m.box_length), m.config.float_type(self.skin), self.order, self.count, self.neighbor,
                     self.spring, state.particle_id, self.keep_springs, block_step, status],
-            outputs=[self.new_count, self.new_neighbor, self.new_spring],
+            outputs=[self.new_count, self.new_neighbor, self.new_spring, self.new_contact_mask],
             device=dev,
         )
         wp.launch(
@@ -158,10 +164,11 @@ class NeighborList:
             n,
             inputs=[status, rebuild_flag, self.keep_springs, scratch.position, scratch.velocity,
                     scratch.angular_velocity, scratch.radius, scratch.material, scratch.particle_id,
-                    self.sorted_wall_spring, self.new_count, self.new_neighbor, self.new_spring],
+                    self.sorted_wall_spring, self.sorted_wall_contact_mask, self.new_count, self.new_neighbor,
+                    self.new_spring, self.new_contact_mask],
             outputs=[state.position, state.velocity, state.angular_velocity, state.radius, state.material,
-                     state.particle_id, self.wall_spring, self.reference_position, self.count, self.neighbor,
-                     self.spring],
+                     state.particle_id, self.wall_spring, self.wall_contact_mask, self.reference_position,
+                     self.count, self.neighbor, self.spring, self.contact_mask],
             device=dev,
         )
 

@@ -13,6 +13,7 @@ import warp as wp
 
 from . import status as st
 from .laws import make_minimum_image
+from .step_kernels import MASK_BITS
 
 
 @functools.cache
@@ -97,6 +98,7 @@ def detection_kernels(ft, periodic: tuple):
         material: wp.array(dtype=wp.int32),
         particle_id: wp.array(dtype=wp.int32),
         wall_spring: wp.array2d(dtype=vec3),
+        wall_contact_mask: wp.array(dtype=wp.uint32),
         out_position: wp.array(dtype=vec3),
         out_velocity: wp.array(dtype=vec3),
         out_angular_velocity: wp.array(dtype=vec3),
@@ -104,11 +106,13 @@ def detection_kernels(ft, periodic: tuple):
         out_material: wp.array(dtype=wp.int32),
         out_particle_id: wp.array(dtype=wp.int32),
         out_wall_spring: wp.array2d(dtype=vec3),
+        out_wall_contact_mask: wp.array(dtype=wp.uint32),
     ):
         q = wp.tid()
         if status[st.FROZEN] != 0:
             return
         p = order[q]
+        out_wall_contact_mask[q] = wall_contact_mask[p]
         out_position[q] = position[p]
         out_velocity[q] = velocity[p]
         out_angular_velocity[q] = angular_velocity[p]
@@ -141,11 +145,13 @@ def detection_kernels(ft, periodic: tuple):
         new_count: wp.array(dtype=wp.int32),
         new_neighbor: wp.array2d(dtype=wp.int32),
         new_spring: wp.array2d(dtype=vec3),
+        new_contact_mask: wp.array(dtype=wp.uint32),
     ):
         q = wp.tid()
         if status[st.FROZEN] != 0:
             return
         capacity = new_neighbor.shape[0]
+        mask = wp.uint32(0)
         xq = position[q]
         rq = radius[q]
         c = cell_of(xq, grid_lo, grid_inv_cell, grid_dims)
@@ -180,8 +186,11 @@ def detection_kernels(ft, periodic: tuple):
                                         if old_particle_id[old_neighbor[k, p_old]] == target:
                                             s = old_spring[k, p_old]
                                     new_spring[count, q] = s
+                                    if count < MASK_BITS and wp.length_sq(s) > ft(0.0):
+                                        mask = mask | (wp.uint32(1) << wp.uint32(count))
                             count += 1
         new_count[q] = count
+        new_contact_mask[q] = mask
         if count > capacity:
             wp.atomic_max(status, st.OVERFLOW_NEED, count)
             wp.atomic_min(status, st.OVERFLOW_STEP, block_step)
@@ -199,9 +208,11 @@ def detection_kernels(ft, periodic: tuple):
         sorted_material: wp.array(dtype=wp.int32),
         sorted_particle_id: wp.array(dtype=wp.int32),
         sorted_wall_spring: wp.array2d(dtype=vec3),
+        sorted_wall_contact_mask: wp.array(dtype=wp.uint32),
         new_count: wp.array(dtype=wp.int32),
         new_neighbor: wp.array2d(dtype=wp.int32),
         new_spring: wp.array2d(dtype=vec3),
+        new_contact_mask: wp.array(dtype=wp.uint32),
         position: wp.array(dtype=vec3),
         velocity: wp.array(dtype=vec3),
         angular_velocity: wp.array(dtype=vec3),
@@ -209,10 +220,12 @@ def detection_kernels(ft, periodic: tuple):
         material: wp.array(dtype=wp.int32),
         particle_id: wp.array(dtype=wp.int32),
         wall_spring: wp.array2d(dtype=vec3),
+        wall_contact_mask: wp.array(dtype=wp.uint32),
         reference_position: wp.array(dtype=vec3),
         count: wp.array(dtype=wp.int32),
         neighbor: wp.array2d(dtype=wp.int32),
         spring: wp.array2d(dtype=vec3),
+        contact_mask: wp.array(dtype=wp.uint32),
     ):
         # The new order and list replace the old ones only when the build did not overflow, so an
         # overflow leaves a consistent (old) state for the host to regrow from.
@@ -229,6 +242,8 @@ def detection_kernels(ft, periodic: tuple):
         particle_id[q] = sorted_particle_id[q]
         for w in range(wall_spring.shape[0]):
             wall_spring[w, q] = sorted_wall_spring[w, q]
+        wall_contact_mask[q] = sorted_wall_contact_mask[q]
+        contact_mask[q] = new_contact_mask[q]
         n = new_count[q]
         count[q] = n
         for k in range(n):

@@ -87,8 +87,8 @@ class Solver:
                     m.particle_count,
                     inputs=[
                         cur.position, cur.velocity, cur.angular_velocity, cur.radius, cur.material, cur.particle_id,
-                        nl.count, nl.neighbor, nl.spring, m.wall_origin, m.wall_normal, m.wall_velocity,
-                        m.wall_material, nl.wall_spring, m.pair_params, m.material_density, v3(*m.gravity),
+                        nl.count, nl.neighbor, nl.spring, nl.contact_mask, m.wall_origin, m.wall_normal,
+                        m.wall_velocity, m.wall_material, nl.wall_spring, nl.wall_contact_mask, m.pair_params, m.material_density, v3(*m.gravity),
                         ft(m.local_damping), v3(*m.domain_lo), v3(*m.box_length), nl.reference_position,
                         ft(self._trigger), self.clock, ft(self.dt), 0, self.status, self.rebuild_flag,
                     ],

@@ -25,6 +25,7 @@ from .laws import KernelConfig, make_contact_law, make_minimum_image
 
 SPHERE_VOLUME_FACTOR = 4.0 / 3.0 * math.pi
 SPHERE_INERTIA_FACTOR = 0.4  # I = 2/5 m r^2
+MASK_BITS = 32  # list entries / walls whose contact state is kept in a per-particle bit mask
 
 
 @functools.cache
@@ -93,6 +94,18 @@ def step_kernels(cfg: KernelConfig):
         return r
 
     @wp.func
+    def mask_bit(k: int):
+        if k < MASK_BITS:
+            return wp.uint32(1) << wp.uint32(k)
+        return wp.uint32(0)
+
+    @wp.func
+    def spring_may_be_set(mask: wp.uint32, k: int):
+        if k >= MASK_BITS:
+            return True
+        return (mask & (wp.uint32(1) << wp.uint32(k))) != wp.uint32(0)
+
+    @wp.func
     def local_damping(f: vec3, v: vec3, alpha: ft):
         # Cundall: each component reduced by alpha |f| in the direction of motion.
         r = f
@@ -111,11 +124,13 @@ def step_kernels(cfg: KernelConfig):
         neighbor_count: wp.array(dtype=wp.int32),
         neighbor: wp.array2d(dtype=wp.int32),
         spring: wp.array2d(dtype=vec3),
+        contact_mask: wp.array(dtype=wp.uint32),
         wall_origin: wp.array(dtype=vec3),
         wall_normal: wp.array(dtype=vec3),
         wall_velocity: wp.array(dtype=vec3),
         wall_material: wp.array(dtype=wp.int32),
         wall_spring: wp.array2d(dtype=vec3),
+        wall_contact_mask: wp.array(dtype=wp.uint32),
         pair_params: wp.array2d(dtype=params_t),
         material_density: wp.array(dtype=ft),
         gravity: vec3,
@@ -144,6 +159,12 @@ def step_kernels(cfg: KernelConfig):
         mi = sphere_mass(ri, material_density[mat_i])
         force = mi * gravity
         torque = vec3(ft(0.0))
+        # bit k of the masks: entry k (or wall k) was in contact after the last step, so its spring
+        # may be non-zero; entries from MASK_BITS on are checked by reading the spring itself
+        was = wp.uint32(0)
+        now = wp.uint32(0)
+        if wp.static(cfg.friction):
+            was = contact_mask[i]
         for k in range(neighbor_count[i]):
             j = neighbor[k, i]
             d = minimum_image(position_in[j] - xi, box_length)
@@ -151,8 +172,9 @@ def step_kernels(cfg: KernelConfig):
             rj = radius[j]
             if dist2 >= (ri + rj) * (ri + rj):
                 if wp.static(cfg.friction):
-                    if wp.length_sq(spring[k, i]) > ft(0.0):
-                        spring[k, i] = vec3(ft(0.0))  # history dropped at separation
+                    if spring_may_be_set(was, k):
+                        if wp.length_sq(spring[k, i]) > ft(0.0):
+                            spring[k, i] = vec3(ft(0.0))  # history dropped at separation
                 continue
             mat_j = material[j]
             s = vec3(ft(0.0))
@@ -164,16 +186,24 @@ def step_kernels(cfg: KernelConfig):
             )
             if wp.static(cfg.friction):
                 spring[k, i] = s_new
+                now = now | mask_bit(k)
             force = force + f
             torque = torque + t
         t_now = ft(clock[0] + wp.float64(block_step) * wp.float64(dt))
+        was_wall = wp.uint32(0)
+        now_wall = wp.uint32(0)
+        if wp.static(cfg.friction):
+            if now != was:
+                contact_mask[i] = now
+            was_wall = wall_contact_mask[i]
         for w in range(wall_normal.shape[0]):
             normal = wall_normal[w]
             h = wp.dot(xi - wall_state(t_now, w, wall_origin, wall_velocity), normal)
             if h >= ri:
                 if wp.static(cfg.friction):
-                    if wp.length_sq(wall_spring[w, i]) > ft(0.0):
-                        wall_spring[w, i] = vec3(ft(0.0))
+                    if spring_may_be_set(was_wall, w):
+                        if wp.length_sq(wall_spring[w, i]) > ft(0.0):
+                            wall_spring[w, i] = vec3(ft(0.0))
                 continue
             s = vec3(ft(0.0))
             if wp.static(cfg.friction):
@@ -183,8 +213,12 @@ def step_kernels(cfg: KernelConfig):
             )
             if wp.static(cfg.friction):
                 wall_spring[w, i] = s_new
+                now_wall = now_wall | mask_bit(w)
             force = force + f
             torque = torque + t
+        if wp.static(cfg.friction):
+            if now_wall != was_wall:
+                wall_contact_mask[i] = now_wall
         if wp.static(cfg.local_damping):
             force = local_damping(force, vi, alpha_local)
             torque = local_damping(torque, wi, alpha_local)
