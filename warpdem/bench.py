@@ -59,6 +59,7 @@ def measure(n: int, device, steps: int, settle_time=None, precision: str = "floa
     sim.step(max(int(settle / sim.dt), 2 * sim.solver.block_steps))  # also compiles and captures the graph
     wp.synchronize_device(sim.device)
     t_settled = time.perf_counter()
+    steps = -(-steps // sim.solver.block_steps) * sim.solver.block_steps  # whole blocks: no graph capture timed
     before = sim.monitor(warn=False)
     rebuilds_before = sim.solver.rebuild_count
     wp.synchronize_device(sim.device)
@@ -105,7 +106,7 @@ def _bytes_per_particle(sim) -> float:
 def add_arguments(p) -> None:
     p.add_argument("--n", type=int, nargs="+", default=[20000], help="particle counts (default 20000)")
     p.add_argument("--device", default=None, help="Warp device (default: Warp's default)")
-    p.add_argument("--steps", type=int, default=512, help="timed steps (default 512)")
+    p.add_argument("--steps", type=int, default=512, help="timed steps, rounded up to whole blocks (default 512)")
     p.add_argument("--settle-time", type=float, default=None,
                    help="untimed settling first [s of simulated time] (default: until the top layer has landed)")
     p.add_argument("--precision", nargs="+", default=["float32"], choices=["float32", "float64"])
