@@ -40,7 +40,8 @@ class RunSummary:
     dt: float
     dt_critical: float
     rebuilds: int
-    monitor: Monitor
+    monitor: Monitor  # at the end of the run
+    max_overlap_ratio: float  # the largest seen at the run's monitor checks
 
     @property
     def particle_steps_per_second(self) -> float:
@@ -54,7 +55,8 @@ class RunSummary:
                 f"wall time             {self.wall_time:.2f} s",
                 f"particle-steps/s      {self.particle_steps_per_second:.3e}",
                 f"dt                    {self.dt:.4e} s = {self.dt / self.dt_critical:.3f} x critical ({self.dt_critical:.4e} s)",
-                f"max overlap ratio     {m.max_overlap_ratio:.4f}",
+                f"max overlap ratio     {self.max_overlap_ratio:.4f} (largest at the monitor checks; "
+                f"{m.max_overlap_ratio:.4f} at the end)",
                 f"coordination number   {m.coordination_number:.3f}",
                 f"kinetic energy        {m.kinetic_energy:.6e} J",
             ]
@@ -160,6 +162,7 @@ class Simulation:
         chunk = max(self.solver.block_steps, min(interval, 4096))
         bar = ProgressBar(total, enabled=progress)
         rebuilds0 = self.solver.rebuild_count
+        first_check = len(self.monitors)
         t0 = _time.perf_counter()
         done, next_check = 0, interval
         if output is not None:
@@ -184,10 +187,11 @@ class Simulation:
             bar.close()
         wp.synchronize_device(self.device)
         wall = _time.perf_counter() - t0
+        checks = self.monitors[first_check:] or [self.monitor()]
         return RunSummary(
             steps=total, wall_time=wall, particle_count=self.particle_count, dt=self.dt,
-            dt_critical=self.dt_critical, rebuilds=self.solver.rebuild_count - rebuilds0,
-            monitor=self.monitors[-1] if self.monitors and self.monitors[-1].step == self.step_count else self.monitor(),
+            dt_critical=self.dt_critical, rebuilds=self.solver.rebuild_count - rebuilds0, monitor=checks[-1],
+            max_overlap_ratio=max(m.max_overlap_ratio for m in checks),
         )
 
     # ------------------------------------------------------------------ results
