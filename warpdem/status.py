@@ -6,6 +6,12 @@ non-finite value), the kernel that notices records what and when in ``status`` a
 ``FROZEN``; every later kernel of the block then returns at once, so the state stays as it was
 before the failing step. After the block the host reads the status once, and either regrows the
 list and goes on from the recorded step, or raises with the step and particle.
+
+A list overflow freezes before the step that needed the new list, so the run resumes exactly
+(bitwise) after regrowth. A non-finite value is found inside a step: positions and velocities stay
+at the last good step (the step writes into the other buffer), but the in-place tangential springs
+of the particles already processed in that launch are one step ahead; a run is not meant to go on
+after that error.
 """
 
 import numpy as np
