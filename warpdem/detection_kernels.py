@@ -112,7 +112,6 @@ def detection_kernels(ft, periodic: tuple):
         if status[st.FROZEN] != 0:
             return
         p = order[q]
-        out_wall_contact_mask[q] = wall_contact_mask[p]
         out_position[q] = position[p]
         out_velocity[q] = velocity[p]
         out_angular_velocity[q] = angular_velocity[p]
@@ -121,6 +120,7 @@ def detection_kernels(ft, periodic: tuple):
         out_particle_id[q] = particle_id[p]
         for w in range(wall_spring.shape[0]):
             out_wall_spring[w, q] = wall_spring[w, p]
+        out_wall_contact_mask[q] = wall_contact_mask[p]
 
     @wp.kernel(module="unique")
     def build_neighbors(
