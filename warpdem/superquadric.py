@@ -16,8 +16,9 @@ ch. 2), with B the beta function:
     I_yy = same with a^2 in place of b^2
     I_zz = rho a b c eps1 eps2 / 2 (a^2 + b^2) B(3 eps2/2, eps2/2) B(eps1/2, 2 eps1 + 1)
 
-This module is the first part of the superquadric issue; the engine does not simulate
-superquadrics yet.
+The support function h(n) = max over the body of n.x has a closed form too (``support_point``):
+it gives the exact superquadric-plane contact. This module is the first part of the superquadric
+issue; the engine does not simulate superquadrics yet.
 """
 
 from __future__ import annotations
@@ -56,3 +57,47 @@ def inside(points: np.ndarray, a: float, b: float, c: float, eps1: float, eps2: 
     """Boolean mask of body-frame points (N, 3) [m] inside or on the superquadric."""
     x, y, z = np.abs(points[:, 0] / a), np.abs(points[:, 1] / b), np.abs(points[:, 2] / c)
     return (x ** (2.0 / eps2) + y ** (2.0 / eps2)) ** (eps2 / eps1) + z ** (2.0 / eps1) <= 1.0
+
+
+def support_point(n: np.ndarray, a: float, b: float, c: float, eps1: float, eps2: float) -> np.ndarray:
+    """Body-frame surface points (N, 3) [m] farthest along unit directions n (N, 3), 0 < eps < 2.
+
+    Solves grad F(x) = lambda n in closed form. With p = 2/eps2, q = 2/eps1,
+    alpha = |a n_x|, beta = |b n_y|, gamma = |c n_z| and M = alpha^(p/(p-1)) + beta^(p/(p-1)):
+    x/a = t alpha^(1/(p-1)), y/b = t beta^(1/(p-1)), z/c = (lam gamma)^(1/(q-1)) (signs of n), where
+    lam = t^(q-1) M^(q/p-1) and t = [M^(q/p) + M^((q/p-1) q/(q-1)) gamma^(q/(q-1))]^(-1/q) puts the
+    point on the surface.
+    """
+    n = np.atleast_2d(np.asarray(n, dtype=np.float64))
+    p, q = 2.0 / eps2, 2.0 / eps1
+    alpha, beta_, gamma = np.abs(a * n[:, 0]), np.abs(b * n[:, 1]), np.abs(c * n[:, 2])
+    m = alpha ** (p / (p - 1.0)) + beta_ ** (p / (p - 1.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inner = np.where(m > 0, m ** (q / p), 0.0) + np.where(
+            m > 0, m ** ((q / p - 1.0) * q / (q - 1.0)), 0.0) * gamma ** (q / (q - 1.0))
+        t = np.where(m > 0, inner ** (-1.0 / q), 0.0)
+        lam = np.where(m > 0, t ** (q - 1.0) * m ** (q / p - 1.0), 0.0)
+        w = np.where(m > 0, (lam * gamma) ** (1.0 / (q - 1.0)), 1.0)  # n along z only: the pole
+    return np.stack([np.sign(n[:, 0]) * a * t * alpha ** (1.0 / (p - 1.0)),
+                     np.sign(n[:, 1]) * b * t * beta_ ** (1.0 / (p - 1.0)),
+                     np.sign(n[:, 2]) * c * w], axis=1)
+
+
+def support_distance(n: np.ndarray, a: float, b: float, c: float, eps1: float, eps2: float) -> np.ndarray:
+    """Support function h(n) = max over the body of n.x [m] for unit body-frame directions (N, 3)."""
+    n = np.atleast_2d(np.asarray(n, dtype=np.float64))
+    return (support_point(n, a, b, c, eps1, eps2) * n).sum(axis=1)
+
+
+def surface_points(a: float, b: float, c: float, eps1: float, eps2: float, count: int = 400) -> np.ndarray:
+    """A dense parametric sampling of the surface, (count^2, 3) [m] (for references and plots)."""
+    eta = np.linspace(-np.pi / 2, np.pi / 2, count)
+    omega = np.linspace(-np.pi, np.pi, 2 * count, endpoint=False)
+    eta, omega = np.meshgrid(eta, omega, indexing="ij")
+
+    def signed_power(x, e):
+        return np.sign(x) * np.abs(x) ** e
+
+    ce, se = signed_power(np.cos(eta), eps1), signed_power(np.sin(eta), eps1)
+    cw, sw = signed_power(np.cos(omega), eps2), signed_power(np.sin(omega), eps2)
+    return np.stack([a * ce * cw, b * ce * sw, c * se], axis=-1).reshape(-1, 3)

@@ -1,5 +1,6 @@
-"""Superquadric volume and principal inertia: closed forms against Monte Carlo (first part of the
-superquadric issue). The tolerance is four standard errors of the seeded Monte Carlo estimate."""
+"""Superquadric shape functions (first part of the superquadric issue): volume and principal
+inertia against seeded Monte Carlo (tolerance: four standard errors of the estimate), and the
+closed-form support function against dense surface sampling."""
 
 import math
 
@@ -56,3 +57,29 @@ def test_blockiness_convention():
     assert sq.exponents_from_blockiness(4.0, 10.0) == (0.5, 0.2)
     with pytest.raises(ValueError, match="n1 = 0"):
         sq.exponents_from_blockiness(0, 2)
+
+
+@pytest.mark.parametrize("shape", SHAPES)
+def test_support_function_against_dense_surface_sampling(shape):
+    """The closed-form support point lies on the surface, and no sampled surface point lies
+    farther along n (the sampling, 600 x 1200 points, undershoots the true maximum by < 1e-5)."""
+    a, b, c, e1, e2 = shape
+    rng = np.random.default_rng(7)
+    n = rng.normal(size=(200, 3))
+    n /= np.linalg.norm(n, axis=1)[:, None]
+    x = sq.support_point(n, *shape)
+    f = (np.abs(x[:, 0] / a) ** (2 / e2) + np.abs(x[:, 1] / b) ** (2 / e2)) ** (e2 / e1) + np.abs(x[:, 2] / c) ** (2 / e1)
+    assert np.abs(f - 1).max() < 1e-12
+    h = sq.support_distance(n, *shape)
+    sampled = (n @ sq.surface_points(*shape, count=600).T).max(axis=1)
+    assert (h - sampled).min() > -1e-12
+    assert (h - sampled).max() < 1e-5
+    axes = sq.support_distance(np.eye(3), *shape)
+    assert axes == pytest.approx([a, b, c], rel=1e-12)
+
+
+def test_support_function_sphere_limit():
+    rng = np.random.default_rng(3)
+    n = rng.normal(size=(50, 3))
+    n /= np.linalg.norm(n, axis=1)[:, None]
+    assert sq.support_distance(n, 0.2, 0.2, 0.2, 1.0, 1.0) == pytest.approx(np.full(50, 0.2), rel=1e-12)
