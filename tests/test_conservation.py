@@ -1,6 +1,5 @@
 """Energy and momentum conservation of elastic frictionless collisions, float32 and float64."""
 
-import math
 
 import numpy as np
 import pytest

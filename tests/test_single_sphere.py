@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import warpdem as wd
-from helpers import RIGID, single_sphere_on_plane
+from helpers import single_sphere_on_plane
 
 G = 9.81
 

@@ -58,7 +58,6 @@ def cmd_run(args) -> int:
 
 def cmd_demo(args) -> int:
     _quiet_warp()
-    import warpdem as wd
     from .scene_toml import scene_from_dict, tomllib
 
     text = resources.files("warpdem").joinpath("scenes", DEMO_SCENE).read_text()

@@ -20,7 +20,6 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
-from . import status as st
 from .detection_kernels import detection_kernels
 from .model import Model, State
 
@@ -173,4 +172,4 @@ class NeighborList:
         )
 
 
-__all__ = ["CellGrid", "NeighborList", "st"]
+__all__ = ["CellGrid", "NeighborList"]

@@ -304,7 +304,14 @@ class Simulation:
 
     def wall_forces(self) -> np.ndarray:
         """Total contact force on each wall, shape (W, 3) [N]."""
-        return self.monitor().wall_forces
+        return self._wall_forces(self.contacts())
+
+    def _wall_forces(self, c: dict) -> np.ndarray:
+        on_wall = ~(c["wall"] < 0)
+        forces = np.zeros((self.model.wall_count, 3))
+        on_particle = -c["normal_force"][on_wall, None] * c["normal"][on_wall] + c["tangential_force"][on_wall]
+        np.add.at(forces, c["wall"][on_wall], -on_particle)
+        return forces
 
     def monitor(self, warn: bool = True) -> Monitor:
         """Compute the health figures; warns (NumericalSafetyWarning) on large overlaps."""
@@ -313,13 +320,10 @@ class Simulation:
         pair = c["wall"] < 0
         ratios = self._overlap_ratios(c)
         ratio = float(ratios.max()) if len(ratios) else 0.0
-        forces = np.zeros((self.model.wall_count, 3))
-        on_particle = -c["normal_force"][:, None] * c["normal"] + c["tangential_force"]
-        np.add.at(forces, c["wall"][~pair], -on_particle[~pair])
         mon = Monitor(
             time=self.time, step=self.step_count, kinetic_energy=self.kinetic_energy(),
             coordination_number=2.0 * int(pair.sum()) / n, max_overlap_ratio=ratio,
-            contact_count=int(pair.sum()), wall_forces=forces,
+            contact_count=int(pair.sum()), wall_forces=self._wall_forces(c),
         )
         if warn and ratio > self.overlap_warning:
             message = (
