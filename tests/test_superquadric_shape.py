@@ -112,3 +112,44 @@ def test_warp_support_point_matches_numpy(precision):
                                             ft(e1), ft(e2)], outputs=[out], device="cpu")
         reference = sq.support_point(n, a, b, c, e1, e2)
         assert np.abs(out.numpy() - reference).max() < tolerance * max(a, b, c)
+
+
+def test_warp_plane_contact_overlap_is_support_distance():
+    """A body at height h(n) above a plane touches it (overlap 0) for any orientation; lowered by
+    d it overlaps by exactly d, with the contact point under the deepest surface point."""
+    import warp as wp
+
+    from warpdem.superquadric_kernels import make_plane_contact
+
+    plane_contact = make_plane_contact(wp.float64)
+
+    @wp.kernel(module="unique")
+    def evaluate(center: wp.array(dtype=wp.vec3d), q: wp.array(dtype=wp.quatd), half_axes: wp.vec3d,
+                 eps1: wp.float64, eps2: wp.float64, overlap: wp.array(dtype=wp.float64),
+                 point: wp.array(dtype=wp.vec3d)):
+        i = wp.tid()
+        o, p = plane_contact(center[i], q[i], half_axes, eps1, eps2, wp.vec3d(0.0, 0.0, 0.0),
+                             wp.vec3d(0.0, 0.0, 1.0))
+        overlap[i] = o
+        point[i] = p
+
+    rng = np.random.default_rng(5)
+    count = 200
+    q = rng.normal(size=(count, 4))
+    q /= np.linalg.norm(q, axis=1)[:, None]
+    for a, b, c, e1, e2 in SHAPES:
+        # the plane normal (0, 0, -1) in each body frame: rotate by the inverse orientation
+        u, w = -q[:, :3], q[:, 3:4]
+        down = np.tile([0.0, 0.0, -1.0], (count, 1))
+        t = 2 * np.cross(u, down)
+        n_body = down + w * t + np.cross(u, t)
+        height = sq.support_distance(n_body, a, b, c, e1, e2)
+        depth = rng.uniform(0.0, 0.1 * min(a, b, c), count)
+        centers = np.stack([rng.uniform(-1, 1, count), rng.uniform(-1, 1, count), height - depth], axis=1)
+        overlap = wp.zeros(count, dtype=wp.float64, device="cpu")
+        point = wp.zeros(count, dtype=wp.vec3d, device="cpu")
+        wp.launch(evaluate, count, inputs=[wp.array(centers, dtype=wp.vec3d, device="cpu"),
+                                           wp.array(q, dtype=wp.quatd, device="cpu"), wp.vec3d(a, b, c), e1, e2],
+                  outputs=[overlap, point], device="cpu")
+        assert overlap.numpy() == pytest.approx(depth, abs=1e-12)
+        assert point.numpy()[:, 2] == pytest.approx(-0.5 * depth, abs=1e-12)

@@ -42,3 +42,26 @@ def make_support_point(ft):
         )
 
     return support_point
+
+
+@functools.cache
+def make_plane_contact(ft):
+    """Build ``plane_contact(center, orientation, half_axes, eps1, eps2, plane_point, plane_normal)``.
+
+    Exact superquadric-plane contact through the support function: the deepest point of the body
+    below the plane is the support point along -normal. Returns ``(overlap, contact_point)``
+    (overlap <= 0: no contact) [m], with the contact point half-way through the overlap.
+    """
+    vec3 = wp.types.vector(3, ft)
+    quat = wp.types.quaternion(ft)
+    support_point = make_support_point(ft)
+
+    @wp.func
+    def plane_contact(center: vec3, orientation: quat, half_axes: vec3, eps1: ft, eps2: ft, plane_point: vec3,
+                      plane_normal: vec3):
+        direction = wp.quat_rotate_inv(orientation, -plane_normal)
+        deepest = center + wp.quat_rotate(orientation, support_point(direction, half_axes, eps1, eps2))
+        overlap = -wp.dot(deepest - plane_point, plane_normal)
+        return overlap, deepest + (ft(0.5) * overlap) * plane_normal
+
+    return plane_contact
