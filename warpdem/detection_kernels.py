@@ -13,7 +13,7 @@ import warp as wp
 
 from . import status as st
 from .laws import make_minimum_image
-from .step_kernels import MASK_BITS
+from .contact_masks import mask_bit
 
 
 @functools.cache
@@ -186,8 +186,8 @@ def detection_kernels(ft, periodic: tuple):
                                         if old_particle_id[old_neighbor[k, p_old]] == target:
                                             s = old_spring[k, p_old]
                                     new_spring[count, q] = s
-                                    if count < MASK_BITS and wp.length_sq(s) > ft(0.0):
-                                        mask = mask | (wp.uint32(1) << wp.uint32(count))
+                                    if wp.length_sq(s) > ft(0.0):
+                                        mask = mask | mask_bit(count)
                             count += 1
         new_count[q] = count
         new_contact_mask[q] = mask

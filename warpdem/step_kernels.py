@@ -20,12 +20,12 @@ import math
 import warp as wp
 
 from . import status as st
+from .contact_masks import mask_bit, spring_may_be_set
 from .contact_params import PAIR_PARAM_COUNT
 from .laws import KernelConfig, make_contact_law, make_minimum_image
 
 SPHERE_VOLUME_FACTOR = 4.0 / 3.0 * math.pi
 SPHERE_INERTIA_FACTOR = 0.4  # I = 2/5 m r^2
-MASK_BITS = 32  # list entries / walls whose contact state is kept in a per-particle bit mask
 
 
 @functools.cache
@@ -94,18 +94,6 @@ def step_kernels(cfg: KernelConfig):
         return r
 
     @wp.func
-    def mask_bit(k: int):
-        if k < MASK_BITS:
-            return wp.uint32(1) << wp.uint32(k)
-        return wp.uint32(0)
-
-    @wp.func
-    def spring_may_be_set(mask: wp.uint32, k: int):
-        if k >= MASK_BITS:
-            return True
-        return (mask & (wp.uint32(1) << wp.uint32(k))) != wp.uint32(0)
-
-    @wp.func
     def local_damping(f: vec3, v: vec3, alpha: ft):
         # Cundall: each component reduced by alpha |f| in the direction of motion.
         r = f
@@ -159,8 +147,7 @@ def step_kernels(cfg: KernelConfig):
         mi = sphere_mass(ri, material_density[mat_i])
         force = mi * gravity
         torque = vec3(ft(0.0))
-        # bit k of the masks: entry k (or wall k) was in contact after the last step, so its spring
-        # may be non-zero; entries from MASK_BITS on are checked by reading the spring itself
+        # which springs can be non-zero: see contact_masks.py
         was = wp.uint32(0)
         now = wp.uint32(0)
         if wp.static(cfg.friction):
@@ -189,12 +176,13 @@ def step_kernels(cfg: KernelConfig):
                 now = now | mask_bit(k)
             force = force + f
             torque = torque + t
+        if wp.static(cfg.friction):
+            if now != was:
+                contact_mask[i] = now
         t_now = ft(clock[0] + wp.float64(block_step) * wp.float64(dt))
         was_wall = wp.uint32(0)
         now_wall = wp.uint32(0)
         if wp.static(cfg.friction):
-            if now != was:
-                contact_mask[i] = now
             was_wall = wall_contact_mask[i]
         for w in range(wall_normal.shape[0]):
             normal = wall_normal[w]
