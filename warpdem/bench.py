@@ -60,15 +60,15 @@ def measure(n: int, device, steps: int, settle_time=None, precision: str = "floa
     wp.synchronize_device(sim.device)
     t_settled = time.perf_counter()
     steps = -(-steps // sim.solver.block_steps) * sim.solver.block_steps  # whole blocks: no graph capture timed
-    before = sim.monitor(warn=False)
+    pairs_before, walls_before = _contact_counts(sim)
     rebuilds_before = sim.solver.rebuild_count
     wp.synchronize_device(sim.device)
     t0 = time.perf_counter()
     sim.step(steps)
     wp.synchronize_device(sim.device)
     elapsed = time.perf_counter() - t0
-    after = sim.monitor(warn=False)
-    contacts = 0.5 * (before.contact_count + after.contact_count) + _wall_contacts(sim)
+    pairs_after, walls_after = _contact_counts(sim)
+    contacts = 0.5 * (pairs_before + walls_before + pairs_after + walls_after)
     return {
         "device": f"{sim.device.alias} ({sim.device.name})",
         "n": n,
@@ -79,28 +79,20 @@ def measure(n: int, device, steps: int, settle_time=None, precision: str = "floa
         "seconds": elapsed,
         "particle_steps_per_s": n * steps / elapsed,
         "contacts_per_s": contacts * steps / elapsed,
-        "contacts_per_particle": 2 * after.contact_count / n,
+        "contacts_per_particle": 2 * pairs_after / n,
         "rebuilds": sim.solver.rebuild_count - rebuilds_before,
-        "bytes_per_particle": _bytes_per_particle(sim),
+        "bytes_per_particle": sim.solver.bytes_per_particle,
         "settle_s": sim.time,
         "setup_wall_s": t_settled - t_build,
-        "kinetic_energy": after.kinetic_energy,
+        "kinetic_energy": sim.kinetic_energy(),
     }
 
 
-def _wall_contacts(sim) -> int:
-    c = sim.contacts()
-    return int((c["wall"] >= 0).sum())
-
-
-def _bytes_per_particle(sim) -> float:
-    s = sim.solver
-    arrays = []
-    for current, scratch in s._views:
-        arrays += [current.position, current.velocity, current.angular_velocity, current.radius, current.material,
-                   current.particle_id, scratch.radius, scratch.material, scratch.particle_id]
-    unique = {a.ptr: a.capacity for a in arrays}
-    return sum(unique.values()) / sim.particle_count + s.neighbors.bytes_per_particle
+def _contact_counts(sim) -> tuple[int, int]:
+    """(particle-particle, particle-wall) contacts now."""
+    wall = sim.contacts()["wall"]
+    walls = int((wall >= 0).sum())
+    return len(wall) - walls, walls
 
 
 def add_arguments(p) -> None:

@@ -24,8 +24,8 @@ def run_scene(scene, device, out_dir: Path, progress: bool = True, duration=None
     import warpdem as wd
 
     run = dict(scene.run_settings)
-    device = device or run.pop("device", None)
-    run.pop("device", None)
+    file_device = run.pop("device", None)
+    device = device or file_device
     file_duration, steps = run.pop("duration", None), run.pop("steps", None)
     if duration is None:
         duration = file_duration

@@ -289,7 +289,7 @@ class Simulation:
         c = self.contacts()
         n = self.particle_count
         radius = self.scene.particles.radius
-        on_i = -c["normal_force"][:, None] * c["normal"] + c["tangential_force"]
+        on_i = _force_on_i(c)
         force, torque = np.zeros((n, 3)), np.zeros((n, 3))
         pair = c["wall"] < 0
         delta = c["overlap"]
@@ -307,10 +307,9 @@ class Simulation:
         return self._wall_forces(self.contacts())
 
     def _wall_forces(self, c: dict) -> np.ndarray:
-        on_wall = ~(c["wall"] < 0)
+        on_wall = c["wall"] >= 0
         forces = np.zeros((self.model.wall_count, 3))
-        on_particle = -c["normal_force"][on_wall, None] * c["normal"][on_wall] + c["tangential_force"][on_wall]
-        np.add.at(forces, c["wall"][on_wall], -on_particle)
+        np.add.at(forces, c["wall"][on_wall], -_force_on_i(c)[on_wall])
         return forces
 
     def monitor(self, warn: bool = True) -> Monitor:
@@ -353,3 +352,8 @@ class Simulation:
                 f"with {other}, overlap {c['overlap'][k]:.4g} m = {ratio[k]:.4g} of the radius. Place particles "
                 "apart (overlap must be 0 m) or pass allow_overlap=True"
             )
+
+
+def _force_on_i(c: dict) -> np.ndarray:
+    """Contact force on the first body of each contact of a ``contacts()`` dict, (C, 3) [N]."""
+    return -c["normal_force"][:, None] * c["normal"] + c["tangential_force"]

@@ -33,15 +33,15 @@ class Solver:
         rebuild_every_step: rebuild the list before every step (for tests of the rebuild logic).
     """
 
-    def __init__(self, model: Model, state: State, dt: float, skin: float, block_steps: int = 64, use_graph=None,
-                 rebuild_every_step: bool = False, neighbor_capacity: int = 16):
+    def __init__(self, model: Model, state: State, dt: float, skin: float, block_steps: int = 64,
+                 use_graph: bool = True, rebuild_every_step: bool = False, neighbor_capacity: int = 16):
         if block_steps < 1:
             raise ValueError(f"block_steps = {block_steps}: must be >= 1")
         self.model = model
         self.dt = float(dt)
         self.block_steps = int(block_steps)
         dev = model.device
-        self.use_graph = True if use_graph is None else bool(use_graph)
+        self.use_graph = bool(use_graph)
         self.neighbors = NeighborList(model, skin, capacity=neighbor_capacity)
         other = State.allocate(model)
         scratch = State.allocate(model)
@@ -88,7 +88,8 @@ class Solver:
                     inputs=[
                         cur.position, cur.velocity, cur.angular_velocity, cur.radius, cur.material, cur.particle_id,
                         nl.count, nl.neighbor, nl.spring, nl.contact_mask, m.wall_origin, m.wall_normal,
-                        m.wall_velocity, m.wall_material, nl.wall_spring, nl.wall_contact_mask, m.pair_params, m.material_density, v3(*m.gravity),
+                        m.wall_velocity, m.wall_material, nl.wall_spring, nl.wall_contact_mask, m.pair_params,
+                        m.material_density, v3(*m.gravity),
                         ft(m.local_damping), v3(*m.domain_lo), v3(*m.box_length), nl.reference_position,
                         ft(self._trigger), self.clock, ft(self.dt), 0, self.status, self.rebuild_flag,
                     ],
@@ -185,6 +186,12 @@ class Solver:
                     "particles created overlapping, or a wall moving into a dense packing too fast."
                 )
             self._recover_overflow(s)
+
+    @property
+    def bytes_per_particle(self) -> float:
+        """Device memory held by the state buffers and the neighbour list, per particle [B]."""
+        arrays = {a.ptr: a.capacity for views in self._views for view in views for a in vars(view).values()}
+        return sum(arrays.values()) / self.model.particle_count + self.neighbors.bytes_per_particle
 
     @property
     def rebuild_count(self) -> int:
