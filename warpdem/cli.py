@@ -58,15 +58,14 @@ def cmd_run(args) -> int:
 
 def cmd_demo(args) -> int:
     _quiet_warp()
-    from .scene_toml import scene_from_dict, tomllib
+    from .scene_toml import scene_from_text
 
     text = resources.files("warpdem").joinpath("scenes", DEMO_SCENE).read_text()
     if args.write_scene:
         Path(args.write_scene).write_text(text)
         print(f"wrote {args.write_scene}")
         return 0
-    scene = scene_from_dict(tomllib.loads(text))
-    scene.source_text = text
+    scene = scene_from_text(text, name=DEMO_SCENE)
     code = run_scene(scene, args.device, Path(args.out), progress=not args.no_progress, duration=args.duration)
     if code == 0:
         _print_packing(Path(args.out) / "results.h5")

@@ -51,11 +51,16 @@ def scene_from_toml(path) -> Scene:
         text = path.read_text()
     except OSError as exc:
         raise ValueError(f"scene file {str(path)!r}: cannot be read ({exc.strerror})") from exc
+    return scene_from_text(text, base_dir=path.parent, name=str(path))
+
+
+def scene_from_text(text: str, base_dir=Path("."), name: str = "<text>") -> Scene:
+    """A scene from TOML text (relative file paths resolve against ``base_dir``)."""
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"scene file {str(path)!r}: not valid TOML ({exc})") from exc
-    scene = scene_from_dict(data, base_dir=path.parent)
+        raise ValueError(f"scene file {name!r}: not valid TOML ({exc})") from exc
+    scene = scene_from_dict(data, base_dir=base_dir)
     scene.source_text = text
     return scene
 
