@@ -51,7 +51,7 @@ def track_contact(sim, max_steps, separation):
 
 
 def single_sphere_on_plane(material: dict, radius, z0, vz, contact="hertz_mindlin", gravity=(0, 0, 0),
-                           wall=None, precision="float64", pair=None, **scene_kw):
+                           wall=None, precision="float64", pair=None, wall_velocity=(0.0, 0.0, 0.0), **scene_kw):
     """A scene with one sphere above the plane z = 0."""
     scene = wd.Scene(gravity=gravity, contact=contact, precision=precision, **scene_kw)
     scene.add_material("ball", **material)
@@ -60,7 +60,7 @@ def single_sphere_on_plane(material: dict, radius, z0, vz, contact="hertz_mindli
     if pair:
         scene.set_pair("ball", "wall", **pair)
     scene.add_spheres([[0.0, 0.0, z0]], radius, "ball", velocities=[[0.0, 0.0, vz]])
-    scene.add_plane((0, 0, 0), (0, 0, 1), "wall")
+    scene.add_plane((0, 0, 0), (0, 0, 1), "wall", velocity=wall_velocity)
     return scene
 
 

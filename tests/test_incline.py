@@ -82,8 +82,8 @@ def test_sphere_on_a_moving_belt_ends_rolling_at_two_sevenths():
     the sliding-to-rolling problem, so the sphere ends at 2/7 V, rolling on the belt."""
     belt = 0.4
     wall = {"young": RIGID, "poisson": 0.3, "friction": 0.3, "restitution": 0.3}
-    scene = single_sphere_on_plane({**BALL, "friction": 0.3}, R, R, 0.0, gravity=(0, 0, -G), wall=wall)
-    scene.planes[0].velocity = (belt, 0.0, 0.0)
+    scene = single_sphere_on_plane({**BALL, "friction": 0.3}, R, R, 0.0, gravity=(0, 0, -G), wall=wall,
+                                   wall_velocity=(belt, 0.0, 0.0))
     sim = wd.Simulation(scene, device="cpu", dt_factor=0.1)
     sim.run(duration=3 * 2 * belt / (7 * 0.3 * G))
     v, w = sim.velocities()[0, 0], sim.angular_velocities()[0, 1]
@@ -94,8 +94,8 @@ def test_sphere_on_a_moving_belt_ends_rolling_at_two_sevenths():
 def test_rising_floor_lifts_a_resting_sphere():
     """A plane moving along its normal at constant speed carries the sphere resting on it."""
     lift = 0.05
-    scene = single_sphere_on_plane({**BALL, "friction": 0.3}, R, R, 0.0, gravity=(0, 0, -G))
-    scene.planes[0].velocity = (0.0, 0.0, lift)
+    scene = single_sphere_on_plane({**BALL, "friction": 0.3}, R, R, 0.0, gravity=(0, 0, -G),
+                                   wall_velocity=(0.0, 0.0, lift))
     sim = wd.Simulation(scene, device="cpu", dt_factor=0.1)
     sim.run(duration=0.2)
     assert sim.velocities()[0, 2] == pytest.approx(lift, rel=1e-3)
