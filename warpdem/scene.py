@@ -72,19 +72,56 @@ class Domain:
     periodic: tuple[bool, bool, bool] = (False, False, False)
 
 
+@dataclass(frozen=True)
+class SuperquadricShape:
+    """One superquadric shape: half-axes (a, b, c) [m] and exponents (eps1, eps2) [-]
+    (see :mod:`warpdem.superquadric` for the convention)."""
+
+    half_axes: tuple[float, float, float]
+    exponents: tuple[float, float]
+
+    @property
+    def blockiness(self) -> tuple[float, float]:
+        """(n1, n2) = (2/eps1, 2/eps2)."""
+        return 2.0 / self.exponents[0], 2.0 / self.exponents[1]
+
+
 @dataclass
 class Particles:
-    """All spheres of a scene, in the order they were added (this order is the particle id)."""
+    """All particles of a scene, in the order they were added (this order is the particle id).
+
+    A sphere has ``shape`` -1; a superquadric has the index of its entry in ``Scene.shapes``, and
+    its ``radius`` is the bounding radius (the broad phase treats every particle as its bounding
+    sphere). Orientations are unit quaternions (w, x, y, z), body to space; spheres keep (1, 0, 0, 0).
+    """
 
     position: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # (N, 3) [m]
     velocity: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # (N, 3) [m/s]
     angular_velocity: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # (N, 3) [rad/s]
     radius: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (N,) [m]
     material: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int32))  # (N,) index
+    shape: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int32))  # (N,) -1: sphere
+    orientation: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))  # (N, 4) (w, x, y, z)
 
     @property
     def count(self) -> int:
         return int(self.radius.shape[0])
+
+    @property
+    def is_superquadric(self) -> np.ndarray:
+        return self.shape >= 0
+
+    def append(self, position, velocity, angular_velocity, radius, material, shape, orientation) -> np.ndarray:
+        """Append particles (arrays of one length); returns their ids."""
+        first = self.count
+        self.position = np.concatenate([self.position, position])
+        self.velocity = np.concatenate([self.velocity, velocity])
+        self.angular_velocity = np.concatenate([self.angular_velocity, angular_velocity])
+        self.radius = np.concatenate([self.radius, radius])
+        self.material = np.concatenate([self.material, material]).astype(np.int32)
+        self.shape = np.concatenate([self.shape, shape]).astype(np.int32)
+        self.orientation = np.concatenate([self.orientation, orientation])
+        return np.arange(first, self.count)
 
 
 class Scene:
@@ -120,6 +157,7 @@ class Scene:
         self.materials: dict[str, Material] = {}
         self.pairs: dict[tuple[str, str], PairOverride] = {}
         self.particles = Particles()
+        self.shapes: list[SuperquadricShape] = []  # indexed by Particles.shape
         self.planes: list[Plane] = []
         self.domain: Domain | None = None
         self.source_text: str | None = None  # the TOML text, when read from a file
@@ -223,14 +261,67 @@ class Scene:
             if angular_velocities is None
             else check_vectors("add_spheres angular_velocities", angular_velocities, n, "rad/s")
         )
-        p = self.particles
-        first = p.count
-        p.position = np.concatenate([p.position, pos])
-        p.velocity = np.concatenate([p.velocity, vel])
-        p.angular_velocity = np.concatenate([p.angular_velocity, ang])
-        p.radius = np.concatenate([p.radius, r])
-        p.material = np.concatenate([p.material, np.full(n, mat_index, dtype=np.int32)])
-        return np.arange(first, first + n)
+        return self.particles.append(pos, vel, ang, r, np.full(n, mat_index), np.full(n, -1),
+                                     np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)))
+
+    def add_superquadrics(self, positions, half_axes, exponents=None, material: str = None, orientations=None,
+                          velocities=None, angular_velocities=None, blockiness=None) -> np.ndarray:
+        """Add superquadric particles; returns their particle ids.
+
+        Args:
+            positions: centres, shape (N, 3) [m].
+            half_axes: (a, b, c) for all, or shape (N, 3) [m], along the body x, y, z axes.
+            exponents: (eps1, eps2) for all, or shape (N, 2) [-], in
+                (|x/a|^(2/eps2) + |y/b|^(2/eps2))^(eps2/eps1) + |z/c|^(2/eps1) = 1; each in [0.1, 1]
+                (1: ellipsoid, towards 0.1: a box with rounded edges).
+            blockiness: instead of ``exponents``, (n1, n2) = (2/eps1, 2/eps2) (LIGGGHTS' convention),
+                each in [2, 20].
+            material: name of a material with a density.
+            orientations: unit quaternions (w, x, y, z), body to space, shape (N, 4); default identity.
+            velocities, angular_velocities: shape (N, 3) [m/s], [rad/s]; default zero.
+        """
+        from . import superquadric as sq
+
+        mat_index = self._material_index(material, "add_superquadrics material")
+        if self.materials[material].density is None:
+            raise ValueError(f"material {material!r} density = None: particles need a density > 0 [kg/m^3]")
+        pos = check_vectors("add_superquadrics positions", positions, None, "m")
+        n = pos.shape[0]
+        axes = _per_particle("add_superquadrics half_axes", half_axes, n, 3, "m")
+        bad = ~(axes > 0).all(axis=1)
+        if bad.any():
+            k = int(np.argmax(bad))
+            raise ValueError(f"add_superquadrics half_axes[{k}] = {axes[k].tolist()}: must be > 0 [m]")
+        if (exponents is None) == (blockiness is None):
+            raise ValueError("add_superquadrics: give exactly one of exponents (eps1, eps2) or blockiness (n1, n2)")
+        if exponents is None:
+            block = _per_particle("add_superquadrics blockiness", blockiness, n, 2, "-")
+            if (block <= 0).any():
+                raise ValueError(f"add_superquadrics blockiness = {block[np.argmax((block <= 0).any(1))].tolist()}: "
+                                 "must be > 0")
+            eps = 2.0 / block
+        else:
+            eps = _per_particle("add_superquadrics exponents", exponents, n, 2, "-")
+        rows, inverse = np.unique(np.concatenate([axes, eps], axis=1), axis=0, return_inverse=True)
+        for row in rows:
+            sq.check_exponents("add_superquadrics exponents", *row[3:])
+        quat = _unit_quaternions("add_superquadrics orientations", orientations, n)
+        vel = np.zeros((n, 3)) if velocities is None else check_vectors(
+            "add_superquadrics velocities", velocities, n, "m/s")
+        ang = np.zeros((n, 3)) if angular_velocities is None else check_vectors(
+            "add_superquadrics angular_velocities", angular_velocities, n, "rad/s")
+        known = {shape: k for k, shape in enumerate(self.shapes)}
+        row_shape, row_bound = np.empty(len(rows), dtype=np.int32), np.empty(len(rows))
+        for k, row in enumerate(rows):
+            shape = SuperquadricShape(tuple(float(v) for v in row[:3]), (float(row[3]), float(row[4])))
+            if shape not in known:
+                known[shape] = len(self.shapes)
+                self.shapes.append(shape)
+            row_shape[k] = known[shape]
+            row_bound[k] = sq.bounding_radius(*shape.half_axes, *shape.exponents)
+        inverse = inverse.reshape(-1)
+        shape_index, bound = row_shape[inverse], row_bound[inverse]
+        return self.particles.append(pos, vel, ang, bound, np.full(n, mat_index), shape_index, quat)
 
     # ------------------------------------------------------------------ walls and domain
     def add_plane(self, point, normal, material: str, velocity=(0.0, 0.0, 0.0)) -> int:
@@ -336,11 +427,41 @@ class Scene:
 
     def summary(self) -> str:
         p = self.particles
+        nsq = int(p.is_superquadric.sum())
+        kinds = f"{p.count - nsq} spheres, {nsq} superquadrics ({len(self.shapes)} shapes)" if nsq else f"{p.count} spheres"
         return (
-            f"{p.count} spheres (radius {p.radius.min():.4g}-{p.radius.max():.4g} m), "
+            f"{kinds} (bounding radius {p.radius.min():.4g}-{p.radius.max():.4g} m), "
             f"{len(self.planes)} planes, {len(self.materials)} materials, contact={self.contact}, "
             f"rolling={self.rolling}, precision={self.precision}"
         )
+
+
+def _per_particle(field_name: str, values, n: int, width: int, unit: str) -> np.ndarray:
+    """One row of ``width`` numbers for all particles, or one per particle: shape (n, width)."""
+    try:
+        a = np.asarray(values, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{field_name}: expected numbers of shape ({width},) or ({n}, {width}) [{unit}]") from exc
+    if a.shape == (width,):
+        a = np.tile(a, (n, 1))
+    if a.shape != (n, width) or not np.isfinite(a).all():
+        raise ValueError(f"{field_name}: expected finite numbers of shape ({width},) or ({n}, {width}) [{unit}], "
+                         f"got shape {a.shape}")
+    return a
+
+
+def _unit_quaternions(field_name: str, values, n: int) -> np.ndarray:
+    """Quaternions (w, x, y, z) of shape (n, 4), normalised; their norms must be 1 within 1e-3."""
+    if values is None:
+        return np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+    q = _per_particle(field_name, values, n, 4, "-")
+    norm = np.linalg.norm(q, axis=1)
+    bad = np.abs(norm - 1.0) > 1e-3
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise ValueError(f"{field_name}[{k}] = {q[k].tolist()}: a unit quaternion (w, x, y, z) has norm 1, "
+                         f"this one {norm[k]:.6g}")
+    return q / norm[:, None]
 
 
 def _pair_key(a: str, b: str) -> tuple[str, str]:
@@ -359,4 +480,4 @@ def _check_box(where: str, lo, hi):
     return lo_v, hi_v
 
 
-__all__ = ["Scene", "Material", "Plane", "Domain", "Particles"]
+__all__ = ["Scene", "Material", "Plane", "Domain", "Particles", "SuperquadricShape"]

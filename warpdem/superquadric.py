@@ -17,17 +17,58 @@ ch. 2), with B the beta function:
     I_zz = rho a b c eps1 eps2 / 2 (a^2 + b^2) B(3 eps2/2, eps2/2) B(eps1/2, 2 eps1 + 1)
 
 The support function h(n) = max over the body of n.x has a closed form too (``support_point``):
-it gives the exact superquadric-plane contact. This module is the first part of the superquadric
-issue; the engine does not simulate superquadrics yet.
+it gives the exact superquadric-plane contact.
+
+Supported exponents: 0.1 <= eps1, eps2 <= 1 (``EXPONENT_RANGE``). eps > 1 is convex up to 2, but the
+surface then has ridges of infinite curvature along the coordinate planes (the second derivatives
+of F diverge there), where the contact solver's Newton step and the curvature-based Hertz radius
+are undefined; below 0.1 the faces are so flat and the edges so sharp that the curvature varies over
+many decades across one edge and float32 cannot resolve it. The shapes of soil grains (elongated
+and angular, not pointed) lie inside the supported range.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 
 from .errors import check_positive
+
+
+EXPONENT_RANGE = (0.1, 1.0)
+
+
+def check_exponents(field: str, eps1: float, eps2: float) -> tuple[float, float]:
+    """(eps1, eps2) as floats if both lie in EXPONENT_RANGE, else ValueError naming the range."""
+    lo, hi = EXPONENT_RANGE
+    out = []
+    for name, e in (("eps1", eps1), ("eps2", eps2)):
+        v = float(e)
+        if not (math.isfinite(v) and lo <= v <= hi):
+            raise ValueError(
+                f"{field} {name} = {v:g}: must lie in [{lo}, {hi}] (blockiness n = 2/eps in [{2 / hi:g}, {2 / lo:g}]); "
+                "eps > 1 gives ridges of infinite curvature (convex up to 2, but no contact normal or Hertz "
+                "radius there) and eps < 0.1 edges too sharp to resolve in float32"
+            )
+        out.append(v)
+    return out[0], out[1]
+
+
+@functools.lru_cache(maxsize=4096)
+def bounding_radius(a: float, b: float, c: float, eps1: float, eps2: float) -> float:
+    """Radius [m] of a sphere about the centre that contains the body (for the broad phase).
+
+    Exact (max(a, b, c)) for the ellipsoid; otherwise the largest distance over a dense surface
+    sampling, grown by 0.2 % (well above the sampling error, ~1e-4 relative) and capped by the
+    box corner sqrt(a^2 + b^2 + c^2), which bounds every superquadric with eps <= 2.
+    """
+    corner = math.sqrt(a * a + b * b + c * c)
+    if eps1 == 1.0 and eps2 == 1.0:
+        return max(a, b, c)
+    sampled = float(np.linalg.norm(surface_points(a, b, c, eps1, eps2, count=160), axis=1).max())
+    return min(corner, sampled * 1.002)
 
 
 def beta(x: float, y: float) -> float:
