@@ -68,14 +68,16 @@ class NeighborList:
     """Persistent full Verlet list with tangential springs, plus the buffers a rebuild needs.
 
     ``neighbor[k, i]`` is the sorted index of i's k-th neighbour (k < ``count[i]``), ``spring[k, i]``
-    that pair's tangential spring [m], ``wall_spring[w, i]`` the spring of i against wall w.
+    that pair's tangential spring [m], ``wall_spring[w, i]`` the spring of i against wall w, and
+    (superquadric scenes only) ``warm_start[k, i]`` the pair's last midway point relative to the
+    centre of the pair's lower-id particle [m] (0: none).
     """
 
     def __init__(self, model: Model, skin: float, capacity: int = INITIAL_CAPACITY):
         self.model = model
         self.skin = float(skin)
         self.grid = CellGrid.build(model, self.skin)
-        self.kernels = detection_kernels(model.config.float_type, model.periodic)
+        self.kernels = detection_kernels(model.config.float_type, model.periodic, model.config.superquadrics)
         n, dev, v3 = model.particle_count, model.device, model.vec3
         self.keep_springs = model.config.friction
         self.count = wp.zeros(n, dtype=wp.int32, device=dev)
@@ -100,16 +102,19 @@ class NeighborList:
     def _allocate_lists(self, capacity: int) -> None:
         n, dev, v3 = self.model.particle_count, self.model.device, self.model.vec3
         spring_shape = (capacity, n) if self.keep_springs else (1, 1)
-        old = (self.capacity, getattr(self, "neighbor", None), getattr(self, "spring", None))
+        warm_shape = (capacity, n) if self.model.config.superquadrics else (1, 1)
+        old = [(name, getattr(self, name, None)) for name in ("neighbor", "spring", "warm_start")]
+        old_capacity = self.capacity
         self.neighbor = wp.zeros((capacity, n), dtype=wp.int32, device=dev)
         self.spring = wp.zeros(spring_shape, dtype=v3, device=dev)
+        self.warm_start = wp.zeros(warm_shape, dtype=v3, device=dev)
         self.new_neighbor = wp.zeros((capacity, n), dtype=wp.int32, device=dev)
         self.new_spring = wp.zeros(spring_shape, dtype=v3, device=dev)
-        old_capacity, old_neighbor, old_spring = old
+        self.new_warm_start = wp.zeros(warm_shape, dtype=v3, device=dev)
         if old_capacity:
-            wp.copy(self.neighbor, old_neighbor, count=old_capacity * n)
-            if self.keep_springs:
-                wp.copy(self.spring, old_spring, count=old_capacity * n)
+            for name, array in old:
+                if array.shape[0] == old_capacity and array.shape[1] == n:  # not a (1, 1) placeholder
+                    wp.copy(getattr(self, name), array, count=old_capacity * n)
         self.capacity = capacity
 
     def grow(self, needed: int) -> None:
@@ -121,7 +126,7 @@ class NeighborList:
         arrays = [self.count, self.new_count, self.reference_position, self.wall_spring, self.sorted_wall_spring,
                   self.contact_mask, self.new_contact_mask, self.wall_contact_mask, self.sorted_wall_contact_mask,
                   self.keys, self.order, self.neighbor, self.spring, self.new_neighbor, self.new_spring,
-                  self.cell_start, self.cell_end]
+                  self.warm_start, self.new_warm_start, self.cell_start, self.cell_end]
         return sum(a.capacity for a in arrays) / self.model.particle_count
 
     def rebuild(self, state: State, scratch: State, status: wp.array, rebuild_flag: wp.array, block_step: int = 0):
@@ -143,10 +148,12 @@ class NeighborList:
         wp.launch(
             gather_k,
             n,
-            inputs=[self.order, status, state.position, state.velocity, state.angular_velocity, state.radius,
-                    state.material, state.particle_id, self.wall_spring, self.wall_contact_mask],
-            outputs=[scratch.position, scratch.velocity, scratch.angular_velocity, scratch.radius, scratch.material,
-                     scratch.particle_id, self.sorted_wall_spring, self.sorted_wall_contact_mask],
+            inputs=[self.order, status, state.position, state.velocity, state.angular_velocity, state.orientation,
+                    state.angular_momentum, state.radius, state.material, state.particle_id, state.shape,
+                    self.wall_spring, self.wall_contact_mask],
+            outputs=[scratch.position, scratch.velocity, scratch.angular_velocity, scratch.orientation,
+                     scratch.angular_momentum, scratch.radius, scratch.material, scratch.particle_id, scratch.shape,
+                     self.sorted_wall_spring, self.sorted_wall_contact_mask],
             device=dev,
         )
         wp.launch(
@@ -154,20 +161,22 @@ class NeighborList:
             n,
             inputs=[scratch.position, scratch.radius, scratch.particle_id, self.cell_start, self.cell_end, lo, inv_cell,
                     dims, v3(*m.box_length), m.config.float_type(self.skin), self.order, self.count, self.neighbor,
-                    self.spring, state.particle_id, self.keep_springs, block_step, status],
-            outputs=[self.new_count, self.new_neighbor, self.new_spring, self.new_contact_mask],
+                    self.spring, self.warm_start, state.particle_id, self.keep_springs, block_step, status],
+            outputs=[self.new_count, self.new_neighbor, self.new_spring, self.new_warm_start, self.new_contact_mask],
             device=dev,
         )
         wp.launch(
             commit_k,
             n,
             inputs=[status, rebuild_flag, self.keep_springs, scratch.position, scratch.velocity,
-                    scratch.angular_velocity, scratch.radius, scratch.material, scratch.particle_id,
-                    self.sorted_wall_spring, self.sorted_wall_contact_mask, self.new_count, self.new_neighbor,
-                    self.new_spring, self.new_contact_mask],
-            outputs=[state.position, state.velocity, state.angular_velocity, state.radius, state.material,
-                     state.particle_id, self.wall_spring, self.wall_contact_mask, self.reference_position,
-                     self.count, self.neighbor, self.spring, self.contact_mask],
+                    scratch.angular_velocity, scratch.orientation, scratch.angular_momentum, scratch.radius,
+                    scratch.material, scratch.particle_id, scratch.shape, self.sorted_wall_spring,
+                    self.sorted_wall_contact_mask, self.new_count, self.new_neighbor, self.new_spring,
+                    self.new_warm_start, self.new_contact_mask],
+            outputs=[state.position, state.velocity, state.angular_velocity, state.orientation,
+                     state.angular_momentum, state.radius, state.material, state.particle_id, state.shape,
+                     self.wall_spring, self.wall_contact_mask, self.reference_position, self.count, self.neighbor,
+                     self.spring, self.warm_start, self.contact_mask],
             device=dev,
         )
 

@@ -17,9 +17,11 @@ from .contact_masks import mask_bit
 
 
 @functools.cache
-def detection_kernels(ft, periodic: tuple):
-    """Kernels for one precision ``ft`` (wp.float32/64) and periodicity (three bools)."""
+def detection_kernels(ft, periodic: tuple, superquadrics: bool = False):
+    """Kernels for one precision ``ft`` (wp.float32/64), periodicity (three bools) and whether
+    superquadric arrays (orientation, angular momentum, shape, contact warm starts) are carried."""
     vec3 = wp.types.vector(3, ft)
+    quat = wp.types.quaternion(ft)
     minimum_image = make_minimum_image(ft, periodic)
 
     @wp.func
@@ -94,17 +96,23 @@ def detection_kernels(ft, periodic: tuple):
         position: wp.array(dtype=vec3),
         velocity: wp.array(dtype=vec3),
         angular_velocity: wp.array(dtype=vec3),
+        orientation: wp.array(dtype=quat),
+        angular_momentum: wp.array(dtype=vec3),
         radius: wp.array(dtype=ft),
         material: wp.array(dtype=wp.int32),
         particle_id: wp.array(dtype=wp.int32),
+        shape: wp.array(dtype=wp.int32),
         wall_spring: wp.array2d(dtype=vec3),
         wall_contact_mask: wp.array(dtype=wp.uint32),
         out_position: wp.array(dtype=vec3),
         out_velocity: wp.array(dtype=vec3),
         out_angular_velocity: wp.array(dtype=vec3),
+        out_orientation: wp.array(dtype=quat),
+        out_angular_momentum: wp.array(dtype=vec3),
         out_radius: wp.array(dtype=ft),
         out_material: wp.array(dtype=wp.int32),
         out_particle_id: wp.array(dtype=wp.int32),
+        out_shape: wp.array(dtype=wp.int32),
         out_wall_spring: wp.array2d(dtype=vec3),
         out_wall_contact_mask: wp.array(dtype=wp.uint32),
     ):
@@ -118,6 +126,10 @@ def detection_kernels(ft, periodic: tuple):
         out_radius[q] = radius[p]
         out_material[q] = material[p]
         out_particle_id[q] = particle_id[p]
+        if wp.static(superquadrics):
+            out_orientation[q] = orientation[p]
+            out_angular_momentum[q] = angular_momentum[p]
+            out_shape[q] = shape[p]
         for w in range(wall_spring.shape[0]):
             out_wall_spring[w, q] = wall_spring[w, p]
         out_wall_contact_mask[q] = wall_contact_mask[p]
@@ -138,6 +150,7 @@ def detection_kernels(ft, periodic: tuple):
         old_count: wp.array(dtype=wp.int32),
         old_neighbor: wp.array2d(dtype=wp.int32),
         old_spring: wp.array2d(dtype=vec3),
+        old_warm_start: wp.array2d(dtype=vec3),
         old_particle_id: wp.array(dtype=wp.int32),
         keep_springs: wp.bool,
         block_step: int,
@@ -145,6 +158,7 @@ def detection_kernels(ft, periodic: tuple):
         new_count: wp.array(dtype=wp.int32),
         new_neighbor: wp.array2d(dtype=wp.int32),
         new_spring: wp.array2d(dtype=vec3),
+        new_warm_start: wp.array2d(dtype=vec3),
         new_contact_mask: wp.array(dtype=wp.uint32),
     ):
         q = wp.tid()
@@ -178,16 +192,24 @@ def detection_kernels(ft, periodic: tuple):
                         if wp.dot(d, d) < reach * reach:
                             if count < capacity:
                                 new_neighbor[count, q] = j
-                                if keep_springs:
-                                    # carry this pair's tangential spring over from the old list
+                                if keep_springs or wp.static(superquadrics):
+                                    # carry this pair's history (tangential spring, superquadric
+                                    # warm start) over from the old list
                                     s = vec3(ft(0.0))
+                                    warm = vec3(ft(0.0))
                                     target = particle_id[j]
                                     for k in range(n_old):
                                         if old_particle_id[old_neighbor[k, p_old]] == target:
-                                            s = old_spring[k, p_old]
-                                    new_spring[count, q] = s
-                                    if wp.length_sq(s) > ft(0.0):
-                                        mask = mask | mask_bit(count)
+                                            if keep_springs:
+                                                s = old_spring[k, p_old]
+                                            if wp.static(superquadrics):
+                                                warm = old_warm_start[k, p_old]
+                                    if keep_springs:
+                                        new_spring[count, q] = s
+                                        if wp.length_sq(s) > ft(0.0):
+                                            mask = mask | mask_bit(count)
+                                    if wp.static(superquadrics):
+                                        new_warm_start[count, q] = warm
                             count += 1
         new_count[q] = count
         new_contact_mask[q] = mask
@@ -204,27 +226,35 @@ def detection_kernels(ft, periodic: tuple):
         sorted_position: wp.array(dtype=vec3),
         sorted_velocity: wp.array(dtype=vec3),
         sorted_angular_velocity: wp.array(dtype=vec3),
+        sorted_orientation: wp.array(dtype=quat),
+        sorted_angular_momentum: wp.array(dtype=vec3),
         sorted_radius: wp.array(dtype=ft),
         sorted_material: wp.array(dtype=wp.int32),
         sorted_particle_id: wp.array(dtype=wp.int32),
+        sorted_shape: wp.array(dtype=wp.int32),
         sorted_wall_spring: wp.array2d(dtype=vec3),
         sorted_wall_contact_mask: wp.array(dtype=wp.uint32),
         new_count: wp.array(dtype=wp.int32),
         new_neighbor: wp.array2d(dtype=wp.int32),
         new_spring: wp.array2d(dtype=vec3),
+        new_warm_start: wp.array2d(dtype=vec3),
         new_contact_mask: wp.array(dtype=wp.uint32),
         position: wp.array(dtype=vec3),
         velocity: wp.array(dtype=vec3),
         angular_velocity: wp.array(dtype=vec3),
+        orientation: wp.array(dtype=quat),
+        angular_momentum: wp.array(dtype=vec3),
         radius: wp.array(dtype=ft),
         material: wp.array(dtype=wp.int32),
         particle_id: wp.array(dtype=wp.int32),
+        shape: wp.array(dtype=wp.int32),
         wall_spring: wp.array2d(dtype=vec3),
         wall_contact_mask: wp.array(dtype=wp.uint32),
         reference_position: wp.array(dtype=vec3),
         count: wp.array(dtype=wp.int32),
         neighbor: wp.array2d(dtype=wp.int32),
         spring: wp.array2d(dtype=vec3),
+        warm_start: wp.array2d(dtype=vec3),
         contact_mask: wp.array(dtype=wp.uint32),
     ):
         # The new order and list replace the old ones only when the build did not overflow, so an
@@ -240,6 +270,10 @@ def detection_kernels(ft, periodic: tuple):
         radius[q] = sorted_radius[q]
         material[q] = sorted_material[q]
         particle_id[q] = sorted_particle_id[q]
+        if wp.static(superquadrics):
+            orientation[q] = sorted_orientation[q]
+            angular_momentum[q] = sorted_angular_momentum[q]
+            shape[q] = sorted_shape[q]
         for w in range(wall_spring.shape[0]):
             wall_spring[w, q] = sorted_wall_spring[w, q]
         wall_contact_mask[q] = sorted_wall_contact_mask[q]
@@ -250,6 +284,8 @@ def detection_kernels(ft, periodic: tuple):
             neighbor[k, q] = new_neighbor[k, q]
             if keep_springs:
                 spring[k, q] = new_spring[k, q]
+            if wp.static(superquadrics):
+                warm_start[k, q] = new_warm_start[k, q]
         if q == 0:
             rebuild_flag[0] = 0
             status[st.REBUILD_COUNT] = status[st.REBUILD_COUNT] + 1

@@ -40,6 +40,7 @@ class KernelConfig:
     friction: bool  # False when no material pair has friction: no tangential history at all
     periodic: tuple  # (bool, bool, bool)
     local_damping: bool = False  # Cundall local damping compiled in
+    superquadrics: bool = False  # superquadric particles present: orientation, angular momentum, narrow phase
 
 
 def make_contact_law(cfg: KernelConfig):

@@ -1,10 +1,11 @@
 """Device data built from a Scene: the static Model and the dynamic State.
 
 ``Model`` holds what does not change during a run (pair parameters, material densities, walls,
-gravity, domain). ``State`` holds what the integrator advances (positions, velocities, angular
-velocities) together with the per-particle attributes that move with a particle when particles
-are reordered by cell (radius, material, original id). Arrays are in sorted (cell) order on the
-device; ``particle_id`` maps a sorted slot to the particle's index in the scene.
+gravity, domain, the superquadric shape table). ``State`` holds what the integrator advances
+(positions, velocities, angular velocities; for superquadrics also orientations and angular
+momenta) together with the per-particle attributes that move with a particle when particles are
+reordered by cell (radius, material, original id, shape). Arrays are in sorted (cell) order on
+the device; ``particle_id`` maps a sorted slot to the particle's index in the scene.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
-from .contact_params import PAIR_FRICTION, PAIR_PARAM_COUNT, pair_table
+from .contact_params import PAIR_FRICTION, PAIR_PARAM_COUNT, pair_table, sphere_mass
 from .laws import KernelConfig
 from .scene import Scene
 
@@ -41,7 +42,11 @@ class Model:
     domain_hi: np.ndarray  # (3,) [m]
     periodic: tuple  # (3,) bool
     radius_max: float  # [m]
-    radius_min: float  # [m]
+    radius_min: float  # [m]; bounding radius for superquadrics
+    shape_half_axes: wp.array  # (S,) (a, b, c) [m]; S = 0 without superquadrics
+    shape_exponents: wp.array  # (S,) (eps1, eps2, 0) [-]
+    shape_volume: wp.array  # (S,) [m^3]
+    shape_inertia: wp.array  # (S,) principal moments per unit density [m^5]
 
     @property
     def wall_count(self) -> int:
@@ -57,29 +62,51 @@ class Model:
         return np.where(self.periodic, self.domain_hi - self.domain_lo, 1.0)
 
 
+DYNAMIC_FIELDS = ("position", "velocity", "angular_velocity", "orientation", "angular_momentum")
+ATTRIBUTE_FIELDS = ("radius", "material", "particle_id", "shape")
+
+
 @dataclass
 class State:
-    """Per-particle device arrays in sorted order, shape (N,) (vectors of 3)."""
+    """Per-particle device arrays in sorted order, shape (N,).
+
+    ``orientation`` (quaternion, body to space), ``angular_momentum`` (space frame [kg m^2/s],
+    the integrator's rotational variable) and ``shape`` (-1: sphere) have length N only when the
+    scene has superquadrics, else 0. ``angular_velocity`` is kept for every particle.
+    """
 
     position: wp.array
     velocity: wp.array
     angular_velocity: wp.array
+    orientation: wp.array
+    angular_momentum: wp.array
     radius: wp.array
     material: wp.array
     particle_id: wp.array
+    shape: wp.array
 
     @classmethod
     def allocate(cls, model: Model) -> "State":
         n, dev, ft = model.particle_count, model.device, model.config.float_type
         v3 = model.vec3
+        nq = n if model.config.superquadrics else 0
         return cls(
             position=wp.zeros(n, dtype=v3, device=dev),
             velocity=wp.zeros(n, dtype=v3, device=dev),
             angular_velocity=wp.zeros(n, dtype=v3, device=dev),
+            orientation=wp.zeros(nq, dtype=wp.types.quaternion(ft), device=dev),
+            angular_momentum=wp.zeros(nq, dtype=v3, device=dev),
             radius=wp.zeros(n, dtype=ft, device=dev),
             material=wp.zeros(n, dtype=wp.int32, device=dev),
             particle_id=wp.zeros(n, dtype=wp.int32, device=dev),
+            shape=wp.zeros(nq, dtype=wp.int32, device=dev),
         )
+
+    @classmethod
+    def combine(cls, dynamic: "State", attributes: "State") -> "State":
+        """A view with the dynamic arrays of one state and the attribute arrays of another."""
+        return cls(**{f: getattr(dynamic, f) for f in DYNAMIC_FIELDS},
+                   **{f: getattr(attributes, f) for f in ATTRIBUTE_FIELDS})
 
 
 def build_model(scene: Scene, device) -> tuple[Model, State]:
@@ -92,6 +119,7 @@ def build_model(scene: Scene, device) -> tuple[Model, State]:
     names = list(scene.materials)
     p = scene.particles
     friction = bool((table[..., PAIR_FRICTION] > 0).any())
+    superquadrics = bool(p.is_superquadric.any())
     config = KernelConfig(
         float_type=ft,
         law=scene.contact,
@@ -100,6 +128,7 @@ def build_model(scene: Scene, device) -> tuple[Model, State]:
         friction=friction,
         periodic=scene.domain.periodic if scene.domain else (False, False, False),
         local_damping=scene.local_damping > 0.0,
+        superquadrics=superquadrics,
     )
     v3 = wp.types.vector(3, ft)
     params_t = wp.types.vector(PAIR_PARAM_COUNT, ft)
@@ -123,16 +152,91 @@ def build_model(scene: Scene, device) -> tuple[Model, State]:
         periodic=config.periodic,
         radius_max=float(p.radius.max()),
         radius_min=float(p.radius.min()),
+        **_shape_table(scene, dev, ft, np_ft),
     )
+    nq = p.count if superquadrics else 0
     state = State(
         position=wp.array(p.position.astype(np_ft), dtype=v3, device=dev),
         velocity=wp.array(p.velocity.astype(np_ft), dtype=v3, device=dev),
         angular_velocity=wp.array(p.angular_velocity.astype(np_ft), dtype=v3, device=dev),
+        # Warp stores quaternions as (x, y, z, w); the scene as (w, x, y, z)
+        orientation=wp.array(p.orientation[:nq][:, [1, 2, 3, 0]].astype(np_ft), dtype=wp.types.quaternion(ft),
+                             device=dev),
+        angular_momentum=wp.array(angular_momentum(scene)[:nq].astype(np_ft), dtype=v3, device=dev),
         radius=wp.array(p.radius.astype(np_ft), dtype=ft, device=dev),
         material=wp.array(p.material.astype(np.int32), dtype=wp.int32, device=dev),
         particle_id=wp.array(np.arange(p.count, dtype=np.int32), dtype=wp.int32, device=dev),
+        shape=wp.array(p.shape[:nq].astype(np.int32), dtype=wp.int32, device=dev),
     )
     return model, state
+
+
+def rotation_matrices(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices (N, 3, 3), body to space, of unit quaternions (N, 4) (w, x, y, z)."""
+    w, x, y, z = np.asarray(q, dtype=np.float64).T
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=-1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=-1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1),
+    ], axis=-2)
+
+
+def principal_inertia(scene: Scene) -> np.ndarray:
+    """Principal moments of inertia (N, 3) [kg m^2] of every particle (spheres: 2/5 m r^2)."""
+    from . import superquadric as sq
+
+    p = scene.particles
+    density = np.array([m.density or 0.0 for m in scene.materials.values()])[p.material]
+    sphere = np.repeat((0.4 * sphere_mass(p.radius, density) * p.radius**2)[:, None], 3, axis=1)
+    per_shape = np.array([sq.principal_inertia(*s.half_axes, *s.exponents, density=1.0) for s in scene.shapes])
+    out = sphere
+    if len(per_shape):
+        is_sq = p.is_superquadric
+        out[is_sq] = per_shape[p.shape[is_sq]] * density[is_sq, None]
+    return out
+
+
+def particle_masses(scene: Scene) -> np.ndarray:
+    """Mass of every particle (N,) [kg]."""
+    from . import superquadric as sq
+
+    p = scene.particles
+    density = np.array([m.density or 0.0 for m in scene.materials.values()])[p.material]
+    mass = sphere_mass(p.radius, density)
+    if scene.shapes:
+        volume = np.array([sq.volume(*s.half_axes, *s.exponents) for s in scene.shapes])
+        is_sq = p.is_superquadric
+        mass[is_sq] = volume[p.shape[is_sq]] * density[is_sq]
+    return mass
+
+
+def angular_momentum(scene: Scene, orientation=None, angular_velocity=None) -> np.ndarray:
+    """Space-frame angular momentum L = R I R^T w (N, 3) [kg m^2/s] (orientation (w, x, y, z))."""
+    p = scene.particles
+    q = p.orientation if orientation is None else orientation
+    w = p.angular_velocity if angular_velocity is None else angular_velocity
+    rot = rotation_matrices(q)
+    body = np.einsum("nji,nj->ni", rot, w) * principal_inertia(scene)
+    return np.einsum("nij,nj->ni", rot, body)
+
+
+def _shape_table(scene: Scene, dev, ft, np_ft) -> dict:
+    from . import superquadric as sq
+
+    shapes = scene.shapes
+    v3 = wp.types.vector(3, ft)
+
+    def table(rows, width):
+        return np.array(rows, dtype=np_ft).reshape(-1, width)
+
+    return dict(
+        shape_half_axes=wp.array(table([s.half_axes for s in shapes], 3), dtype=v3, device=dev),
+        shape_exponents=wp.array(table([(*s.exponents, 0.0) for s in shapes], 3), dtype=v3, device=dev),
+        shape_volume=wp.array(table([sq.volume(*s.half_axes, *s.exponents) for s in shapes], 1)[:, 0], dtype=ft,
+                              device=dev),
+        shape_inertia=wp.array(table([sq.principal_inertia(*s.half_axes, *s.exponents, density=1.0)
+                                      for s in shapes], 3), dtype=v3, device=dev),
+    )
 
 
 def _grid_bounds(scene: Scene) -> tuple[np.ndarray, np.ndarray]:

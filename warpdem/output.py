@@ -15,7 +15,7 @@ import h5py
 import numpy as np
 
 FORMAT = "warpdem-results"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 
 _CONTACT_FIELDS = {
     "i": ((), np.int64),
@@ -25,6 +25,7 @@ _CONTACT_FIELDS = {
     "overlap": ((), np.float64),
     "normal_force": ((), np.float64),
     "tangential_force": ((3,), np.float64),
+    "point": ((3,), np.float64),
 }
 
 
@@ -59,6 +60,10 @@ class HDF5Writer:
         p = f.create_group("particles")
         p["radius"] = sim.scene.particles.radius
         p["material"] = sim.scene.particles.material
+        p["shape"] = sim.scene.particles.shape
+        shapes = f.create_group("shapes")
+        shapes["half_axes"] = np.array([q.half_axes for q in sim.scene.shapes], dtype=np.float64).reshape(-1, 3)
+        shapes["exponents"] = np.array([q.exponents for q in sim.scene.shapes], dtype=np.float64).reshape(-1, 2)
         walls = f.create_group("walls")
         walls["point"] = np.array([pl.point for pl in sim.scene.planes], dtype=np.float64).reshape(w, 3)
         walls["normal"] = np.array([pl.normal for pl in sim.scene.planes], dtype=np.float64).reshape(w, 3)
@@ -70,6 +75,7 @@ class HDF5Writer:
         s.create_dataset("wall_force", (0, w, 3), maxshape=(None, w, 3), dtype=np.float64, chunks=True)
         for name in ("position", "velocity", "angular_velocity"):
             s.create_dataset(name, (0, n, 3), maxshape=(None, n, 3), dtype=np.float64, chunks=(1, n, 3))
+        s.create_dataset("orientation", (0, n, 4), maxshape=(None, n, 4), dtype=np.float64, chunks=(1, n, 4))
         if self.store_contacts:
             c = f.create_group("contacts")
             c.create_dataset("first", (0,), maxshape=(None,), dtype=np.int64, chunks=(256,))
@@ -91,7 +97,7 @@ class HDF5Writer:
             "time": mon.time, "step": mon.step, "kinetic_energy": mon.kinetic_energy,
             "coordination_number": mon.coordination_number, "max_overlap_ratio": mon.max_overlap_ratio,
             "wall_force": mon.wall_forces, "position": sim.positions(), "velocity": sim.velocities(),
-            "angular_velocity": sim.angular_velocities(),
+            "angular_velocity": sim.angular_velocities(), "orientation": sim.orientations(),
         }
         for name, value in row.items():
             _append(s[name], k, value)
@@ -150,7 +156,9 @@ def read_results(path) -> dict:
                 {name: a[first:first + count] for name, a in fields.items()}
                 for first, count in zip(firsts[:complete], counts[:complete])
             ]
-        out["radius"] = f["particles/radius"][()]
-        out["material"] = f["particles/material"][()]
+        for name in ("radius", "material", "shape"):
+            out[name] = f[f"particles/{name}"][()]
+        out["shape_half_axes"] = f["shapes/half_axes"][()]
+        out["shape_exponents"] = f["shapes/exponents"][()]
         out["attrs"] = dict(f.attrs)
     return out

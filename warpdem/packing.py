@@ -43,3 +43,9 @@ def uniform_radii(count: int, radius_min: float, radius_max: float, seed: int = 
     if radius_max < radius_min:
         raise ValueError(f"radius_max = {radius_max}: must be >= radius_min = {radius_min} [m]")
     return np.random.default_rng(seed).uniform(radius_min, radius_max, int(count))
+
+
+def random_orientations(count: int, seed: int = 0) -> np.ndarray:
+    """Uniformly random unit quaternions (w, x, y, z), shape (count, 4) (normalised Gaussians)."""
+    q = np.random.default_rng(seed).normal(size=(count, 4))
+    return q / np.linalg.norm(q, axis=1, keepdims=True)

@@ -1,8 +1,9 @@
 """Scene files: TOML with the same names as the Python API (``docs/scene.md``).
 
 Top-level keys are the ``Scene(...)`` arguments; tables ``[materials.NAME]``, ``[[pairs]]``,
-``[[spheres]]``, ``[[planes]]``, ``[[boxes]]``, ``[domain]`` mirror ``add_material``, ``set_pair``,
-``add_spheres``, ``add_plane``, ``add_box`` and ``set_domain``; ``[run]`` and ``[output]`` hold
+``[[spheres]]``, ``[[superquadrics]]``, ``[[planes]]``, ``[[boxes]]``, ``[domain]`` mirror
+``add_material``, ``set_pair``, ``add_spheres``, ``add_superquadrics``, ``add_plane``, ``add_box`` and
+``set_domain`` (spheres get their ids before superquadrics); ``[run]`` and ``[output]`` hold
 the ``Simulation`` and run settings the CLI uses. Unknown keys are errors that list the valid ones.
 """
 
@@ -13,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .packing import lattice_positions, uniform_radii
+from .packing import lattice_positions, random_orientations, uniform_radii
 from .scene import Scene
 
 if sys.version_info >= (3, 11):
@@ -22,12 +23,15 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 SCENE_KEYS = ("gravity", "contact", "precision", "rolling", "local_damping", "clip_normal_force")
-TOP_KEYS = SCENE_KEYS + ("materials", "pairs", "spheres", "planes", "boxes", "domain", "run", "output")
+TOP_KEYS = SCENE_KEYS + ("materials", "pairs", "spheres", "superquadrics", "planes", "boxes", "domain", "run",
+                         "output")
 MATERIAL_KEYS = ("density", "young", "poisson", "friction", "restitution", "rolling_friction", "normal_stiffness",
                  "stiffness_ratio")
 PAIR_KEYS = ("materials", "friction", "restitution", "rolling_friction", "normal_stiffness")
 SPHERE_KEYS = ("material", "positions", "radius", "radii", "velocities", "angular_velocities", "lattice",
                "radius_range", "seed", "file", "velocity")
+SUPERQUADRIC_KEYS = ("material", "positions", "lattice", "seed", "half_axes", "exponents", "blockiness",
+                     "orientations", "random_orientations", "velocities", "velocity", "angular_velocities")
 LATTICE_KEYS = ("lo", "hi", "spacing", "jitter", "count")
 PLANE_KEYS = ("point", "normal", "material", "velocity")
 BOX_KEYS = ("lo", "hi", "material")
@@ -82,6 +86,8 @@ def scene_from_dict(data: dict, base_dir=Path(".")) -> Scene:
         scene.set_pair(mats[0], mats[1], **{key: v for key, v in pair.items() if key != "materials"})
     for k, block in enumerate(data.get("spheres", [])):
         _add_sphere_block(scene, block, f"[[spheres]] #{k + 1}", base_dir)
+    for k, block in enumerate(data.get("superquadrics", [])):
+        _add_superquadric_block(scene, block, f"[[superquadrics]] #{k + 1}")
     for k, plane in enumerate(data.get("planes", [])):
         _check_keys(f"[[planes]] #{k + 1}", plane, PLANE_KEYS)
         scene.add_plane(**plane)
@@ -135,6 +141,34 @@ def _add_sphere_block(scene: Scene, block: dict, where: str, base_dir: Path) -> 
                       angular_velocities=block.get("angular_velocities"))
 
 
+def _add_superquadric_block(scene: Scene, block: dict, where: str) -> None:
+    _check_keys(where, block, SUPERQUADRIC_KEYS)
+    sources = [k for k in ("positions", "lattice") if k in block]
+    if len(sources) != 1:
+        raise ValueError(f"{where}: give exactly one of positions or lattice (got {sources or 'none'})")
+    seed = int(block.get("seed", 0))
+    if "lattice" in block:
+        _check_keys(f"{where} lattice", block["lattice"], LATTICE_KEYS)
+        positions = lattice_positions(seed=seed, **block["lattice"])
+    else:
+        positions = block["positions"]
+    n = len(positions)
+    if "half_axes" not in block:
+        raise ValueError(f"{where}: half_axes = [a, b, c] [m] is required")
+    orientations = block.get("orientations")
+    if block.get("random_orientations", False):
+        if orientations is not None:
+            raise ValueError(f"{where}: give orientations or random_orientations = true, not both")
+        orientations = random_orientations(n, seed=seed + 2)
+    velocities = block.get("velocities")
+    if "velocity" in block:
+        velocities = np.tile(np.asarray(block["velocity"], dtype=np.float64), (n, 1))
+    scene.add_superquadrics(positions, block["half_axes"], exponents=block.get("exponents"),
+                            blockiness=block.get("blockiness"), material=block.get("material"),
+                            orientations=orientations, velocities=velocities,
+                            angular_velocities=block.get("angular_velocities"))
+
+
 def scene_to_dict(scene: Scene, include_particles: bool = True) -> dict:
     """The scene as plain data in the TOML schema (particles as explicit lists)."""
     out = {
@@ -157,17 +191,27 @@ def scene_to_dict(scene: Scene, include_particles: bool = True) -> dict:
         out["domain"] = {"lo": list(scene.domain.lo), "hi": list(scene.domain.hi), "periodic": list(scene.domain.periodic)}
     if include_particles:
         p = scene.particles
+        if p.is_superquadric.any() and (~p.is_superquadric).any() and \
+                np.flatnonzero(~p.is_superquadric).max() > np.flatnonzero(p.is_superquadric).min():
+            raise ValueError("scene_to_dict: a sphere was added after a superquadric; a scene file adds all spheres "
+                             "first, so it could not keep the particle ids")
         names = scene.material_names()
-        # one block per run of equal material, so that particle order (the ids) is kept
-        cuts = np.flatnonzero(np.diff(p.material)) + 1
-        out["spheres"] = [
-            {
+        # one block per run of equal material (and shape, for superquadrics), so that the ids are kept
+        key = p.material.astype(np.int64) * (len(scene.shapes) + 2) + (p.shape + 1)
+        cuts = np.flatnonzero(np.diff(key)) + 1
+        out["spheres"], out["superquadrics"] = [], []
+        for a, b in zip(np.r_[0, cuts], np.r_[cuts, p.count]):
+            block = {
                 "material": names[int(p.material[a])],
                 "positions": p.position[a:b].tolist(),
-                "radii": p.radius[a:b].tolist(),
                 "velocities": p.velocity[a:b].tolist(),
                 "angular_velocities": p.angular_velocity[a:b].tolist(),
             }
-            for a, b in zip(np.r_[0, cuts], np.r_[cuts, p.count])
-        ]
+            if p.shape[a] < 0:
+                out["spheres"].append({**block, "radii": p.radius[a:b].tolist()})
+            else:
+                shape = scene.shapes[int(p.shape[a])]
+                out["superquadrics"].append({**block, "half_axes": list(shape.half_axes),
+                                             "exponents": list(shape.exponents),
+                                             "orientations": p.orientation[a:b].tolist()})
     return out

@@ -11,7 +11,7 @@ import warp as wp
 
 from .contact_params import critical_time_step
 from .errors import NumericalSafetyWarning, SimulationError, check_choice, check_positive, check_range
-from .model import build_model
+from .model import build_model, particle_masses, principal_inertia, rotation_matrices
 from .progress import ProgressBar
 from .scene import Scene
 from .solver import Solver
@@ -30,6 +30,7 @@ class Monitor:
     max_overlap_ratio: float  # max overlap / smaller radius (walls: / radius)
     contact_count: int  # particle-particle contacts
     wall_forces: np.ndarray  # (W, 3) force on each wall [N]
+    nonconverged_contacts: int = 0  # superquadric contact solves that hit their cap since the start
 
 
 @dataclass
@@ -119,6 +120,11 @@ class Simulation:
                              use_graph=graph)
         self.solver.rebuild_now()
         self._contact_buffers = None
+        p = scene.particles
+        self._sizes = p.radius.copy()
+        if scene.shapes:
+            smallest = np.array([min(shape.half_axes) for shape in scene.shapes])
+            self._sizes[p.is_superquadric] = smallest[p.shape[p.is_superquadric]]
         if not allow_overlap:
             self._check_initial_overlaps()
 
@@ -215,19 +221,43 @@ class Simulation:
         return self._scene_order(self.solver.state.angular_velocity)
 
     def radii(self) -> np.ndarray:
+        """Radii (N,) [m]; the bounding radius for a superquadric."""
         return self.scene.particles.radius.copy()
 
-    def masses(self) -> np.ndarray:
+    def orientations(self) -> np.ndarray:
+        """Unit quaternions (w, x, y, z), body to space, shape (N, 4); spheres: (1, 0, 0, 0)."""
         p = self.scene.particles
-        density = np.array([m.density for m in self.scene.materials.values()], dtype=np.float64)
-        return density[p.material] * (4.0 / 3.0) * np.pi * p.radius**3
+        if not self.model.config.superquadrics:
+            return np.tile([1.0, 0.0, 0.0, 0.0], (p.count, 1))
+        q = self._scene_order(self.solver.state.orientation)
+        out = q[:, [3, 0, 1, 2]]  # Warp stores (x, y, z, w)
+        out[~p.is_superquadric] = (1.0, 0.0, 0.0, 0.0)  # sphere orientations are not tracked
+        return out
+
+    def angular_momenta(self) -> np.ndarray:
+        """Space-frame angular momenta about the centres (N, 3) [kg m^2/s] (at t - dt/2)."""
+        if not self.model.config.superquadrics:
+            return principal_inertia(self.scene) * self.angular_velocities()
+        return self._scene_order(self.solver.state.angular_momentum)
+
+    def masses(self) -> np.ndarray:
+        """Particle masses (N,) [kg]."""
+        return particle_masses(self.scene)
 
     def kinetic_energy(self) -> float:
-        """Translational plus rotational kinetic energy [J] (float64 on the host)."""
+        """Translational plus rotational kinetic energy [J] (float64 on the host).
+
+        Superquadrics: 1/2 pi . I^-1 pi with the body-frame momentum pi = R^T L."""
         m = self.masses()
-        v, w = self.velocities(), self.angular_velocities()
-        inertia = 0.4 * m * self.scene.particles.radius**2
-        return float(0.5 * (m * (v * v).sum(axis=1)).sum() + 0.5 * (inertia * (w * w).sum(axis=1)).sum())
+        v = self.velocities()
+        inertia = principal_inertia(self.scene)
+        if self.model.config.superquadrics:
+            body = np.einsum("nji,nj->ni", rotation_matrices(self.orientations()), self.angular_momenta())
+            rotational = 0.5 * (body * body / inertia).sum()
+        else:
+            w = self.angular_velocities()
+            rotational = 0.5 * (inertia * w * w).sum()
+        return float(0.5 * (m * (v * v).sum(axis=1)).sum() + rotational)
 
     def _evaluate_contacts(self):
         """Launch the evaluate kernel; returns host arrays of per-entry and per-wall results."""
@@ -238,15 +268,18 @@ class Simulation:
             self._contact_buffers = (
                 wp.zeros(shape, dtype=ft, device=dev), wp.zeros(shape, dtype=v3, device=dev),
                 wp.zeros(shape, dtype=ft, device=dev), wp.zeros(shape, dtype=v3, device=dev),
+                wp.zeros(shape, dtype=v3, device=dev), wp.zeros(shape, dtype=wp.int32, device=dev),
                 wp.zeros(wshape, dtype=ft, device=dev), wp.zeros(wshape, dtype=ft, device=dev),
-                wp.zeros(wshape, dtype=v3, device=dev),
+                wp.zeros(wshape, dtype=v3, device=dev), wp.zeros(wshape, dtype=v3, device=dev),
             )
         s = self.solver.state
         wp.launch(
             self.solver.evaluate_kernel, n,
-            inputs=[s.position, s.velocity, s.angular_velocity, s.radius, s.material, nl.count, nl.neighbor,
-                    nl.spring, m.wall_origin, m.wall_normal, m.wall_velocity, m.wall_material, nl.wall_spring,
-                    m.pair_params, m.material_density, v3(*m.box_length), ft(self.time), ft(self.dt)],
+            inputs=[s.position, s.velocity, s.angular_velocity, s.orientation, s.radius, s.material, s.particle_id,
+                    s.shape, nl.count, nl.neighbor, nl.spring, nl.warm_start, m.wall_origin, m.wall_normal,
+                    m.wall_velocity, m.wall_material, nl.wall_spring, m.pair_params, m.material_density,
+                    m.shape_half_axes, m.shape_exponents, m.shape_volume, m.shape_inertia, v3(*m.box_length),
+                    ft(self.time), ft(self.dt)],
             outputs=list(self._contact_buffers), device=dev,
         )
         return [b.numpy().astype(np.float64) for b in self._contact_buffers]
@@ -257,11 +290,14 @@ class Simulation:
         Returns a dict of NumPy arrays, one row per contact: ``i`` (particle id), ``j`` (particle id,
         -1 for a wall), ``wall`` (wall index, -1 for a particle), ``normal`` (N, 3) unit vector from
         i to j or to the wall, ``overlap`` [m], ``normal_force`` magnitude [N] (pushes i along
-        -normal), ``tangential_force`` (N, 3) on i [N].
+        -normal), ``tangential_force`` (N, 3) on i [N], ``point`` (N, 3) the contact point [m] (for
+        a periodic pair, near i's image), ``solver_evaluations`` (superquadric pairs: the contact
+        solver's work, 0 otherwise).
         """
-        ov, nrm, fn, ftan, w_ov, w_fn, w_ft = self._evaluate_contacts()
+        ov, nrm, fn, ftan, lever, evals, w_ov, w_fn, w_ft, w_lever = self._evaluate_contacts()
         s = self.solver.state
         ids = s.particle_id.numpy()
+        x = s.position.numpy().astype(np.float64)
         count = self.solver.neighbors.count.numpy()
         nbr = self.solver.neighbors.neighbor.numpy()
         k_idx, i_idx = np.nonzero(np.arange(nbr.shape[0])[:, None] < count[None, :])
@@ -278,29 +314,38 @@ class Simulation:
             "overlap": np.concatenate([ov[k_idx, i_idx], w_ov[w_idx, wi_idx]]),
             "normal_force": np.concatenate([fn[k_idx, i_idx], w_fn[w_idx, wi_idx]]),
             "tangential_force": np.concatenate([ftan[k_idx, i_idx], w_ft[w_idx, wi_idx]]).reshape(-1, 3),
+            "point": np.concatenate([x[i_idx] + lever[k_idx, i_idx], x[wi_idx] + w_lever[w_idx, wi_idx]]).reshape(-1, 3),
+            "solver_evaluations": np.concatenate([evals[k_idx, i_idx], np.zeros(len(w_idx))]).astype(np.int64),
         }
 
     def contact_forces(self) -> tuple[np.ndarray, np.ndarray]:
-        """Total contact force [N] and torque [N m] on each particle, shapes (N, 3), scene order.
+        """Total contact force [N] and torque [N m] about the centre on each particle, shapes
+        (N, 3), scene order.
 
         These are the contact forces the next step applies (gravity excluded), summed on the host
         in float64 from :meth:`contacts`.
         """
         c = self.contacts()
         n = self.particle_count
-        radius = self.scene.particles.radius
+        x = self.positions()
         on_i = _force_on_i(c)
         force, torque = np.zeros((n, 3)), np.zeros((n, 3))
         pair = c["wall"] < 0
-        delta = c["overlap"]
-        lever_i = (radius[c["i"]] - 0.5 * delta)[:, None] * c["normal"]
+        lever_i = c["point"] - x[c["i"]]
         np.add.at(force, c["i"], on_i)
-        np.add.at(torque, c["i"], np.cross(lever_i, c["tangential_force"]))
+        np.add.at(torque, c["i"], np.cross(lever_i, on_i))
         j = c["j"][pair]
-        lever_j = -(radius[j] - 0.5 * delta[pair])[:, None] * c["normal"][pair]
+        lever_j = lever_i[pair] - self._separation(x[c["i"][pair]], x[j])
         np.add.at(force, j, -on_i[pair])
-        np.add.at(torque, j, np.cross(lever_j, -c["tangential_force"][pair]))
+        np.add.at(torque, j, np.cross(lever_j, -on_i[pair]))
         return force, torque
+
+    def _separation(self, xi: np.ndarray, xj: np.ndarray) -> np.ndarray:
+        """x_j - x_i, shortest periodic image [m]."""
+        d = xj - xi
+        box = self.model.box_length
+        periodic = np.asarray(self.model.periodic)
+        return np.where(periodic, d - box * np.round(d / box), d)
 
     def wall_forces(self) -> np.ndarray:
         """Total contact force on each wall, shape (W, 3) [N]."""
@@ -323,6 +368,7 @@ class Simulation:
             time=self.time, step=self.step_count, kinetic_energy=self.kinetic_energy(),
             coordination_number=2.0 * int(pair.sum()) / n, max_overlap_ratio=ratio,
             contact_count=int(pair.sum()), wall_forces=self._wall_forces(c),
+            nonconverged_contacts=self.solver.nonconverged_count if self.model.config.superquadrics else 0,
         )
         if warn and ratio > self.overlap_warning:
             message = (
@@ -335,10 +381,11 @@ class Simulation:
         return mon
 
     def _overlap_ratios(self, c: dict) -> np.ndarray:
-        """Overlap of each contact over the smaller radius (the particle's, for a wall)."""
-        radius = self.scene.particles.radius
-        partner = np.where(c["wall"] < 0, radius[np.maximum(c["j"], 0)], np.inf)
-        return c["overlap"] / np.minimum(radius[c["i"]], partner)
+        """Overlap of each contact over the smaller size (the particle's, for a wall): the radius
+        of a sphere, the smallest half-axis of a superquadric."""
+        size = self._sizes
+        partner = np.where(c["wall"] < 0, size[np.maximum(c["j"], 0)], np.inf)
+        return c["overlap"] / np.minimum(size[c["i"]], partner)
 
     def _check_initial_overlaps(self) -> None:
         c = self.contacts()

@@ -45,14 +45,11 @@ class Solver:
         self.neighbors = NeighborList(model, skin, capacity=neighbor_capacity)
         other = State.allocate(model)
         scratch = State.allocate(model)
-        # views: (current, scratch-for-rebuild) for each parity of the step counter
+        # views: (current, scratch-for-rebuild) for each parity of the step counter; the attribute
+        # arrays (radius, material, id, shape) are shared by both parities
         self._views = [
-            (state, State(other.position, other.velocity, other.angular_velocity, scratch.radius, scratch.material,
-                          scratch.particle_id)),
-            (State(other.position, other.velocity, other.angular_velocity, state.radius, state.material,
-                   state.particle_id),
-             State(state.position, state.velocity, state.angular_velocity, scratch.radius, scratch.material,
-                   scratch.particle_id)),
+            (state, State.combine(other, scratch)),
+            (State.combine(other, state), State.combine(state, scratch)),
         ]
         self.parity = 0
         self.status = wp.array(st.initial_status(), dtype=wp.int32, device=dev)
@@ -86,14 +83,15 @@ class Solver:
                     self.step_kernel,
                     m.particle_count,
                     inputs=[
-                        cur.position, cur.velocity, cur.angular_velocity, cur.radius, cur.material, cur.particle_id,
-                        nl.count, nl.neighbor, nl.spring, nl.contact_mask, m.wall_origin, m.wall_normal,
-                        m.wall_velocity, m.wall_material, nl.wall_spring, nl.wall_contact_mask, m.pair_params,
-                        m.material_density, v3(*m.gravity),
+                        cur.position, cur.velocity, cur.angular_velocity, cur.orientation, cur.angular_momentum,
+                        cur.radius, cur.material, cur.particle_id, cur.shape, nl.count, nl.neighbor, nl.spring,
+                        nl.warm_start, nl.contact_mask, m.wall_origin, m.wall_normal, m.wall_velocity,
+                        m.wall_material, nl.wall_spring, nl.wall_contact_mask, m.pair_params, m.material_density,
+                        m.shape_half_axes, m.shape_exponents, m.shape_volume, m.shape_inertia, v3(*m.gravity),
                         ft(m.local_damping), v3(*m.domain_lo), v3(*m.box_length), nl.reference_position,
                         ft(self._trigger), self.clock, ft(self.dt), 0, self.status, self.rebuild_flag,
                     ],
-                    outputs=[out.position, out.velocity, out.angular_velocity],
+                    outputs=[out.position, out.velocity, out.angular_velocity, out.orientation, out.angular_momentum],
                     device=m.device,
                     record_cmd=True,
                 )
@@ -196,3 +194,8 @@ class Solver:
     @property
     def rebuild_count(self) -> int:
         return int(self.status.numpy()[st.REBUILD_COUNT])
+
+    @property
+    def nonconverged_count(self) -> int:
+        """Superquadric contact solves that hit their iteration cap so far (each pair and step once)."""
+        return int(self.status.numpy()[st.NONCONVERGED])

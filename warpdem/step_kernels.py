@@ -11,6 +11,11 @@ particle: it reads the current state of its neighbours (``*_in``) and writes its
 computation seen from j is the exact negative of the one seen from i (same operations on negated
 operands), so pair forces are equal and opposite to the last bit. ``evaluate_contacts`` computes
 the same forces without committing anything, for reports.
+
+With superquadrics (``cfg.superquadrics``) every particle also has a shape (-1: sphere); pairs of
+two spheres keep the sphere path, every other pair and every superquadric-wall contact goes
+through :mod:`warpdem.superquadric_forces`, and superquadrics rotate by their angular momentum.
+Sphere-only scenes compile none of it.
 """
 
 
@@ -23,6 +28,7 @@ from . import status as st
 from .contact_masks import mask_bit, spring_may_be_set
 from .contact_params import PAIR_PARAM_COUNT
 from .laws import KernelConfig, make_contact_law, make_minimum_image
+from .superquadric_forces import make_superquadric_forces
 
 SPHERE_VOLUME_FACTOR = 4.0 / 3.0 * math.pi
 SPHERE_INERTIA_FACTOR = 0.4  # I = 2/5 m r^2
@@ -37,6 +43,9 @@ def step_kernels(cfg: KernelConfig):
     contact = make_contact_law(cfg)
     minimum_image = make_minimum_image(ft, cfg.periodic)
     px, py, pz = cfg.periodic
+    quat = wp.types.quaternion(ft)
+    sq = cfg.superquadrics
+    mass_and_inertia, sq_pair_contact, sq_wall_contact, sq_rotate = make_superquadric_forces(cfg)
 
     @wp.func
     def sphere_mass(r: ft, density: ft):
@@ -62,7 +71,7 @@ def step_kernels(cfg: KernelConfig):
         fn, f_t, t_roll, s = contact(
             n, delta, ri * rj / rsum, m_eff, ii * ij / (ii + ij), v_rel, wi - wj, spring, p, dt
         )
-        return n, delta, fn, f_t - fn * n, wp.cross(lever_i, f_t) + t_roll, s
+        return n, delta, fn, f_t - fn * n, wp.cross(lever_i, f_t) + t_roll, s, lever_i
 
     @wp.func
     def wall_contact(
@@ -76,7 +85,13 @@ def step_kernels(cfg: KernelConfig):
         v_rel = vi + wp.cross(wi, lever) - wall_velocity
         ii = ft(SPHERE_INERTIA_FACTOR) * mi * ri * ri
         fn, f_t, t_roll, s = contact(n, delta, ri, mi, ii, v_rel, wi, spring, p, dt)
-        return n, delta, fn, f_t - fn * n, wp.cross(lever, f_t) + t_roll, s
+        return n, delta, fn, f_t - fn * n, wp.cross(lever, f_t) + t_roll, s, lever
+
+    @wp.func
+    def shape_of(shape: int, table: wp.array(dtype=vec3)):
+        if shape < 0:
+            return vec3(ft(0.0))
+        return table[shape]
 
     @wp.func
     def wall_state(t: ft, w: int, wall_origin: wp.array(dtype=vec3), wall_velocity: wp.array(dtype=vec3)):
@@ -106,12 +121,16 @@ def step_kernels(cfg: KernelConfig):
         position_in: wp.array(dtype=vec3),
         velocity_in: wp.array(dtype=vec3),
         angular_velocity_in: wp.array(dtype=vec3),
+        orientation_in: wp.array(dtype=quat),
+        angular_momentum_in: wp.array(dtype=vec3),
         radius: wp.array(dtype=ft),
         material: wp.array(dtype=wp.int32),
         particle_id: wp.array(dtype=wp.int32),
+        shape: wp.array(dtype=wp.int32),
         neighbor_count: wp.array(dtype=wp.int32),
         neighbor: wp.array2d(dtype=wp.int32),
         spring: wp.array2d(dtype=vec3),
+        warm_start: wp.array2d(dtype=vec3),
         contact_mask: wp.array(dtype=wp.uint32),
         wall_origin: wp.array(dtype=vec3),
         wall_normal: wp.array(dtype=vec3),
@@ -121,6 +140,10 @@ def step_kernels(cfg: KernelConfig):
         wall_contact_mask: wp.array(dtype=wp.uint32),
         pair_params: wp.array2d(dtype=params_t),
         material_density: wp.array(dtype=ft),
+        shape_half_axes: wp.array(dtype=vec3),
+        shape_exponents: wp.array(dtype=vec3),
+        shape_volume: wp.array(dtype=ft),
+        shape_inertia: wp.array(dtype=vec3),
         gravity: vec3,
         alpha_local: ft,
         domain_lo: vec3,
@@ -135,6 +158,8 @@ def step_kernels(cfg: KernelConfig):
         position_out: wp.array(dtype=vec3),
         velocity_out: wp.array(dtype=vec3),
         angular_velocity_out: wp.array(dtype=vec3),
+        orientation_out: wp.array(dtype=quat),
+        angular_momentum_out: wp.array(dtype=vec3),
     ):
         i = wp.tid()
         if status[st.FROZEN] != 0:
@@ -145,6 +170,19 @@ def step_kernels(cfg: KernelConfig):
         ri = radius[i]
         mat_i = material[i]
         mi = sphere_mass(ri, material_density[mat_i])
+        inertia_i = vec3(ft(0.0))
+        shape_i = int(-1)
+        qi = quat()
+        axes_i = vec3(ft(0.0))
+        exps_i = vec3(ft(0.0))
+        id_i = int(0)
+        if wp.static(sq):
+            shape_i = shape[i]
+            mi, inertia_i = mass_and_inertia(shape_i, ri, material_density[mat_i], shape_volume, shape_inertia)
+            qi = orientation_in[i]
+            axes_i = shape_of(shape_i, shape_half_axes)
+            exps_i = shape_of(shape_i, shape_exponents)
+            id_i = particle_id[i]
         force = mi * gravity
         torque = vec3(ft(0.0))
         # which springs can be non-zero: see contact_masks.py
@@ -157,20 +195,54 @@ def step_kernels(cfg: KernelConfig):
             d = minimum_image(position_in[j] - xi, box_length)
             dist2 = wp.dot(d, d)
             rj = radius[j]
-            if dist2 >= (ri + rj) * (ri + rj):
+            touching = dist2 < (ri + rj) * (ri + rj)  # bounding spheres, for superquadrics
+            mat_j = int(0)
+            s = vec3(ft(0.0))
+            n = vec3(ft(0.0))
+            delta = ft(0.0)
+            fn = ft(0.0)
+            f = vec3(ft(0.0))
+            t = vec3(ft(0.0))
+            s_new = vec3(ft(0.0))
+            lever = vec3(ft(0.0))
+            if touching:
+                mat_j = material[j]
+                if wp.static(cfg.friction):
+                    s = spring[k, i]
+                if wp.static(not sq):
+                    n, delta, fn, f, t, s_new, lever = pair_contact(
+                        d, dist2, ri, rj, mi, sphere_mass(rj, material_density[mat_j]), vi, velocity_in[j], wi,
+                        angular_velocity_in[j], s, pair_params[mat_i, mat_j], dt,
+                    )
+                else:
+                    shape_j = shape[j]
+                    if shape_i < 0 and shape_j < 0:
+                        n, delta, fn, f, t, s_new, lever = pair_contact(
+                            d, dist2, ri, rj, mi, sphere_mass(rj, material_density[mat_j]), vi, velocity_in[j], wi,
+                            angular_velocity_in[j], s, pair_params[mat_i, mat_j], dt,
+                        )
+                    else:
+                        mj, inertia_j = mass_and_inertia(shape_j, rj, material_density[mat_j], shape_volume,
+                                                         shape_inertia)
+                        id_j = particle_id[j]
+                        warm = vec3(ft(0.0))
+                        evaluations = int(0)
+                        converged = bool(True)
+                        touching, n, delta, fn, f, t, s_new, warm, lever, evaluations, converged = sq_pair_contact(
+                            d, id_i, id_j, qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi, wi,
+                            orientation_in[j], shape_j, shape_of(shape_j, shape_half_axes),
+                            shape_of(shape_j, shape_exponents), rj, mj, inertia_j, velocity_in[j],
+                            angular_velocity_in[j], s, warm_start[k, i], pair_params[mat_i, mat_j], dt,
+                        )
+                        warm_start[k, i] = warm
+                        if (not converged) and id_i < id_j:
+                            wp.atomic_add(status, st.NONCONVERGED, 1)
+            if not touching:
                 if wp.static(cfg.friction):
                     if spring_may_be_set(was, k):
                         if wp.length_sq(spring[k, i]) > ft(0.0):
                             spring[k, i] = vec3(ft(0.0))  # history dropped at separation
                 continue
-            mat_j = material[j]
-            s = vec3(ft(0.0))
-            if wp.static(cfg.friction):
-                s = spring[k, i]
-            n, delta, fn, f, t, s_new = pair_contact(
-                d, dist2, ri, rj, mi, sphere_mass(rj, material_density[mat_j]), vi, velocity_in[j], wi,
-                angular_velocity_in[j], s, pair_params[mat_i, mat_j], dt,
-            )
             if wp.static(cfg.friction):
                 spring[k, i] = s_new
                 now = now | mask_bit(k)
@@ -186,19 +258,38 @@ def step_kernels(cfg: KernelConfig):
             was_wall = wall_contact_mask[i]
         for w in range(wall_normal.shape[0]):
             normal = wall_normal[w]
-            h = wp.dot(xi - wall_state(t_now, w, wall_origin, wall_velocity), normal)
-            if h >= ri:
+            plane_point = wall_state(t_now, w, wall_origin, wall_velocity)
+            h = wp.dot(xi - plane_point, normal)
+            touching = h < ri
+            s = vec3(ft(0.0))
+            n = vec3(ft(0.0))
+            delta = ft(0.0)
+            fn = ft(0.0)
+            f = vec3(ft(0.0))
+            t = vec3(ft(0.0))
+            s_new = vec3(ft(0.0))
+            lever = vec3(ft(0.0))
+            if touching:
+                if wp.static(cfg.friction):
+                    s = wall_spring[w, i]
+                p = pair_params[mat_i, wall_material[w]]
+                if wp.static(not sq):
+                    n, delta, fn, f, t, s_new, lever = wall_contact(h, normal, wall_velocity[w], ri, mi, vi, wi, s, p, dt)
+                else:
+                    if shape_i < 0:
+                        n, delta, fn, f, t, s_new, lever = wall_contact(h, normal, wall_velocity[w], ri, mi, vi, wi, s,
+                                                                        p, dt)
+                    else:
+                        touching, n, delta, fn, f, t, s_new, lever = sq_wall_contact(
+                            xi, qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi, wi, plane_point, normal,
+                            wall_velocity[w], s, p, dt,
+                        )
+            if not touching:
                 if wp.static(cfg.friction):
                     if spring_may_be_set(was_wall, w):
                         if wp.length_sq(wall_spring[w, i]) > ft(0.0):
                             wall_spring[w, i] = vec3(ft(0.0))
                 continue
-            s = vec3(ft(0.0))
-            if wp.static(cfg.friction):
-                s = wall_spring[w, i]
-            n, delta, fn, f, t, s_new = wall_contact(
-                h, normal, wall_velocity[w], ri, mi, vi, wi, s, pair_params[mat_i, wall_material[w]], dt
-            )
             if wp.static(cfg.friction):
                 wall_spring[w, i] = s_new
                 now_wall = now_wall | mask_bit(w)
@@ -212,6 +303,14 @@ def step_kernels(cfg: KernelConfig):
             torque = local_damping(torque, wi, alpha_local)
         v_new = vi + (dt / mi) * force
         w_new = wi + (dt / (ft(SPHERE_INERTIA_FACTOR) * mi * ri * ri)) * torque
+        if wp.static(sq):
+            q_new = qi
+            momentum = inertia_i[0] * w_new  # a sphere's, for reports
+            if shape_i >= 0:
+                momentum = angular_momentum_in[i] + dt * torque
+                q_new, w_new = sq_rotate(qi, momentum, inertia_i, dt)
+            orientation_out[i] = q_new
+            angular_momentum_out[i] = momentum
         x_new = wrap_periodic(xi + dt * v_new, domain_lo, box_length)
         if not (wp.isfinite(x_new) and wp.isfinite(v_new) and wp.isfinite(w_new)):
             wp.atomic_min(status, st.BAD_STEP, block_step)
@@ -229,11 +328,15 @@ def step_kernels(cfg: KernelConfig):
         position: wp.array(dtype=vec3),
         velocity: wp.array(dtype=vec3),
         angular_velocity: wp.array(dtype=vec3),
+        orientation: wp.array(dtype=quat),
         radius: wp.array(dtype=ft),
         material: wp.array(dtype=wp.int32),
+        particle_id: wp.array(dtype=wp.int32),
+        shape: wp.array(dtype=wp.int32),
         neighbor_count: wp.array(dtype=wp.int32),
         neighbor: wp.array2d(dtype=wp.int32),
         spring: wp.array2d(dtype=vec3),
+        warm_start: wp.array2d(dtype=vec3),
         wall_origin: wp.array(dtype=vec3),
         wall_normal: wp.array(dtype=vec3),
         wall_velocity: wp.array(dtype=vec3),
@@ -241,6 +344,10 @@ def step_kernels(cfg: KernelConfig):
         wall_spring: wp.array2d(dtype=vec3),
         pair_params: wp.array2d(dtype=params_t),
         material_density: wp.array(dtype=ft),
+        shape_half_axes: wp.array(dtype=vec3),
+        shape_exponents: wp.array(dtype=vec3),
+        shape_volume: wp.array(dtype=ft),
+        shape_inertia: wp.array(dtype=vec3),
         box_length: vec3,
         time: ft,
         dt: ft,
@@ -248,11 +355,16 @@ def step_kernels(cfg: KernelConfig):
         contact_normal: wp.array2d(dtype=vec3),
         contact_normal_force: wp.array2d(dtype=ft),
         contact_tangential_force: wp.array2d(dtype=vec3),
+        contact_lever: wp.array2d(dtype=vec3),
+        contact_evaluations: wp.array2d(dtype=wp.int32),
         wall_overlap: wp.array2d(dtype=ft),
         wall_normal_force: wp.array2d(dtype=ft),
         wall_tangential_force: wp.array2d(dtype=vec3),
+        wall_lever: wp.array2d(dtype=vec3),
     ):
-        # The forces the next step would apply, per list entry and per wall; overlap 0: no contact.
+        # The forces the next step would apply, per list entry and per wall; overlap 0: no
+        # contact. Levers: contact point minus the particle centre [m]. Evaluations: the
+        # superquadric solver's (0 for spheres).
         i = wp.tid()
         xi = position[i]
         vi = velocity[i]
@@ -260,6 +372,19 @@ def step_kernels(cfg: KernelConfig):
         ri = radius[i]
         mat_i = material[i]
         mi = sphere_mass(ri, material_density[mat_i])
+        inertia_i = vec3(ft(0.0))
+        shape_i = int(-1)
+        qi = quat()
+        axes_i = vec3(ft(0.0))
+        exps_i = vec3(ft(0.0))
+        id_i = int(0)
+        if wp.static(sq):
+            shape_i = shape[i]
+            mi, inertia_i = mass_and_inertia(shape_i, ri, material_density[mat_i], shape_volume, shape_inertia)
+            qi = orientation[i]
+            axes_i = shape_of(shape_i, shape_half_axes)
+            exps_i = shape_of(shape_i, shape_exponents)
+            id_i = particle_id[i]
         zero = vec3(ft(0.0))
         for k in range(neighbor_count[i]):
             j = neighbor[k, i]
@@ -270,34 +395,88 @@ def step_kernels(cfg: KernelConfig):
             contact_normal_force[k, i] = ft(0.0)
             contact_tangential_force[k, i] = zero
             contact_normal[k, i] = zero
-            if dist2 < (ri + rj) * (ri + rj):
+            contact_lever[k, i] = zero
+            contact_evaluations[k, i] = 0
+            touching = dist2 < (ri + rj) * (ri + rj)
+            if touching:
                 mat_j = material[j]
                 s = zero
                 if wp.static(cfg.friction):
                     s = spring[k, i]
-                n, delta, fn, f, t, s_new = pair_contact(
-                    d, dist2, ri, rj, mi, sphere_mass(rj, material_density[mat_j]), vi, velocity[j], wi,
-                    angular_velocity[j], s, pair_params[mat_i, mat_j], dt,
-                )
-                contact_overlap[k, i] = delta
-                contact_normal[k, i] = n
-                contact_normal_force[k, i] = fn
-                contact_tangential_force[k, i] = f + fn * n
+                n = vec3(ft(0.0))
+                delta = ft(0.0)
+                fn = ft(0.0)
+                f = vec3(ft(0.0))
+                t = vec3(ft(0.0))
+                s_new = vec3(ft(0.0))
+                lever = vec3(ft(0.0))
+                if wp.static(not sq):
+                    n, delta, fn, f, t, s_new, lever = pair_contact(
+                        d, dist2, ri, rj, mi, sphere_mass(rj, material_density[mat_j]), vi, velocity[j], wi,
+                        angular_velocity[j], s, pair_params[mat_i, mat_j], dt,
+                    )
+                else:
+                    shape_j = shape[j]
+                    if shape_i < 0 and shape_j < 0:
+                        n, delta, fn, f, t, s_new, lever = pair_contact(
+                            d, dist2, ri, rj, mi, sphere_mass(rj, material_density[mat_j]), vi, velocity[j], wi,
+                            angular_velocity[j], s, pair_params[mat_i, mat_j], dt,
+                        )
+                    else:
+                        mj, inertia_j = mass_and_inertia(shape_j, rj, material_density[mat_j], shape_volume,
+                                                         shape_inertia)
+                        warm = vec3(ft(0.0))
+                        evaluations = int(0)
+                        converged = bool(True)
+                        touching, n, delta, fn, f, t, s_new, warm, lever, evaluations, converged = sq_pair_contact(
+                            d, id_i, particle_id[j], qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi, wi,
+                            orientation[j], shape_j, shape_of(shape_j, shape_half_axes),
+                            shape_of(shape_j, shape_exponents), rj, mj, inertia_j, velocity[j],
+                            angular_velocity[j], s, warm_start[k, i], pair_params[mat_i, mat_j], dt,
+                        )
+                        contact_evaluations[k, i] = evaluations
+                if touching:
+                    contact_overlap[k, i] = delta
+                    contact_normal[k, i] = n
+                    contact_normal_force[k, i] = fn
+                    contact_tangential_force[k, i] = f + fn * n
+                    contact_lever[k, i] = lever
         for w in range(wall_normal.shape[0]):
             normal = wall_normal[w]
-            h = wp.dot(xi - wall_state(time, w, wall_origin, wall_velocity), normal)
+            plane_point = wall_state(time, w, wall_origin, wall_velocity)
+            h = wp.dot(xi - plane_point, normal)
             wall_overlap[w, i] = ft(0.0)
             wall_normal_force[w, i] = ft(0.0)
             wall_tangential_force[w, i] = zero
-            if h < ri:
+            wall_lever[w, i] = zero
+            touching = h < ri
+            if touching:
                 s = zero
                 if wp.static(cfg.friction):
                     s = wall_spring[w, i]
-                n, delta, fn, f, t, s_new = wall_contact(
-                    h, normal, wall_velocity[w], ri, mi, vi, wi, s, pair_params[mat_i, wall_material[w]], dt
-                )
-                wall_overlap[w, i] = delta
-                wall_normal_force[w, i] = fn
-                wall_tangential_force[w, i] = f + fn * n
+                p = pair_params[mat_i, wall_material[w]]
+                n = vec3(ft(0.0))
+                delta = ft(0.0)
+                fn = ft(0.0)
+                f = vec3(ft(0.0))
+                t = vec3(ft(0.0))
+                s_new = vec3(ft(0.0))
+                lever = vec3(ft(0.0))
+                if wp.static(not sq):
+                    n, delta, fn, f, t, s_new, lever = wall_contact(h, normal, wall_velocity[w], ri, mi, vi, wi, s, p, dt)
+                else:
+                    if shape_i < 0:
+                        n, delta, fn, f, t, s_new, lever = wall_contact(h, normal, wall_velocity[w], ri, mi, vi, wi, s,
+                                                                        p, dt)
+                    else:
+                        touching, n, delta, fn, f, t, s_new, lever = sq_wall_contact(
+                            xi, qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi, wi, plane_point, normal,
+                            wall_velocity[w], s, p, dt,
+                        )
+                if touching:
+                    wall_overlap[w, i] = delta
+                    wall_normal_force[w, i] = fn
+                    wall_tangential_force[w, i] = f + fn * n
+                    wall_lever[w, i] = lever
 
     return step, evaluate_contacts

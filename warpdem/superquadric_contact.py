@@ -55,8 +55,8 @@ MAX_TURN = 0.5  # rad per Newton step
 
 SuperquadricGeometry = namedtuple(
     "SuperquadricGeometry",
-    "implicit_derivatives body_support contact_normal_solve midway_point_solve pair_geometry support_height "
-    "hertz_radius",
+    "implicit_derivatives tangent_basis body_support contact_normal_solve midway_point_solve pair_geometry "
+    "support_height hertz_radius",
 )
 
 
@@ -377,8 +377,8 @@ def make_superquadric_geometry(ft):
             xa, qa, shape_a, axes_a, ea1, ea2, ra, xb, qb, shape_b, axes_b, eb1, eb2, rb, n_mid)
         return delta > ft(0.0), n, delta, x_mid, s_sum, x_mid - xa, evals_mid + evals_polish, converged
 
-    return SuperquadricGeometry(implicit_derivatives, body_support, contact_normal_solve, midway_point_solve,
-                                pair_geometry, support_height, hertz_radius)
+    return SuperquadricGeometry(implicit_derivatives, tangent_basis, body_support, contact_normal_solve,
+                                midway_point_solve, pair_geometry, support_height, hertz_radius)
 
 
 __all__ = ["make_superquadric_geometry", "NEWTON_MAX_EVALUATIONS", "NEWTON_TOLERANCE", "HERTZ_RADIUS_CAP"]

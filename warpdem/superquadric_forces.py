@@ -1,0 +1,156 @@
+"""Contact forces and rotation of superquadric particles (Warp functions for the step kernels).
+
+A pair is always computed in a canonical order, A = the particle with the lower id, so that the
+two evaluations of one contact (from i's row and from j's row of the neighbour list) do exactly
+the same operations and the forces are equal and opposite to the last bit, as for spheres. Both
+rows store the same warm start (the midway point relative to x_A) and the spring as seen from
+their own particle (-spring from B).
+
+Rotation: the integrator's variable is the space-frame angular momentum L. A step kicks it,
+L_{n+1/2} = L_{n-1/2} + dt T_n, then rotates the body freely for dt with the DLM splitting of
+:mod:`warpdem.rigid_rotation` (body-frame momentum R^T L, gyroscopic term included), which keeps
+L, so a torque-free body conserves L exactly and its energy to O(dt^2) without drift. The stored
+angular velocity is w = R I^-1 R^T L at the new orientation.
+"""
+
+import functools
+
+import warp as wp
+
+from .laws import KernelConfig, make_contact_law
+from .rigid_rotation import make_free_rotation
+from .superquadric_contact import HERTZ_RADIUS_CAP, make_superquadric_geometry
+from .superquadric_kernels import make_support_point
+from .contact_params import PAIR_PARAM_COUNT
+
+SPHERE_VOLUME_FACTOR = 4.0 / 3.0 * 3.141592653589793
+SPHERE_INERTIA_FACTOR = 0.4  # I = 2/5 m r^2
+
+
+@functools.cache
+def make_superquadric_forces(cfg: KernelConfig):
+    """Build ``(mass_and_inertia, pair_contact, wall_contact, rotate)`` for one configuration."""
+    ft = cfg.float_type
+    vec3 = wp.types.vector(3, ft)
+    quat = wp.types.quaternion(ft)
+    params_t = wp.types.vector(PAIR_PARAM_COUNT, ft)
+    geometry = make_superquadric_geometry(ft)
+    pair_geometry = geometry.pair_geometry
+    body_support = geometry.body_support
+    hertz_radius = geometry.hertz_radius
+    support_point = make_support_point(ft)
+    contact = make_contact_law(cfg)
+    free_rotation = make_free_rotation(ft)
+
+    @wp.func
+    def mass_and_inertia(shape: int, radius: ft, density: ft, shape_volume: wp.array(dtype=ft),
+                         shape_inertia: wp.array(dtype=vec3)):
+        # (mass [kg], principal moments [kg m^2]); shape < 0: a sphere
+        if shape < 0:
+            m = density * ft(SPHERE_VOLUME_FACTOR) * radius * radius * radius
+            return m, vec3(ft(SPHERE_INERTIA_FACTOR) * m * radius * radius)
+        return density * shape_volume[shape], density * shape_inertia[shape]
+
+    @wp.func
+    def smallest(v: vec3):
+        return wp.min(wp.min(v[0], v[1]), v[2])
+
+    @wp.func
+    def pair_contact(
+        d: vec3, id_i: int, id_j: int,
+        qi: quat, shape_i: int, axes_i: vec3, exps_i: vec3, ri: ft, mi: ft, inertia_i: vec3, vi: vec3, wi: vec3,
+        qj: quat, shape_j: int, axes_j: vec3, exps_j: vec3, rj: ft, mj: ft, inertia_j: vec3, vj: vec3, wj: vec3,
+        spring: vec3, warm: vec3, p: params_t, dt: ft,
+    ):
+        # d = x_j - x_i (minimum image). Returns (touching, normal from i to j, overlap, normal
+        # force magnitude, force on i, torque on i, i's new spring, new warm start, lever arm of
+        # i [m], solver evaluations, converged).
+        swap = id_j < id_i
+        d_ab = d
+        s_a = spring
+        qa = qi
+        qb = qj
+        shape_a = shape_i
+        shape_b = shape_j
+        axes_a = axes_i
+        axes_b = axes_j
+        ea = exps_i
+        eb = exps_j
+        ra = ri
+        rb = rj
+        if swap:
+            d_ab = -d
+            s_a = -spring
+            qa = qj
+            qb = qi
+            shape_a = shape_j
+            shape_b = shape_i
+            axes_a = axes_j
+            axes_b = axes_i
+            ea = exps_j
+            eb = exps_i
+            ra = rj
+            rb = ri
+        origin = vec3(ft(0.0))
+        touching, n, delta, point, s_sum, warm_new, evaluations, converged = pair_geometry(
+            origin, qa, shape_a, axes_a, ea[0], ea[1], ra, d_ab, qb, shape_b, axes_b, eb[0], eb[1], rb, warm)
+        zero = vec3(ft(0.0))
+        if not touching:
+            return False, zero, ft(0.0), ft(0.0), zero, zero, spring, warm_new, zero, evaluations, converged
+        # the contact law, seen from A
+        va = vi
+        vb = vj
+        wa = wi
+        wb = wj
+        if swap:
+            va = vj
+            vb = vi
+            wa = wj
+            wb = wi
+        lever_a = point
+        lever_b = point - d_ab
+        v_rel = (va + wp.cross(wa, lever_a)) - (vb + wp.cross(wb, lever_b))
+        r_eff = hertz_radius(s_sum, ft(HERTZ_RADIUS_CAP) * ra * rb / (ra + rb))
+        ia = smallest(inertia_i)
+        ib = smallest(inertia_j)
+        fn, f_t, t_roll, s_new = contact(n, delta, r_eff, mi * mj / (mi + mj), ia * ib / (ia + ib), v_rel, wa - wb,
+                                         s_a, p, dt)
+        force_a = f_t - fn * n
+        if swap:
+            return True, -n, delta, fn, -force_a, wp.cross(lever_b, -force_a) - t_roll, -s_new, warm_new, lever_b, \
+                evaluations, converged
+        return True, n, delta, fn, force_a, wp.cross(lever_a, force_a) + t_roll, s_new, warm_new, lever_a, \
+            evaluations, converged
+
+    @wp.func
+    def wall_contact(
+        xi: vec3, qi: quat, shape_i: int, axes_i: vec3, exps_i: vec3, ri: ft, mi: ft, inertia_i: vec3, vi: vec3,
+        wi: vec3, plane_point: vec3, normal: vec3, wall_velocity: vec3, spring: vec3, p: params_t, dt: ft,
+    ):
+        # A superquadric and a plane, exact through the support point. Returns (touching, normal
+        # from the particle to the wall, overlap, normal force magnitude, force, torque, new
+        # spring, lever arm [m]).
+        n = -normal
+        t1, t2 = geometry.tangent_basis(n)
+        deepest, s_body = body_support(xi, qi, shape_i, axes_i, exps_i[0], exps_i[1], ri, n, t1, t2)
+        delta = -wp.dot(deepest - plane_point, normal)
+        zero = vec3(ft(0.0))
+        if delta <= ft(0.0):
+            return False, n, ft(0.0), ft(0.0), zero, zero, spring, zero
+        lever = deepest + (ft(0.5) * delta) * normal - xi
+        v_rel = vi + wp.cross(wi, lever) - wall_velocity
+        r_eff = hertz_radius(s_body, ft(HERTZ_RADIUS_CAP) * ri)
+        fn, f_t, t_roll, s_new = contact(n, delta, r_eff, mi, smallest(inertia_i), v_rel, wi, spring, p, dt)
+        force = f_t - fn * n
+        return True, n, delta, fn, force, wp.cross(lever, force) + t_roll, s_new, lever
+
+    @wp.func
+    def rotate(q: quat, angular_momentum: vec3, inertia: vec3, dt: ft):
+        # One step of free rotation with L already kicked: returns (orientation, angular velocity).
+        q_new, pi_new = free_rotation(q, wp.quat_rotate_inv(q, angular_momentum), inertia, dt)
+        return q_new, wp.quat_rotate(q_new, wp.cw_div(pi_new, inertia))
+
+    return mass_and_inertia, pair_contact, wall_contact, rotate
+
+
+__all__ = ["make_superquadric_forces"]
