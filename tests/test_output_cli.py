@@ -67,7 +67,7 @@ def test_results_file_round_trip(tmp_path):
     c = sim.contacts()
     assert np.array_equal(res["contacts"][-1]["i"], c["i"])
     assert res["contacts"][-1]["normal_force"] == pytest.approx(c["normal_force"])
-    assert res["attrs"]["format_version"] == 1 and res["attrs"]["contact"] == "hertz_mindlin"
+    assert res["attrs"]["format_version"] == 2 and res["attrs"]["contact"] == "hertz_mindlin"
 
 
 KILL_SCRIPT = textwrap.dedent(
