@@ -5,6 +5,9 @@ The scene: N monodisperse spheres (radius 1 mm, Hertz-Mindlin with tangential hi
 bed is tall. They start on a jittered cubic lattice (spacing 2.2 r), fall and settle under
 gravity for the time the top layer needs to land (untimed), then ``--steps`` steps are timed,
 neighbour-list rebuilds included. The figures are a benchmark, not a timed test.
+
+``--shape`` replaces the spheres by randomly oriented superquadrics of the same bounding radius
+(``SHAPES``); the report then adds the mean contact-solver evaluations per superquadric contact.
 """
 
 from __future__ import annotations
@@ -15,15 +18,23 @@ import time
 import numpy as np
 
 RADIUS = 1e-3
+# superquadric presets: (half-axes relative to the largest, exponents); scaled to bounding radius RADIUS
+SHAPES = {
+    "ellipsoid": ((1.0, 0.75, 0.6), (1.0, 1.0)),
+    "superball": ((1.0, 1.0, 1.0), (0.5, 0.5)),
+    "blocky": ((1.0, 0.8, 0.6), (0.4, 0.6)),
+}
 
 
 def bench_scene(n: int, precision: str = "float32", law: str = "hertz_mindlin", friction: float = 0.5,
-                rolling: str = "none", radius_ratio: float = 1.0):
-    """The benchmark scene for ``n`` spheres and the settling time it needs [s].
+                rolling: str = "none", radius_ratio: float = 1.0, shape: str = "sphere"):
+    """The benchmark scene for ``n`` particles and the settling time it needs [s].
 
-    ``radius_ratio`` > 1: radii uniform in [r/ratio, r] (r = 1 mm) on the same lattice."""
+    ``radius_ratio`` > 1: radii uniform in [r/ratio, r] (r = 1 mm) on the same lattice.
+    ``shape``: "sphere" or a key of ``SHAPES`` (monodisperse, random orientations)."""
     import warpdem as wd
-    from .packing import lattice_positions, uniform_radii
+    from . import superquadric as sq
+    from .packing import lattice_positions, random_orientations, uniform_radii
 
     spacing = 2.2 * RADIUS
     side = max(4, int(round((n * 0.6) ** (1 / 3))))  # footprint sites per axis
@@ -36,23 +47,32 @@ def bench_scene(n: int, precision: str = "float32", law: str = "hertz_mindlin", 
     scene.add_material("steel", young=2e11, poisson=0.3, friction=friction, restitution=0.6,
                        normal_stiffness=2e11 * RADIUS)
     radii = RADIUS if radius_ratio == 1.0 else uniform_radii(n, RADIUS / radius_ratio, RADIUS, seed=2)
-    scene.add_spheres(pos, radii, "glass")
+    if shape == "sphere":
+        scene.add_spheres(pos, radii, "glass")
+    else:
+        if radius_ratio != 1.0:
+            raise ValueError(f"--radius-ratio {radius_ratio:g} with --shape {shape}: superquadric benches are monodisperse")
+        relative, exponents = SHAPES[shape]
+        axes = np.array(relative) * RADIUS / sq.bounding_radius(*relative, *exponents)
+        scene.add_superquadrics(pos, axes, exponents=exponents, material="glass",
+                                orientations=random_orientations(len(pos), seed=3))
+        radii = scene.particles.radius
     pad = 0.1 * RADIUS
     scene.add_box((-pad, -pad, -pad), (width + pad, width + pad, layers * spacing + 5 * RADIUS), "steel")
     # the top layer falls from the lattice height to the bed height (solid fraction ~0.6)
-    bed = float(np.sum(4.0 / 3.0 * np.pi * np.broadcast_to(radii, (n,)) ** 3)) / (0.6 * width**2)
+    bed = float(np.sum(4.0 / 3.0 * np.pi * np.broadcast_to(radii, (n,)) ** 3)) / (0.6 * width**2)  # upper bound
     drop = max(layers * spacing - bed, spacing)
     return scene, 1.5 * math.sqrt(2 * drop / 9.81)
 
 
 def measure(n: int, device, steps: int, settle_time=None, precision: str = "float32", law: str = "hertz_mindlin",
-            friction: float = 0.5, rolling: str = "none", radius_ratio: float = 1.0) -> dict:
+            friction: float = 0.5, rolling: str = "none", radius_ratio: float = 1.0, shape: str = "sphere") -> dict:
     """Settle, then time ``steps`` steps; returns the figures as a dict."""
     import warp as wp
 
     import warpdem as wd
 
-    scene, auto_settle = bench_scene(n, precision, law, friction, rolling, radius_ratio)
+    scene, auto_settle = bench_scene(n, precision, law, friction, rolling, radius_ratio, shape)
     t_build = time.perf_counter()
     sim = wd.Simulation(scene, device=device, dt_factor=0.2)
     settle = auto_settle if settle_time is None else settle_time
@@ -60,19 +80,21 @@ def measure(n: int, device, steps: int, settle_time=None, precision: str = "floa
     wp.synchronize_device(sim.device)
     t_settled = time.perf_counter()
     steps = -(-steps // sim.solver.block_steps) * sim.solver.block_steps  # whole blocks: no graph capture timed
-    pairs_before, walls_before = _contact_counts(sim)
+    pairs_before, walls_before, _ = _contact_counts(sim)
     rebuilds_before = sim.solver.rebuild_count
     wp.synchronize_device(sim.device)
     t0 = time.perf_counter()
     sim.step(steps)
     wp.synchronize_device(sim.device)
     elapsed = time.perf_counter() - t0
-    pairs_after, walls_after = _contact_counts(sim)
+    pairs_after, walls_after, evaluations = _contact_counts(sim)
     contacts = 0.5 * (pairs_before + walls_before + pairs_after + walls_after)
     return {
         "device": f"{sim.device.alias} ({sim.device.name})",
         "n": n,
-        "shape": "sphere" if radius_ratio == 1.0 else f"sphere 1:{radius_ratio:g}",
+        "shape": shape if radius_ratio == 1.0 else f"sphere 1:{radius_ratio:g}",
+        "solver_evaluations": evaluations,
+        "nonconverged": sim.monitor(warn=False).nonconverged_contacts,
         "law": law + ("" if rolling == "none" else "+rolling") + ("" if friction > 0 else " mu=0"),
         "precision": precision,
         "steps": steps,
@@ -88,11 +110,13 @@ def measure(n: int, device, steps: int, settle_time=None, precision: str = "floa
     }
 
 
-def _contact_counts(sim) -> tuple[int, int]:
-    """(particle-particle, particle-wall) contacts now."""
-    wall = sim.contacts()["wall"]
-    walls = int((wall >= 0).sum())
-    return len(wall) - walls, walls
+def _contact_counts(sim) -> tuple[int, int, float]:
+    """(particle-particle, particle-wall) contacts now, and the mean superquadric solver
+    evaluations per superquadric pair contact (0 without)."""
+    c = sim.contacts()
+    walls = int((c["wall"] >= 0).sum())
+    solved = c["solver_evaluations"][c["solver_evaluations"] > 0]
+    return len(c["wall"]) - walls, walls, float(solved.mean()) if len(solved) else 0.0
 
 
 def add_arguments(p) -> None:
@@ -108,14 +132,18 @@ def add_arguments(p) -> None:
     p.add_argument("--rolling", nargs="+", default=["none"], choices=["none", "constant_torque"])
     p.add_argument("--radius-ratio", nargs="+", type=float, default=[1.0],
                    help="largest/smallest radius (radii uniform in between; default 1: monodisperse)")
+    p.add_argument("--shape", nargs="+", default=["sphere"], choices=["sphere", *SHAPES],
+                   help="particle shape (superquadrics: random orientations, bounding radius 1 mm)")
 
 
 def format_row(r: dict) -> str:
+    superquadric = (f"evaluations/contact={r['solver_evaluations']:.2f} nonconverged={r['nonconverged']}  "
+                    if r["shape"] in SHAPES else "")
     return (
         f"{r['device']:<28} N={r['n']:<9d} {r['shape']:<12} {r['law']:<22} {r['precision']:<8} "
         f"{r['particle_steps_per_s']:.3e} particle-steps/s  {r['contacts_per_s']:.3e} contacts/s  "
         f"Z={r['contacts_per_particle']:.2f}  rebuilds={r['rebuilds']}  {r['bytes_per_particle']:.0f} B/particle  "
-        f"(settled {r['settle_s']:.3f} s in {r['setup_wall_s']:.1f} s wall)"
+        f"{superquadric}(settled {r['settle_s']:.3f} s in {r['setup_wall_s']:.1f} s wall)"
     )
 
 
@@ -123,9 +151,9 @@ def main(args) -> int:
     print("warpdem bench: dense deposited packing in a walled box, neighbour rebuilds included")
     import itertools
 
-    for n, precision, law, friction, rolling, ratio in itertools.product(
-        args.n, args.precision, args.law, args.friction, args.rolling, args.radius_ratio
+    for n, precision, law, friction, rolling, ratio, shape in itertools.product(
+        args.n, args.precision, args.law, args.friction, args.rolling, args.radius_ratio, args.shape
     ):
-        r = measure(n, args.device, args.steps, args.settle_time, precision, law, friction, rolling, ratio)
+        r = measure(n, args.device, args.steps, args.settle_time, precision, law, friction, rolling, ratio, shape)
         print(format_row(r), flush=True)
     return 0

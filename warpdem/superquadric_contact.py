@@ -83,43 +83,48 @@ def make_superquadric_geometry(ft):
 
     @wp.func
     def implicit_derivatives(x: vec3, half_axes: vec3, eps1: ft, eps2: ft):
-        # Gradient and Hessian of F = G^(q/p) + |z/c|^q, G = |x/a|^p + |y/b|^p (p = 2/eps2,
-        # q = 2/eps1), written with the ratios rho_u = |x/a|^p / G so that nothing over- or
-        # underflows for p, q up to 20 and every term stays bounded for eps <= 1.
+        # F = G^(q/p) + |z/c|^q with G = |x/a|^p + |y/b|^p (p = 2/eps2, q = 2/eps1), its gradient
+        # and Hessian at the body point x. Written in natural logarithms of |x/a|, |y/b|, |z/c| and
+        # of the ratios rho_u = |x/a|^p / G, rho_v = 1 - rho_u: four logarithms and a dozen
+        # exponentials instead of a dozen pow calls, nothing under- or overflows for p, q <= 20,
+        # and every term is bounded for eps <= 1. |x/a| is floored at 1e-30 so that a zero power
+        # of zero is 1 (a pole of an ellipsoid), not 0 * -inf.
         a = half_axes[0]
         b = half_axes[1]
         c = half_axes[2]
         p = ft(2.0) / eps2
         q = ft(2.0) / eps1
-        up = wp.pow(wp.abs(x[0] / a), p)
-        vp = wp.pow(wp.abs(x[1] / b), p)
-        w = wp.abs(x[2] / c)
-        big_g = up + vp
-        ru = ft(0.5)
-        rv = ft(0.5)
-        if big_g > ft(0.0):
-            ru = up / big_g
-            rv = vp / big_g
-        g1 = wp.pow(big_g, (q - ft(1.0)) / p)
-        g2 = wp.pow(big_g, (q - ft(2.0)) / p)
+        tiny = ft(1.0e-30)
+        lu = p * wp.log(wp.max(wp.abs(x[0] / a), tiny))
+        lv = p * wp.log(wp.max(wp.abs(x[1] / b), tiny))
+        lw = wp.log(wp.max(wp.abs(x[2] / c), tiny))
+        lg = wp.max(lu, lv) + wp.log(ft(1.0) + wp.exp(-wp.abs(lu - lv)))  # ln G
+        lru = lu - lg
+        lrv = lv - lg
+        g1 = wp.exp((q - ft(1.0)) / p * lg)
+        g2 = wp.exp((q - ft(2.0)) / p * lg)
         sx = sign_of(x[0])
         sy = sign_of(x[1])
         sz = sign_of(x[2])
+        e1 = (p - ft(1.0)) / p
+        e2 = ft(2.0) - ft(2.0) / p
+        e3 = ft(1.0) - ft(2.0) / p
         grad = vec3(
-            sx * q * g1 * wp.pow(ru, (p - ft(1.0)) / p) / a,
-            sy * q * g1 * wp.pow(rv, (p - ft(1.0)) / p) / b,
-            sz * q * wp.pow(w, q - ft(1.0)) / c,
+            sx * q * g1 * wp.exp(e1 * lru) / a,
+            sy * q * g1 * wp.exp(e1 * lrv) / b,
+            sz * q * wp.exp((q - ft(1.0)) * lw) / c,
         )
-        fxx = q * g2 * ((q - p) * wp.pow(ru, ft(2.0) - ft(2.0) / p) + (p - ft(1.0)) * wp.pow(ru, ft(1.0) - ft(2.0) / p))
-        fyy = q * g2 * ((q - p) * wp.pow(rv, ft(2.0) - ft(2.0) / p) + (p - ft(1.0)) * wp.pow(rv, ft(1.0) - ft(2.0) / p))
-        fxy = sx * sy * q * (q - p) * g2 * wp.pow(ru * rv, ft(1.0) - ft(1.0) / p)
-        fzz = q * (q - ft(1.0)) * wp.pow(w, q - ft(2.0))
+        fxx = q * g2 * ((q - p) * wp.exp(e2 * lru) + (p - ft(1.0)) * wp.exp(e3 * lru))
+        fyy = q * g2 * ((q - p) * wp.exp(e2 * lrv) + (p - ft(1.0)) * wp.exp(e3 * lrv))
+        fxy = sx * sy * q * (q - p) * g2 * wp.exp(e1 * (lru + lrv))
+        fzz = q * (q - ft(1.0)) * wp.exp((q - ft(2.0)) * lw)
         hess = mat33(
             fxx / (a * a), fxy / (a * b), ft(0.0),
             fxy / (a * b), fyy / (b * b), ft(0.0),
             ft(0.0), ft(0.0), fzz / (c * c),
         )
-        return grad, hess
+        f = wp.exp(q / p * lg) + wp.exp(q * lw)
+        return grad, hess, f
 
     @wp.func
     def tangent_basis(n: vec3):
@@ -140,7 +145,7 @@ def make_superquadric_geometry(ft):
             return center + radius * n, vec3(inv_r, ft(0.0), inv_r)
         m = wp.quat_rotate_inv(orientation, n)
         s = support_point(m, half_axes, eps1, eps2)
-        grad, hess = implicit_derivatives(s, half_axes, eps1, eps2)
+        grad, hess, unused_f = implicit_derivatives(s, half_axes, eps1, eps2)
         inv_g = ft(1.0) / wp.length(grad)
         b1 = wp.quat_rotate_inv(orientation, t1)
         b2 = wp.quat_rotate_inv(orientation, t2)
@@ -258,13 +263,9 @@ def make_superquadric_geometry(ft):
             hess = (wp.identity(3, ft) - wp.outer(u, u)) / (radius * dist)
             return dist / radius, u / radius, hess
         xb = wp.quat_rotate_inv(orientation, x - center)
-        grad_f, hess_f = implicit_derivatives(xb, half_axes, eps1, eps2)
+        grad_f, hess_f, f = implicit_derivatives(xb, half_axes, eps1, eps2)
         q = ft(2.0) / eps1
-        # F itself, from the same ratios as its derivatives
-        up = wp.pow(wp.abs(xb[0] / half_axes[0]), ft(2.0) / eps2)
-        vp = wp.pow(wp.abs(xb[1] / half_axes[1]), ft(2.0) / eps2)
-        f = wp.pow(up + vp, eps2 / eps1) + wp.pow(wp.abs(xb[2] / half_axes[2]), q)
-        g = wp.pow(f, ft(1.0) / q)
+        g = wp.exp(wp.log(f) / q)
         k = g / (q * f)  # dg/dF
         grad_g = k * grad_f
         hess_g = k * hess_f + (ft(1.0) - q) / g * wp.outer(grad_g, grad_g)
