@@ -60,3 +60,20 @@ def test_cuda_non_finite_value_raises(cuda):
     with pytest.raises(wd.SimulationError, match="at step 65"):
         sim.step(128)
     assert sim.step_count == 64 and np.isfinite(sim.positions()).all()
+
+
+def test_cuda_superquadric_runs_are_reproducible_and_match_the_cpu(cuda):
+    """Superquadrics on CUDA: bitwise repeat runs, and float64 CUDA = CPU to round-off."""
+    from test_superquadric_engine import _cluster
+
+    def run(device, precision):
+        sim = wd.Simulation(_cluster(precision=precision), device=device)
+        sim.run(duration=0.05)
+        return sim
+
+    a, b = run(cuda, "float32"), run(cuda, "float32")
+    assert np.array_equal(a.positions(), b.positions()) and np.array_equal(a.orientations(), b.orientations())
+    gpu, cpu = run(cuda, "float64"), run("cpu", "float64")
+    assert np.abs(gpu.positions() - cpu.positions()).max() < 1e-9
+    assert np.abs(gpu.orientations() - cpu.orientations()).max() < 1e-7
+    assert gpu.monitor().nonconverged_contacts == 0
