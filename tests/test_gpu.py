@@ -73,6 +73,9 @@ def test_cuda_superquadric_runs_are_reproducible_and_match_the_cpu(cuda):
 
     a, b = run(cuda, "float32"), run(cuda, "float32")
     assert np.array_equal(a.positions(), b.positions()) and np.array_equal(a.orientations(), b.orientations())
+    assert a.monitor().nonconverged_contacts == 0
+    if getattr(wp._src.context.runtime, "llvm", None) is None:
+        pytest.skip("this Warp installation cannot compile CPU kernels")
     gpu, cpu = run(cuda, "float64"), run("cpu", "float64")
     assert np.abs(gpu.positions() - cpu.positions()).max() < 1e-9
     assert np.abs(gpu.orientations() - cpu.orientations()).max() < 1e-7
