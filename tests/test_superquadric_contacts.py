@@ -154,3 +154,76 @@ def test_wall_contact_equals_support_function_for_random_orientations():
         assert c["point"][k][2] == pytest.approx(-0.5 * depth, abs=1e-12)
         if min(shape[3:]) >= 0.5:  # a smooth body: the lowest point is well defined
             assert np.linalg.norm(c["point"][k][:2] - point[:2]) < 0.02 * max(shape[:3])
+
+
+def _min_overlap(shape_a, shape_b, rot_a, rot_b, d, dirs):
+    """min_n [h_A(n) + h_B(-n) - n.d] over `dirs`, refined around the best (closed-form support)."""
+    def delta(n):  # noqa: E306
+        return (sq.support_distance(n @ rot_a, *shape_a) + sq.support_distance(-n @ rot_b, *shape_b) - n @ d)
+    values = delta(dirs)
+    n = dirs[np.argmin(values)]
+    best = values.min()
+    for scale in (0.02, 0.004):
+        trial = n + np.random.default_rng(1).normal(0, scale, (400, 3))
+        trial /= np.linalg.norm(trial, axis=1, keepdims=True)
+        values = delta(trial)
+        if values.min() < best:
+            best, n = values.min(), trial[np.argmin(values)]
+    return best
+
+
+def test_contacts_in_a_settling_pile_match_brute_force():
+    """In a pile settling with warm-started solves, every pair whose bounding spheres overlap is
+    in contact exactly when the closed-form overlap min_n delta(n) says so, with that overlap
+    (no contact missed or invented; a corrupted warm start once hid a 50 % overlap)."""
+    scene = wd.Scene(gravity=(0, 0, -9.81))
+    scene.add_material("m", density=2650.0, young=1e7, poisson=0.25, friction=0.5, restitution=0.4)
+    pos = wd.packing.lattice_positions((0, 0, 0), (0.01, 0.01, 0.04), 2.5e-3, jitter=2e-4, seed=1, count=120)
+    q = random_orientations(len(pos), seed=2)
+    shapes = [(1.0e-3, 0.75e-3, 0.5e-3, 1.0, 1.0), (0.75e-3, 0.75e-3, 0.75e-3, 0.5, 0.5),
+              (0.9e-3, 0.7e-3, 0.6e-3, 0.3, 0.6)]
+    for k in range(3):
+        scene.add_superquadrics(pos[k::3], shapes[k][:3], exponents=shapes[k][3:], material="m", orientations=q[k::3])
+    scene.add_box((-2e-4,) * 3, (0.0102, 0.0102, 0.05), "m")
+    sim = wd.Simulation(scene, device="cpu")
+    sim.run(duration=0.1)
+    x, rot, p = sim.positions(), rotation_matrices(sim.orientations()), scene.particles
+    c = sim.contacts()
+    found = {(int(i), int(j)): ov for i, j, ov in zip(c["i"], c["j"], c["overlap"]) if j >= 0}
+    dirs = _directions(6000, 3)
+    i_idx, j_idx = np.nonzero(np.triu(np.linalg.norm(x[:, None] - x[None], axis=-1) < p.radius[:, None] + p.radius, 1))
+    checked = 0
+    for i, j in zip(i_idx, j_idx):
+        sa, sb = shapes[p.shape[i]], shapes[p.shape[j]]
+        ref = _min_overlap(sa, sb, rot[i], rot[j], x[j] - x[i], dirs)
+        size = min(sa[:3] + sb[:3])
+        if abs(ref) < 2e-3 * size:
+            continue  # too close to touching for the reference's resolution
+        checked += 1
+        assert ((i, j) in found) == (ref > 0), (i, j, ref / size)
+        if ref > 0:
+            assert found[(i, j)] == pytest.approx(ref, abs=1e-3 * size)
+    assert checked > 100 and len(found) > 60
+    assert sim.monitor().nonconverged_contacts <= 2
+
+
+def test_a_corrupted_warm_start_cannot_hide_a_contact():
+    """Warm starts are hints: overwrite every stored midway point with one far outside the pair
+    and the contacts found are the same (the solver restarts cold beyond the bounding spheres)."""
+    scene = wd.Scene(gravity=(0, 0, -9.81))
+    scene.add_material("m", density=2650.0, young=1e7, poisson=0.25, friction=0.5, restitution=0.4)
+    pos = wd.packing.lattice_positions((0, 0, 0), (0.01, 0.01, 0.04), 2.5e-3, jitter=2e-4, seed=1, count=60)
+    scene.add_superquadrics(pos, (0.75e-3,) * 3, exponents=(0.5, 0.5), material="m",
+                            orientations=random_orientations(len(pos), seed=2))
+    scene.add_box((-2e-4,) * 3, (0.0102, 0.0102, 0.05), "m")
+    sim = wd.Simulation(scene, device="cpu")
+    sim.run(duration=0.05)
+    before = sim.contacts()
+    warm = sim.solver.neighbors.warm_start
+    warm.assign(np.full(warm.shape + (3,), 0.5, dtype=np.float32))  # half a metre away
+    after = sim.contacts()
+    assert (before["wall"] < 0).sum() > 15
+    key = lambda c: np.lexsort((c["wall"], c["j"], c["i"]))  # noqa: E731
+    a, b = key(before), key(after)
+    assert np.array_equal(before["i"][a], after["i"][b]) and np.array_equal(before["j"][a], after["j"][b])
+    assert after["overlap"][b] == pytest.approx(before["overlap"][a], rel=1e-3, abs=1e-9)

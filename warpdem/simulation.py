@@ -292,7 +292,8 @@ class Simulation:
         i to j or to the wall, ``overlap`` [m], ``normal_force`` magnitude [N] (pushes i along
         -normal), ``tangential_force`` (N, 3) on i [N], ``point`` (N, 3) the contact point [m] (for
         a periodic pair, near i's image), ``solver_evaluations`` (superquadric pairs: the contact
-        solver's work, 0 otherwise).
+        solver's work, 0 otherwise) and ``solver_converged`` (False: it hit a cap and kept its best
+        point; see docs/physics.md).
         """
         ov, nrm, fn, ftan, lever, evals, w_ov, w_fn, w_ft, w_lever = self._evaluate_contacts()
         s = self.solver.state
@@ -315,7 +316,8 @@ class Simulation:
             "normal_force": np.concatenate([fn[k_idx, i_idx], w_fn[w_idx, wi_idx]]),
             "tangential_force": np.concatenate([ftan[k_idx, i_idx], w_ft[w_idx, wi_idx]]).reshape(-1, 3),
             "point": np.concatenate([x[i_idx] + lever[k_idx, i_idx], x[wi_idx] + w_lever[w_idx, wi_idx]]).reshape(-1, 3),
-            "solver_evaluations": np.concatenate([evals[k_idx, i_idx], np.zeros(len(w_idx))]).astype(np.int64),
+            "solver_evaluations": np.abs(np.concatenate([evals[k_idx, i_idx], np.zeros(len(w_idx))])).astype(np.int64),
+            "solver_converged": np.concatenate([evals[k_idx, i_idx] >= 0, np.ones(len(w_idx), dtype=bool)]),
         }
 
     def contact_forces(self) -> tuple[np.ndarray, np.ndarray]:

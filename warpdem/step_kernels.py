@@ -364,7 +364,7 @@ def step_kernels(cfg: KernelConfig):
     ):
         # The forces the next step would apply, per list entry and per wall; overlap 0: no
         # contact. Levers: contact point minus the particle centre [m]. Evaluations: the
-        # superquadric solver's (0 for spheres).
+        # superquadric solver's (0 for spheres; negative: the solve did not converge).
         i = wp.tid()
         xi = position[i]
         vi = velocity[i]
@@ -434,7 +434,7 @@ def step_kernels(cfg: KernelConfig):
                             shape_of(shape_j, shape_exponents), rj, mj, inertia_j, velocity[j],
                             angular_velocity[j], s, warm_start[k, i], pair_params[mat_i, mat_j], dt,
                         )
-                        contact_evaluations[k, i] = evaluations
+                        contact_evaluations[k, i] = wp.where(converged, evaluations, -evaluations)
                 if touching:
                     contact_overlap[k, i] = delta
                     contact_normal[k, i] = n

@@ -283,6 +283,7 @@ def make_superquadric_geometry(ft):
         # (x, the unit normal grad g_A / |grad g_A|, the common gauge value g (< 1: overlapping),
         # evaluations, converged).
         d = xb - xa
+        reach = ra + rb
         x = vec3(start)
         if cold:
             # on the centre line g_A = t g_A(d), g_B = (1 - t) g_B(-d): equal at this t
@@ -327,6 +328,11 @@ def make_superquadric_geometry(ft):
             tries = int(0)
             while accepted == 0 and tries < 10 and iterations < MIDWAY_MAX_EVALUATIONS:
                 x_t = x + dx
+                if wp.length_sq(x_t - xa) > reach * reach:  # outside any midway point's reach
+                    dx = ft(0.5) * dx
+                    dlam = ft(0.5) * dlam
+                    tries += 1
+                    continue
                 lam_t = wp.max(lam + dlam, ft(1.0e-3) * lam)
                 ga_t, dga_t, hga_t = gauge(x_t, xa, qa, shape_a, axes_a, ea1, ea2, ra)
                 gb_t, dgb_t, hgb_t = gauge(x_t, xb, qb, shape_b, axes_b, eb1, eb2, rb)
@@ -369,14 +375,19 @@ def make_superquadric_geometry(ft):
         # The contact of A and B: (touching, n from A to B, overlap delta, contact point,
         # S_A + S_B, the midway point relative to x_A (next step's warm start), evaluations,
         # converged). `warm` = 0: cold start.
-        cold = wp.length_sq(warm) == ft(0.0)
+        # a warm start beyond both bounding spheres cannot be a midway point: start cold
+        reach = ra + rb
+        cold = wp.length_sq(warm) == ft(0.0) or wp.length_sq(warm) > reach * reach
         x_mid, n_mid, g, evals_mid, converged = midway_point_solve(
             xa, qa, shape_a, axes_a, ea1, ea2, ra, xb, qb, shape_b, axes_b, eb1, eb2, rb, xa + warm, cold)
+        warm_next = vec3(ft(0.0))  # an unconverged point is not kept: the next step starts cold
+        if converged:
+            warm_next = x_mid - xa
         if g >= ft(1.0):  # the bodies must grow to touch: apart
-            return False, n_mid, ft(0.0), x_mid, vec3(ft(0.0)), x_mid - xa, evals_mid, converged
+            return False, n_mid, ft(0.0), x_mid, vec3(ft(0.0)), warm_next, evals_mid, converged
         n, delta, s_sum, evals_polish, polished = contact_normal_solve(
             xa, qa, shape_a, axes_a, ea1, ea2, ra, xb, qb, shape_b, axes_b, eb1, eb2, rb, n_mid)
-        return delta > ft(0.0), n, delta, x_mid, s_sum, x_mid - xa, evals_mid + evals_polish, converged
+        return delta > ft(0.0), n, delta, x_mid, s_sum, warm_next, evals_mid + evals_polish, converged
 
     return SuperquadricGeometry(implicit_derivatives, tangent_basis, body_support, contact_normal_solve,
                                 midway_point_solve, pair_geometry, support_height, hertz_radius)
