@@ -21,6 +21,7 @@ Sphere-only scenes compile none of it.
 
 import functools
 import math
+import os
 
 import warp as wp
 
@@ -30,6 +31,9 @@ from .contact_params import PAIR_PARAM_COUNT
 from .laws import KernelConfig, make_contact_law, make_minimum_image
 from .superquadric_forces import make_superquadric_forces
 
+# register cap of the superquadric step kernel on CUDA (0: the compiler's choice); a tuning knob
+# for the GPU benchmark (docs/performance.md)
+SUPERQUADRIC_MAX_REGISTERS = int(os.environ.get("WARPDEM_SQ_MAX_REGISTERS", "0")) or None
 SPHERE_VOLUME_FACTOR = 4.0 / 3.0 * math.pi
 SPHERE_INERTIA_FACTOR = 0.4  # I = 2/5 m r^2
 
@@ -116,7 +120,7 @@ def step_kernels(cfg: KernelConfig):
             r[c] = f[c] - alpha * wp.abs(f[c]) * wp.sign(v[c])
         return r
 
-    @wp.kernel(module="unique")
+    @wp.kernel(module="unique", cuda_max_registers=SUPERQUADRIC_MAX_REGISTERS if sq else None)
     def step(
         position_in: wp.array(dtype=vec3),
         velocity_in: wp.array(dtype=vec3),
