@@ -120,6 +120,42 @@ def step_kernels(cfg: KernelConfig):
             r[c] = f[c] - alpha * wp.abs(f[c]) * wp.sign(v[c])
         return r
 
+    @wp.func
+    def particle_pair(
+        d: vec3, dist2: ft, id_i: int, id_j: int, mat_i: int, mat_j: int,
+        qi: quat, shape_i: int, axes_i: vec3, exps_i: vec3, ri: ft, mi: ft, inertia_i: vec3, vi: vec3, wi: vec3,
+        qj: quat, shape_j: int, rj: ft, vj: vec3, wj: vec3, spring: vec3, warm: vec3,
+        pair_params: wp.array2d(dtype=params_t), material_density: wp.array(dtype=ft),
+        shape_half_axes: wp.array(dtype=vec3), shape_exponents: wp.array(dtype=vec3),
+        shape_volume: wp.array(dtype=ft), shape_inertia: wp.array(dtype=vec3), dt: ft,
+    ):
+        # One list entry whose bounding spheres overlap: (touching, normal, overlap, normal force,
+        # force, torque, new spring, new warm start, lever arm, solver evaluations, converged).
+        p = pair_params[mat_i, mat_j]
+        if shape_i < 0 and shape_j < 0:
+            n, delta, fn, f, t, s_new, lever = pair_contact(
+                d, dist2, ri, rj, mi, sphere_mass(rj, material_density[mat_j]), vi, vj, wi, wj, spring, p, dt)
+            return True, n, delta, fn, f, t, s_new, warm, lever, 0, True
+        mj, inertia_j = mass_and_inertia(shape_j, rj, material_density[mat_j], shape_volume, shape_inertia)
+        return sq_pair_contact(
+            d, id_i, id_j, qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi, wi, qj, shape_j,
+            shape_of(shape_j, shape_half_axes), shape_of(shape_j, shape_exponents), rj, mj, inertia_j, vj, wj,
+            spring, warm, p, dt,
+        )
+
+    @wp.func
+    def particle_wall(
+        h: ft, xi: vec3, qi: quat, shape_i: int, axes_i: vec3, exps_i: vec3, ri: ft, mi: ft, inertia_i: vec3,
+        vi: vec3, wi: vec3, plane_point: vec3, normal: vec3, wall_velocity: vec3, spring: vec3, p: params_t, dt: ft,
+    ):
+        # A particle within its bounding radius of a wall: (touching, normal, overlap, normal
+        # force, force, torque, new spring, lever arm).
+        if shape_i < 0:
+            n, delta, fn, f, t, s_new, lever = wall_contact(h, normal, wall_velocity, ri, mi, vi, wi, spring, p, dt)
+            return True, n, delta, fn, f, t, s_new, lever
+        return sq_wall_contact(xi, qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi, wi, plane_point, normal,
+                               wall_velocity, spring, p, dt)
+
     @wp.kernel(module="unique", cuda_max_registers=SUPERQUADRIC_MAX_REGISTERS if sq else None)
     def step(
         position_in: wp.array(dtype=vec3),
@@ -219,25 +255,17 @@ def step_kernels(cfg: KernelConfig):
                         angular_velocity_in[j], s, pair_params[mat_i, mat_j], dt,
                     )
                 else:
-                    shape_j = shape[j]
-                    if shape_i < 0 and shape_j < 0:
-                        n, delta, fn, f, t, s_new, lever = pair_contact(
-                            d, dist2, ri, rj, mi, sphere_mass(rj, material_density[mat_j]), vi, velocity_in[j], wi,
-                            angular_velocity_in[j], s, pair_params[mat_i, mat_j], dt,
-                        )
-                    else:
-                        mj, inertia_j = mass_and_inertia(shape_j, rj, material_density[mat_j], shape_volume,
-                                                         shape_inertia)
-                        id_j = particle_id[j]
-                        warm = vec3(ft(0.0))
-                        evaluations = int(0)
-                        converged = bool(True)
-                        touching, n, delta, fn, f, t, s_new, warm, lever, evaluations, converged = sq_pair_contact(
-                            d, id_i, id_j, qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi, wi,
-                            orientation_in[j], shape_j, shape_of(shape_j, shape_half_axes),
-                            shape_of(shape_j, shape_exponents), rj, mj, inertia_j, velocity_in[j],
-                            angular_velocity_in[j], s, warm_start[k, i], pair_params[mat_i, mat_j], dt,
-                        )
+                    id_j = particle_id[j]
+                    warm = vec3(ft(0.0))
+                    evaluations = int(0)
+                    converged = bool(True)
+                    touching, n, delta, fn, f, t, s_new, warm, lever, evaluations, converged = particle_pair(
+                        d, dist2, id_i, id_j, mat_i, mat_j, qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi, wi,
+                        orientation_in[j], shape[j], rj, velocity_in[j], angular_velocity_in[j], s, warm_start[k, i],
+                        pair_params, material_density, shape_half_axes, shape_exponents, shape_volume, shape_inertia,
+                        dt,
+                    )
+                    if shape_i >= 0 or shape[j] >= 0:
                         warm_start[k, i] = warm
                         if (not converged) and id_i < id_j:
                             wp.atomic_add(status, st.NONCONVERGED, 1)
@@ -280,14 +308,10 @@ def step_kernels(cfg: KernelConfig):
                 if wp.static(not sq):
                     n, delta, fn, f, t, s_new, lever = wall_contact(h, normal, wall_velocity[w], ri, mi, vi, wi, s, p, dt)
                 else:
-                    if shape_i < 0:
-                        n, delta, fn, f, t, s_new, lever = wall_contact(h, normal, wall_velocity[w], ri, mi, vi, wi, s,
-                                                                        p, dt)
-                    else:
-                        touching, n, delta, fn, f, t, s_new, lever = sq_wall_contact(
-                            xi, qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi, wi, plane_point, normal,
-                            wall_velocity[w], s, p, dt,
-                        )
+                    touching, n, delta, fn, f, t, s_new, lever = particle_wall(
+                        h, xi, qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi, wi, plane_point, normal,
+                        wall_velocity[w], s, p, dt,
+                    )
             if not touching:
                 if wp.static(cfg.friction):
                     if spring_may_be_set(was_wall, w):
@@ -420,25 +444,16 @@ def step_kernels(cfg: KernelConfig):
                         angular_velocity[j], s, pair_params[mat_i, mat_j], dt,
                     )
                 else:
-                    shape_j = shape[j]
-                    if shape_i < 0 and shape_j < 0:
-                        n, delta, fn, f, t, s_new, lever = pair_contact(
-                            d, dist2, ri, rj, mi, sphere_mass(rj, material_density[mat_j]), vi, velocity[j], wi,
-                            angular_velocity[j], s, pair_params[mat_i, mat_j], dt,
-                        )
-                    else:
-                        mj, inertia_j = mass_and_inertia(shape_j, rj, material_density[mat_j], shape_volume,
-                                                         shape_inertia)
-                        warm = vec3(ft(0.0))
-                        evaluations = int(0)
-                        converged = bool(True)
-                        touching, n, delta, fn, f, t, s_new, warm, lever, evaluations, converged = sq_pair_contact(
-                            d, id_i, particle_id[j], qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi, wi,
-                            orientation[j], shape_j, shape_of(shape_j, shape_half_axes),
-                            shape_of(shape_j, shape_exponents), rj, mj, inertia_j, velocity[j],
-                            angular_velocity[j], s, warm_start[k, i], pair_params[mat_i, mat_j], dt,
-                        )
-                        contact_evaluations[k, i] = wp.where(converged, evaluations, -evaluations)
+                    warm = vec3(ft(0.0))
+                    evaluations = int(0)
+                    converged = bool(True)
+                    touching, n, delta, fn, f, t, s_new, warm, lever, evaluations, converged = particle_pair(
+                        d, dist2, id_i, particle_id[j], mat_i, mat_j, qi, shape_i, axes_i, exps_i, ri, mi, inertia_i,
+                        vi, wi, orientation[j], shape[j], rj, velocity[j], angular_velocity[j], s, warm_start[k, i],
+                        pair_params, material_density, shape_half_axes, shape_exponents, shape_volume, shape_inertia,
+                        dt,
+                    )
+                    contact_evaluations[k, i] = wp.where(converged, evaluations, -evaluations)
                 if touching:
                     contact_overlap[k, i] = delta
                     contact_normal[k, i] = n
@@ -469,14 +484,10 @@ def step_kernels(cfg: KernelConfig):
                 if wp.static(not sq):
                     n, delta, fn, f, t, s_new, lever = wall_contact(h, normal, wall_velocity[w], ri, mi, vi, wi, s, p, dt)
                 else:
-                    if shape_i < 0:
-                        n, delta, fn, f, t, s_new, lever = wall_contact(h, normal, wall_velocity[w], ri, mi, vi, wi, s,
-                                                                        p, dt)
-                    else:
-                        touching, n, delta, fn, f, t, s_new, lever = sq_wall_contact(
-                            xi, qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi, wi, plane_point, normal,
-                            wall_velocity[w], s, p, dt,
-                        )
+                    touching, n, delta, fn, f, t, s_new, lever = particle_wall(
+                        h, xi, qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi, wi, plane_point, normal,
+                        wall_velocity[w], s, p, dt,
+                    )
                 if touching:
                     wall_overlap[w, i] = delta
                     wall_normal_force[w, i] = fn
