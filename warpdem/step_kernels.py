@@ -21,7 +21,6 @@ Sphere-only scenes compile none of it.
 
 import functools
 import math
-import os
 
 import warp as wp
 
@@ -31,9 +30,6 @@ from .contact_params import PAIR_PARAM_COUNT
 from .laws import KernelConfig, make_contact_law, make_minimum_image
 from .superquadric_forces import make_superquadric_forces
 
-# register cap of the superquadric step kernel on CUDA (0: the compiler's choice); a tuning knob
-# for the GPU benchmark (docs/performance.md)
-SUPERQUADRIC_MAX_REGISTERS = int(os.environ.get("WARPDEM_SQ_MAX_REGISTERS", "0")) or None
 SPHERE_VOLUME_FACTOR = 4.0 / 3.0 * math.pi
 SPHERE_INERTIA_FACTOR = 0.4  # I = 2/5 m r^2
 
@@ -156,7 +152,7 @@ def step_kernels(cfg: KernelConfig):
         return sq_wall_contact(xi, qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi, wi, plane_point, normal,
                                wall_velocity, spring, p, dt)
 
-    @wp.kernel(module="unique", cuda_max_registers=SUPERQUADRIC_MAX_REGISTERS if sq else None)
+    @wp.kernel(module="unique")
     def step(
         position_in: wp.array(dtype=vec3),
         velocity_in: wp.array(dtype=vec3),
