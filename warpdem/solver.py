@@ -55,7 +55,7 @@ class Solver:
         self.status = wp.array(st.initial_status(), dtype=wp.int32, device=dev)
         self.rebuild_flag = wp.ones(1, dtype=wp.int32, device=dev)
         self.clock = wp.zeros(1, dtype=wp.float64, device=dev)
-        self.step_kernel, self.evaluate_kernel = step_kernels(model.config)
+        self.step_kernel, self.evaluate_kernel, self.pairs_kernel = step_kernels(model.config)
         self._graphs = {}  # (parity, length) -> captured graph
         self._launches = None
         # squared displacement that triggers a rebuild; negative: every step
@@ -85,7 +85,8 @@ class Solver:
                     inputs=[
                         cur.position, cur.velocity, cur.angular_velocity, cur.orientation, cur.angular_momentum,
                         cur.radius, cur.material, cur.particle_id, cur.shape, nl.count, nl.neighbor, nl.spring,
-                        nl.warm_start, nl.contact_mask, m.wall_origin, m.wall_normal, m.wall_velocity,
+                        nl.warm_start, nl.pair_force, nl.pair_torque, nl.contact_mask, m.wall_origin,
+                        m.wall_normal, m.wall_velocity,
                         m.wall_material, nl.wall_spring, nl.wall_contact_mask, m.pair_params, m.material_density,
                         m.shape_half_axes, m.shape_exponents, m.shape_volume, m.shape_inertia, v3(*m.gravity),
                         ft(m.local_damping), v3(*m.domain_lo), v3(*m.box_length), nl.reference_position,
@@ -98,12 +99,33 @@ class Solver:
             )
         return launches
 
+    def _record_pair_launches(self):
+        """The superquadric pair pass for each parity (None without superquadrics)."""
+        m, nl = self.model, self.neighbors
+        if not m.config.superquadrics:
+            return [None, None]
+        ft, v3 = m.config.float_type, m.vec3
+        return [
+            wp.launch(
+                self.pairs_kernel, m.particle_count,
+                inputs=[cur.position, cur.velocity, cur.angular_velocity, cur.orientation, cur.radius, cur.material,
+                        cur.particle_id, cur.shape, nl.count, nl.neighbor, nl.spring, nl.warm_start, m.pair_params,
+                        m.material_density, m.shape_half_axes, m.shape_exponents, m.shape_volume, m.shape_inertia,
+                        v3(*m.box_length), ft(self.dt), self.status],
+                outputs=[nl.pair_force, nl.pair_torque], device=m.device, record_cmd=True,
+            )
+            for cur in (self._views[0][0], self._views[1][0])
+        ]
+
     def _launch_steps(self, count: int) -> None:
         """Launch ``count`` steps from the current parity (no host synchronisation)."""
         if self._launches is None:
             self._launches = self._record_step_launches()
+            self._pair_launches = self._record_pair_launches()
         for k in range(count):
             wp.capture_if(self.rebuild_flag, on_true=self._rebuild, block_step=k)
+            if self._pair_launches[self.parity] is not None:
+                self._pair_launches[self.parity].launch()
             launch = self._launches[self.parity]
             launch.set_param_by_name("block_step", k)
             launch.launch()

@@ -167,6 +167,8 @@ def step_kernels(cfg: KernelConfig):
         neighbor: wp.array2d(dtype=wp.int32),
         spring: wp.array2d(dtype=vec3),
         warm_start: wp.array2d(dtype=vec3),
+        pair_force: wp.array2d(dtype=vec3),
+        pair_torque: wp.array2d(dtype=vec3),
         contact_mask: wp.array(dtype=wp.uint32),
         wall_origin: wp.array(dtype=vec3),
         wall_normal: wp.array(dtype=vec3),
@@ -228,10 +230,19 @@ def step_kernels(cfg: KernelConfig):
             was = contact_mask[i]
         for k in range(neighbor_count[i]):
             j = neighbor[k, i]
+            if wp.static(sq):
+                if shape_i >= 0 or shape[j] >= 0:
+                    # solved by superquadric_pairs for both rows; its spring is already written
+                    force = force + pair_force[k, i]
+                    torque = torque + pair_torque[k, i]
+                    if wp.static(cfg.friction):
+                        if wp.length_sq(spring[k, i]) > ft(0.0):
+                            now = now | mask_bit(k)
+                    continue
             d = minimum_image(position_in[j] - xi, box_length)
             dist2 = wp.dot(d, d)
             rj = radius[j]
-            touching = dist2 < (ri + rj) * (ri + rj)  # bounding spheres, for superquadrics
+            touching = dist2 < (ri + rj) * (ri + rj)
             mat_j = int(0)
             s = vec3(ft(0.0))
             n = vec3(ft(0.0))
@@ -245,26 +256,10 @@ def step_kernels(cfg: KernelConfig):
                 mat_j = material[j]
                 if wp.static(cfg.friction):
                     s = spring[k, i]
-                if wp.static(not sq):
-                    n, delta, fn, f, t, s_new, lever = pair_contact(
-                        d, dist2, ri, rj, mi, sphere_mass(rj, material_density[mat_j]), vi, velocity_in[j], wi,
-                        angular_velocity_in[j], s, pair_params[mat_i, mat_j], dt,
-                    )
-                else:
-                    id_j = particle_id[j]
-                    warm = vec3(ft(0.0))
-                    evaluations = int(0)
-                    converged = bool(True)
-                    touching, n, delta, fn, f, t, s_new, warm, lever, evaluations, converged = particle_pair(
-                        d, dist2, id_i, id_j, mat_i, mat_j, qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi, wi,
-                        orientation_in[j], shape[j], rj, velocity_in[j], angular_velocity_in[j], s, warm_start[k, i],
-                        pair_params, material_density, shape_half_axes, shape_exponents, shape_volume, shape_inertia,
-                        dt,
-                    )
-                    if shape_i >= 0 or shape[j] >= 0:
-                        warm_start[k, i] = warm
-                        if (not converged) and id_i < id_j:
-                            wp.atomic_add(status, st.NONCONVERGED, 1)
+                n, delta, fn, f, t, s_new, lever = pair_contact(
+                    d, dist2, ri, rj, mi, sphere_mass(rj, material_density[mat_j]), vi, velocity_in[j], wi,
+                    angular_velocity_in[j], s, pair_params[mat_i, mat_j], dt,
+                )
             if not touching:
                 if wp.static(cfg.friction):
                     if spring_may_be_set(was, k):
@@ -346,6 +341,97 @@ def step_kernels(cfg: KernelConfig):
         moved = minimum_image(x_new - reference_position[i], box_length)
         if wp.dot(moved, moved) > half_skin_squared:
             rebuild_flag[0] = 1
+
+    @wp.kernel(module="unique")
+    def superquadric_pairs(
+        position: wp.array(dtype=vec3),
+        velocity: wp.array(dtype=vec3),
+        angular_velocity: wp.array(dtype=vec3),
+        orientation: wp.array(dtype=quat),
+        radius: wp.array(dtype=ft),
+        material: wp.array(dtype=wp.int32),
+        particle_id: wp.array(dtype=wp.int32),
+        shape: wp.array(dtype=wp.int32),
+        neighbor_count: wp.array(dtype=wp.int32),
+        neighbor: wp.array2d(dtype=wp.int32),
+        spring: wp.array2d(dtype=vec3),
+        warm_start: wp.array2d(dtype=vec3),
+        pair_params: wp.array2d(dtype=params_t),
+        material_density: wp.array(dtype=ft),
+        shape_half_axes: wp.array(dtype=vec3),
+        shape_exponents: wp.array(dtype=vec3),
+        shape_volume: wp.array(dtype=ft),
+        shape_inertia: wp.array(dtype=vec3),
+        box_length: vec3,
+        dt: ft,
+        status: wp.array(dtype=wp.int32),
+        pair_force: wp.array2d(dtype=vec3),
+        pair_torque: wp.array2d(dtype=vec3),
+    ):
+        # Each pair with a superquadric is solved once, by its lower-id particle, which writes the
+        # force, torque, spring and warm start of both rows (j's entry for i found by a search of
+        # j's row); the step kernel then only sums. Other threads write other entries: no race.
+        i = wp.tid()
+        if status[st.FROZEN] != 0:
+            return
+        xi = position[i]
+        vi = velocity[i]
+        wi = angular_velocity[i]
+        ri = radius[i]
+        mat_i = material[i]
+        shape_i = shape[i]
+        id_i = particle_id[i]
+        mi, inertia_i = mass_and_inertia(shape_i, ri, material_density[mat_i], shape_volume, shape_inertia)
+        qi = orientation[i]
+        axes_i = shape_of(shape_i, shape_half_axes)
+        exps_i = shape_of(shape_i, shape_exponents)
+        zero = vec3(ft(0.0))
+        for k in range(neighbor_count[i]):
+            j = neighbor[k, i]
+            shape_j = shape[j]
+            id_j = particle_id[j]
+            if (shape_i < 0 and shape_j < 0) or id_j < id_i:
+                continue
+            back = int(-1)  # j's entry for i
+            for m in range(neighbor_count[j]):
+                if neighbor[m, j] == i:
+                    back = m
+            d = minimum_image(position[j] - xi, box_length)
+            rj = radius[j]
+            f = vec3(ft(0.0))
+            t = vec3(ft(0.0))
+            t_j = vec3(ft(0.0))
+            s_new = vec3(ft(0.0))
+            if wp.dot(d, d) < (ri + rj) * (ri + rj):
+                s = zero
+                if wp.static(cfg.friction):
+                    s = spring[k, i]
+                touching, n, delta, fn, f_i, t_i, s_i, warm, lever, evaluations, converged = particle_pair(
+                    d, wp.dot(d, d), id_i, id_j, mat_i, material[j], qi, shape_i, axes_i, exps_i, ri, mi, inertia_i,
+                    vi, wi, orientation[j], shape_j, rj, velocity[j], angular_velocity[j], s, warm_start[k, i],
+                    pair_params, material_density, shape_half_axes, shape_exponents, shape_volume, shape_inertia, dt,
+                )
+                warm_start[k, i] = warm
+                if back >= 0:
+                    warm_start[back, j] = warm
+                if not converged:
+                    wp.atomic_add(status, st.NONCONVERGED, 1)
+                if touching:
+                    f = f_i
+                    t = t_i
+                    # j's torque: the same force, reversed, at the same point; rolling torque reversed
+                    rolling = t_i - wp.cross(lever, f_i)
+                    t_j = wp.cross(lever - d, -f_i) - rolling
+                    s_new = s_i
+            if wp.static(cfg.friction):
+                spring[k, i] = s_new
+                if back >= 0:
+                    spring[back, j] = -s_new
+            pair_force[k, i] = f
+            pair_torque[k, i] = t
+            if back >= 0:
+                pair_force[back, j] = -f
+                pair_torque[back, j] = t_j
 
     @wp.kernel(module="unique")
     def evaluate_contacts(
@@ -490,4 +576,4 @@ def step_kernels(cfg: KernelConfig):
                     wall_tangential_force[w, i] = f + fn * n
                     wall_lever[w, i] = lever
 
-    return step, evaluate_contacts
+    return step, evaluate_contacts, superquadric_pairs
