@@ -205,6 +205,20 @@ def test_contacts_in_a_settling_pile_match_brute_force():
             assert found[(i, j)] == pytest.approx(ref, abs=1e-3 * size)
     assert checked > 100 and len(found) > 60
     assert sim.monitor().nonconverged_contacts <= 2
+    # pairs the step skips as "apart by at least the stored gap" are not in contact now, after
+    # the one step of motion since the gap was last reduced
+    nl, state = sim.solver.neighbors, sim.solver.state
+    gap, count, nbr = nl.pair_gap.numpy(), nl.count.numpy(), nl.neighbor.numpy()
+    ids, v, w = state.particle_id.numpy(), state.velocity.numpy(), state.angular_velocity.numpy()
+    r = state.radius.numpy()
+    k_idx, i_idx = np.nonzero((np.arange(gap.shape[0])[:, None] < count[None, :]) & (gap > 0))
+    j_idx = nbr[k_idx, i_idx]
+    speed = (np.linalg.norm(v[j_idx] - v[i_idx], axis=1) + np.linalg.norm(w[i_idx], axis=1) * r[i_idx]
+             + np.linalg.norm(w[j_idx], axis=1) * r[j_idx])
+    skipped = gap[k_idx, i_idx] > 2 * sim.dt * speed
+    assert skipped.sum() > 100
+    for i, j in zip(ids[i_idx[skipped]], ids[j_idx[skipped]]):
+        assert (min(i, j), max(i, j)) not in found
 
 
 def test_a_corrupted_warm_start_cannot_hide_a_contact():

@@ -112,6 +112,7 @@ class NeighborList:
         self.new_spring = wp.zeros(spring_shape, dtype=v3, device=dev)
         self.new_warm_start = wp.zeros(warm_shape, dtype=v3, device=dev)
         # superquadric pair results of this step, written for both rows by one solve (no history)
+        self.pair_gap = wp.zeros(warm_shape, dtype=self.model.config.float_type, device=dev)  # 0: solve
         self.pair_force = wp.zeros(warm_shape, dtype=v3, device=dev)
         self.pair_torque = wp.zeros(warm_shape, dtype=v3, device=dev)
         if old_capacity:
@@ -129,8 +130,8 @@ class NeighborList:
         arrays = [self.count, self.new_count, self.reference_position, self.wall_spring, self.sorted_wall_spring,
                   self.contact_mask, self.new_contact_mask, self.wall_contact_mask, self.sorted_wall_contact_mask,
                   self.keys, self.order, self.neighbor, self.spring, self.new_neighbor, self.new_spring,
-                  self.warm_start, self.new_warm_start, self.pair_force, self.pair_torque, self.cell_start,
-                  self.cell_end]
+                  self.warm_start, self.new_warm_start, self.pair_gap, self.pair_force, self.pair_torque,
+                  self.cell_start, self.cell_end]
         return sum(a.capacity for a in arrays) / self.model.particle_count
 
     def rebuild(self, state: State, scratch: State, status: wp.array, rebuild_flag: wp.array, block_step: int = 0):
@@ -180,7 +181,7 @@ class NeighborList:
             outputs=[state.position, state.velocity, state.angular_velocity, state.orientation,
                      state.angular_momentum, state.radius, state.material, state.particle_id, state.shape,
                      self.wall_spring, self.wall_contact_mask, self.reference_position, self.count, self.neighbor,
-                     self.spring, self.warm_start, self.contact_mask],
+                     self.spring, self.warm_start, self.pair_gap, self.contact_mask],
             device=dev,
         )
 

@@ -255,6 +255,7 @@ def detection_kernels(ft, periodic: tuple, superquadrics: bool = False):
         neighbor: wp.array2d(dtype=wp.int32),
         spring: wp.array2d(dtype=vec3),
         warm_start: wp.array2d(dtype=vec3),
+        pair_gap: wp.array2d(dtype=ft),
         contact_mask: wp.array(dtype=wp.uint32),
     ):
         # The new order and list replace the old ones only when the build did not overflow, so an
@@ -286,6 +287,7 @@ def detection_kernels(ft, periodic: tuple, superquadrics: bool = False):
                 spring[k, q] = new_spring[k, q]
             if wp.static(superquadrics):
                 warm_start[k, q] = new_warm_start[k, q]
+                pair_gap[k, q] = ft(0.0)  # the entries changed: solve every pair once
         if q == 0:
             rebuild_flag[0] = 0
             status[st.REBUILD_COUNT] = status[st.REBUILD_COUNT] + 1

@@ -112,7 +112,7 @@ class Solver:
                         cur.particle_id, cur.shape, nl.count, nl.neighbor, nl.spring, nl.warm_start, m.pair_params,
                         m.material_density, m.shape_half_axes, m.shape_exponents, m.shape_volume, m.shape_inertia,
                         v3(*m.box_length), ft(self.dt), self.status],
-                outputs=[nl.pair_force, nl.pair_torque], device=m.device, record_cmd=True,
+                outputs=[nl.pair_gap, nl.pair_force, nl.pair_torque], device=m.device, record_cmd=True,
             )
             for cur in (self._views[0][0], self._views[1][0])
         ]

@@ -365,12 +365,16 @@ def step_kernels(cfg: KernelConfig):
         box_length: vec3,
         dt: ft,
         status: wp.array(dtype=wp.int32),
+        pair_gap: wp.array2d(dtype=ft),
         pair_force: wp.array2d(dtype=vec3),
         pair_torque: wp.array2d(dtype=vec3),
     ):
         # Each pair with a superquadric is solved once, by its lower-id particle, which writes the
         # force, torque, spring and warm start of both rows (j's entry for i found by a search of
         # j's row); the step kernel then only sums. Other threads write other entries: no race.
+        # A pair found apart keeps a lower bound of its distance in pair_gap (bounding spheres, or
+        # the midway gauge) and is skipped until its motion could have used the gap up; a rebuild
+        # zeroes the gaps, so every entry of a new list is solved once.
         i = wp.tid()
         if status[st.FROZEN] != 0:
             return
@@ -392,17 +396,26 @@ def step_kernels(cfg: KernelConfig):
             id_j = particle_id[j]
             if (shape_i < 0 and shape_j < 0) or id_j < id_i:
                 continue
+            rj = radius[j]
+            gap = pair_gap[k, i]
+            if gap > ft(0.0):
+                # known apart by `gap` (their forces and springs were written as zero then): take
+                # off twice the most any surface point moved in the last step, and skip
+                speed = wp.length(velocity[j] - vi) + wp.length(wi) * ri + wp.length(angular_velocity[j]) * rj
+                pair_gap[k, i] = gap - ft(2.0) * dt * speed
+                continue
             back = int(-1)  # j's entry for i
             for m in range(neighbor_count[j]):
                 if neighbor[m, j] == i:
                     back = m
             d = minimum_image(position[j] - xi, box_length)
-            rj = radius[j]
             f = vec3(ft(0.0))
             t = vec3(ft(0.0))
             t_j = vec3(ft(0.0))
             s_new = vec3(ft(0.0))
-            if wp.dot(d, d) < (ri + rj) * (ri + rj):
+            bounding_gap = wp.length(d) - (ri + rj)
+            pair_gap[k, i] = bounding_gap
+            if bounding_gap < ft(0.0):
                 s = zero
                 if wp.static(cfg.friction):
                     s = spring[k, i]
@@ -416,7 +429,9 @@ def step_kernels(cfg: KernelConfig):
                     warm_start[back, j] = warm
                 if not converged:
                     wp.atomic_add(status, st.NONCONVERGED, 1)
+                pair_gap[k, i] = -delta  # apart: a lower bound of the distance (0 if unknown)
                 if touching:
+                    pair_gap[k, i] = ft(0.0)
                     f = f_i
                     t = t_i
                     # j's torque: the same force, reversed, at the same point; rolling torque reversed

@@ -370,6 +370,13 @@ def make_superquadric_geometry(ft):
         return ft(1.0) / wp.sqrt(det)
 
     @wp.func
+    def inscribed(shape: int, half_axes: vec3, radius: ft):
+        # radius of a ball about the centre inside the body (eps <= 1: the smallest half-axis)
+        if shape < 0:
+            return radius
+        return wp.min(wp.min(half_axes[0], half_axes[1]), half_axes[2])
+
+    @wp.func
     def pair_geometry(xa: vec3, qa: quat, shape_a: int, axes_a: vec3, ea1: ft, ea2: ft, ra: ft,
                       xb: vec3, qb: quat, shape_b: int, axes_b: vec3, eb1: ft, eb2: ft, rb: ft, warm: vec3):
         # The contact of A and B: (touching, n from A to B, overlap delta, contact point,
@@ -384,7 +391,12 @@ def make_superquadric_geometry(ft):
         if converged:
             warm_next = x_mid - xa
         if g >= ft(1.0):  # the bodies must grow to touch: apart
-            return False, n_mid, ft(0.0), x_mid, vec3(ft(0.0)), warm_next, evals_mid, converged
+            # scaled by g about their centres they touch; each contains the ball of its smallest
+            # half-axis, so they are at least (g - 1)(in_a + in_b) apart (returned as -delta)
+            gap = ft(0.0)
+            if converged:
+                gap = (g - ft(1.0)) * (inscribed(shape_a, axes_a, ra) + inscribed(shape_b, axes_b, rb))
+            return False, n_mid, -gap, x_mid, vec3(ft(0.0)), warm_next, evals_mid, converged
         n, delta, s_sum, evals_polish, polished = contact_normal_solve(
             xa, qa, shape_a, axes_a, ea1, ea2, ra, xb, qb, shape_b, axes_b, eb1, eb2, rb, n_mid)
         return delta > ft(0.0), n, delta, x_mid, s_sum, warm_next, evals_mid + evals_polish, converged

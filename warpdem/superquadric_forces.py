@@ -95,8 +95,8 @@ def make_superquadric_forces(cfg: KernelConfig):
         touching, n, delta, point, s_sum, warm_new, evaluations, converged = pair_geometry(
             origin, qa, shape_a, axes_a, ea[0], ea[1], ra, d_ab, qb, shape_b, axes_b, eb[0], eb[1], rb, warm)
         zero = vec3(ft(0.0))
-        if not touching:
-            return False, zero, ft(0.0), ft(0.0), zero, zero, spring, warm_new, zero, evaluations, converged
+        if not touching:  # delta <= 0: minus a lower bound of the distance
+            return False, zero, delta, ft(0.0), zero, zero, spring, warm_new, zero, evaluations, converged
         # the contact law, seen from A
         va = vi
         vb = vj
