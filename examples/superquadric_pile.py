@@ -7,7 +7,7 @@ a loose lattice above a box; they fall and settle under gravity. Writes an HDF5 
 (positions, orientations, contacts with their points; docs/output.md) and prints the run summary,
 the settled bed's solid fraction (grain volume whose centres lie in the interior box over that
 box's volume: an estimate), and how the grains lie: the mean |cos| of the angle between each
-ellipsoid's shortest axis and the vertical (1: flat, 0.5: random). About a minute on one CPU core.
+ellipsoid's shortest axis and the vertical (1: flat, 0.5: random). About 45 s on one CPU core.
 """
 
 import argparse
