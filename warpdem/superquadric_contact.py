@@ -82,7 +82,7 @@ def make_superquadric_geometry(ft):
         return ft(1.0)
 
     @wp.func
-    def implicit_derivatives(x: vec3, half_axes: vec3, eps1: ft, eps2: ft):
+    def implicit_derivatives(x: vec3, half_axes: vec3, eps1: ft, eps2: ft, with_hessian: wp.bool):
         # F = G^(q/p) + |z/c|^q with G = |x/a|^p + |y/b|^p (p = 2/eps2, q = 2/eps1), its gradient
         # and Hessian at the body point x. Written in natural logarithms of |x/a|, |y/b|, |z/c| and
         # of the ratios rho_u = |x/a|^p / G, rho_v = 1 - rho_u: four logarithms and a dozen
@@ -114,15 +114,17 @@ def make_superquadric_geometry(ft):
             sy * q * g1 * wp.exp(e1 * lrv) / b,
             sz * q * wp.exp((q - ft(1.0)) * lw) / c,
         )
-        fxx = q * g2 * ((q - p) * wp.exp(e2 * lru) + (p - ft(1.0)) * wp.exp(e3 * lru))
-        fyy = q * g2 * ((q - p) * wp.exp(e2 * lrv) + (p - ft(1.0)) * wp.exp(e3 * lrv))
-        fxy = sx * sy * q * (q - p) * g2 * wp.exp(e1 * (lru + lrv))
-        fzz = q * (q - ft(1.0)) * wp.exp((q - ft(2.0)) * lw)
-        hess = mat33(
-            fxx / (a * a), fxy / (a * b), ft(0.0),
-            fxy / (a * b), fyy / (b * b), ft(0.0),
-            ft(0.0), ft(0.0), fzz / (c * c),
-        )
+        hess = mat33(ft(0.0))
+        if with_hessian:
+            fxx = q * g2 * ((q - p) * wp.exp(e2 * lru) + (p - ft(1.0)) * wp.exp(e3 * lru))
+            fyy = q * g2 * ((q - p) * wp.exp(e2 * lrv) + (p - ft(1.0)) * wp.exp(e3 * lrv))
+            fxy = sx * sy * q * (q - p) * g2 * wp.exp(e1 * (lru + lrv))
+            fzz = q * (q - ft(1.0)) * wp.exp((q - ft(2.0)) * lw)
+            hess = mat33(
+                fxx / (a * a), fxy / (a * b), ft(0.0),
+                fxy / (a * b), fyy / (b * b), ft(0.0),
+                ft(0.0), ft(0.0), fzz / (c * c),
+            )
         f = wp.exp(q / p * lg) + wp.exp(q * lw)
         return grad, hess, f
 
@@ -145,7 +147,7 @@ def make_superquadric_geometry(ft):
             return center + radius * n, vec3(inv_r, ft(0.0), inv_r)
         m = wp.quat_rotate_inv(orientation, n)
         s = support_point(m, half_axes, eps1, eps2)
-        grad, hess, unused_f = implicit_derivatives(s, half_axes, eps1, eps2)
+        grad, hess, unused_f = implicit_derivatives(s, half_axes, eps1, eps2, True)
         inv_g = ft(1.0) / wp.length(grad)
         b1 = wp.quat_rotate_inv(orientation, t1)
         b2 = wp.quat_rotate_inv(orientation, t2)
@@ -253,24 +255,30 @@ def make_superquadric_geometry(ft):
         return n, delta, sa + sb, evaluations, converged != 0
 
     @wp.func
-    def gauge(x: vec3, center: vec3, orientation: quat, shape: int, half_axes: vec3, eps1: ft, eps2: ft, radius: ft):
+    def gauge(x: vec3, center: vec3, orientation: quat, shape: int, half_axes: vec3, eps1: ft, eps2: ft, radius: ft,
+              with_hessian: wp.bool):
         # The gauge g = F^(1/q) of the body about its centre (g = 1 on the surface, degree-1
-        # homogeneous, convex), with its world gradient and Hessian. Spheres: |x - c| / r.
+        # homogeneous, convex), with its world gradient and (if asked) Hessian. Spheres: |x - c| / r.
         if shape < 0:
             r = x - center
             dist = wp.length(r)
             u = r / dist
-            hess = (wp.identity(3, ft) - wp.outer(u, u)) / (radius * dist)
+            hess = mat33(ft(0.0))
+            if with_hessian:
+                hess = (wp.identity(3, ft) - wp.outer(u, u)) / (radius * dist)
             return dist / radius, u / radius, hess
         xb = wp.quat_rotate_inv(orientation, x - center)
-        grad_f, hess_f, f = implicit_derivatives(xb, half_axes, eps1, eps2)
+        grad_f, hess_f, f = implicit_derivatives(xb, half_axes, eps1, eps2, with_hessian)
         q = ft(2.0) / eps1
         g = wp.exp(wp.log(f) / q)
         k = g / (q * f)  # dg/dF
         grad_g = k * grad_f
-        hess_g = k * hess_f + (ft(1.0) - q) / g * wp.outer(grad_g, grad_g)
         rot = wp.quat_to_matrix(orientation)
-        return g, rot * grad_g, rot * hess_g * wp.transpose(rot)
+        hess_world = mat33(ft(0.0))
+        if with_hessian:
+            hess_g = k * hess_f + (ft(1.0) - q) / g * wp.outer(grad_g, grad_g)
+            hess_world = rot * hess_g * wp.transpose(rot)
+        return g, rot * grad_g, hess_world
 
     @wp.func
     def midway_point_solve(xa: vec3, qa: quat, shape_a: int, axes_a: vec3, ea1: ft, ea2: ft, ra: ft,
@@ -287,16 +295,20 @@ def make_superquadric_geometry(ft):
         x = vec3(start)
         if cold:
             # on the centre line g_A = t g_A(d), g_B = (1 - t) g_B(-d): equal at this t
-            ga_d, unused_ga1, unused_ga2 = gauge(xb, xa, qa, shape_a, axes_a, ea1, ea2, ra)
-            gb_d, unused_gb1, unused_gb2 = gauge(xa, xb, qb, shape_b, axes_b, eb1, eb2, rb)
+            ga_d, unused_ga1, unused_ga2 = gauge(xb, xa, qa, shape_a, axes_a, ea1, ea2, ra, False)
+            gb_d, unused_gb1, unused_gb2 = gauge(xa, xb, qb, shape_b, axes_b, eb1, eb2, rb, False)
             x = xa + (gb_d / (ga_d + gb_d)) * d
-        ga, dga, hga = gauge(x, xa, qa, shape_a, axes_a, ea1, ea2, ra)
-        gb, dgb, hgb = gauge(x, xb, qb, shape_b, axes_b, eb1, eb2, rb)
+        # first without Hessians: a warm start that already meets the tolerance needs none
+        ga, dga, hga = gauge(x, xa, qa, shape_a, axes_a, ea1, ea2, ra, False)
+        gb, dgb, hgb = gauge(x, xb, qb, shape_b, axes_b, eb1, eb2, rb, False)
         lam = wp.max(-wp.dot(dga, dgb) / wp.dot(dgb, dgb), ft(1.0e-3))
         r1 = dga + lam * dgb
         r2 = ga - gb
         merit = wp.dot(r1, r1) * ra * ra + r2 * r2
         tol = midway_tolerance * midway_tolerance
+        if merit > tol:
+            ga, dga, hga = gauge(x, xa, qa, shape_a, axes_a, ea1, ea2, ra, True)
+            gb, dgb, hgb = gauge(x, xb, qb, shape_b, axes_b, eb1, eb2, rb, True)
         iterations = int(0)
         converged = int(0)
         while iterations < MIDWAY_MAX_EVALUATIONS:
@@ -334,8 +346,8 @@ def make_superquadric_geometry(ft):
                     tries += 1
                     continue
                 lam_t = wp.max(lam + dlam, ft(1.0e-3) * lam)
-                ga_t, dga_t, hga_t = gauge(x_t, xa, qa, shape_a, axes_a, ea1, ea2, ra)
-                gb_t, dgb_t, hgb_t = gauge(x_t, xb, qb, shape_b, axes_b, eb1, eb2, rb)
+                ga_t, dga_t, hga_t = gauge(x_t, xa, qa, shape_a, axes_a, ea1, ea2, ra, True)
+                gb_t, dgb_t, hgb_t = gauge(x_t, xb, qb, shape_b, axes_b, eb1, eb2, rb, True)
                 r1_t = dga_t + lam_t * dgb_t
                 r2_t = ga_t - gb_t
                 merit_t = wp.dot(r1_t, r1_t) * ra * ra + r2_t * r2_t
