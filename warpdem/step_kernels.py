@@ -13,9 +13,11 @@ operands), so pair forces are equal and opposite to the last bit. ``evaluate_con
 the same forces without committing anything, for reports.
 
 With superquadrics (``cfg.superquadrics``) every particle also has a shape (-1: sphere); pairs of
-two spheres keep the sphere path, every other pair and every superquadric-wall contact goes
-through :mod:`warpdem.superquadric_forces`, and superquadrics rotate by their angular momentum.
-Sphere-only scenes compile none of it.
+two spheres keep the sphere path in the step kernel. Every other pair is solved once per step by
+``superquadric_pairs``, launched before the step kernel, which writes both rows' force, torque,
+spring and warm start (the step kernel sums them); superquadric-wall contacts go through
+:mod:`warpdem.superquadric_forces` in the step kernel, and superquadrics rotate by their angular
+momentum. Sphere-only scenes compile none of it.
 """
 
 
