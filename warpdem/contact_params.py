@@ -89,6 +89,10 @@ def _series(ka: float, kb: float) -> float:
     return 2.0 * ka * kb / (ka + kb)
 
 
+SPHERE_VOLUME_FACTOR = 4.0 / 3.0 * math.pi  # V = 4/3 pi r^3
+SPHERE_INERTIA_FACTOR = 0.4  # I = 2/5 m r^2
+
+
 def sphere_mass(radius, density):
     """Mass of spheres [kg] from radius [m] and density [kg/m^3]."""
     return density * (4.0 / 3.0) * math.pi * np.asarray(radius) ** 3

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
-from .contact_params import PAIR_FRICTION, PAIR_PARAM_COUNT, pair_table, sphere_mass
+from .contact_params import PAIR_FRICTION, PAIR_PARAM_COUNT, SPHERE_INERTIA_FACTOR, pair_table, sphere_mass
 from .laws import KernelConfig
 from .scene import Scene
 
@@ -187,7 +187,7 @@ def principal_inertia(scene: Scene) -> np.ndarray:
 
     p = scene.particles
     density = np.array([m.density or 0.0 for m in scene.materials.values()])[p.material]
-    sphere = np.repeat((0.4 * sphere_mass(p.radius, density) * p.radius**2)[:, None], 3, axis=1)
+    sphere = np.repeat((SPHERE_INERTIA_FACTOR * sphere_mass(p.radius, density) * p.radius**2)[:, None], 3, axis=1)
     per_shape = np.array([sq.principal_inertia(*s.half_axes, *s.exponents, density=1.0) for s in scene.shapes])
     out = sphere
     if len(per_shape):

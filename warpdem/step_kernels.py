@@ -22,18 +22,15 @@ momentum. Sphere-only scenes compile none of it.
 
 
 import functools
-import math
 
 import warp as wp
 
 from . import status as st
 from .contact_masks import mask_bit, spring_may_be_set
-from .contact_params import PAIR_PARAM_COUNT
+from .contact_params import PAIR_PARAM_COUNT, SPHERE_INERTIA_FACTOR, SPHERE_VOLUME_FACTOR
 from .laws import KernelConfig, make_contact_law, make_minimum_image
 from .superquadric_forces import make_superquadric_forces
 
-SPHERE_VOLUME_FACTOR = 4.0 / 3.0 * math.pi
-SPHERE_INERTIA_FACTOR = 0.4  # I = 2/5 m r^2
 
 
 @functools.cache

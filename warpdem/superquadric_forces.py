@@ -17,14 +17,10 @@ import functools
 
 import warp as wp
 
+from .contact_params import PAIR_PARAM_COUNT, SPHERE_INERTIA_FACTOR, SPHERE_VOLUME_FACTOR
 from .laws import KernelConfig, make_contact_law
 from .rigid_rotation import make_free_rotation
 from .superquadric_contact import HERTZ_RADIUS_CAP, make_superquadric_geometry
-from .superquadric_kernels import make_support_point
-from .contact_params import PAIR_PARAM_COUNT
-
-SPHERE_VOLUME_FACTOR = 4.0 / 3.0 * 3.141592653589793
-SPHERE_INERTIA_FACTOR = 0.4  # I = 2/5 m r^2
 
 
 @functools.cache
@@ -38,7 +34,6 @@ def make_superquadric_forces(cfg: KernelConfig):
     pair_geometry = geometry.pair_geometry
     body_support = geometry.body_support
     hertz_radius = geometry.hertz_radius
-    support_point = make_support_point(ft)
     contact = make_contact_law(cfg)
     free_rotation = make_free_rotation(ft)
 
