@@ -116,6 +116,23 @@ def step_kernels(cfg: KernelConfig):
         return r
 
     @wp.func
+    def superquadric_pair(
+        d: vec3, id_i: int, id_j: int, mat_j: int,
+        qi: quat, shape_i: int, axes_i: vec3, exps_i: vec3, ri: ft, mi: ft, inertia_i: vec3, vi: vec3, wi: vec3,
+        qj: quat, shape_j: int, rj: ft, vj: vec3, wj: vec3, spring: vec3, warm: vec3, p: params_t,
+        material_density: wp.array(dtype=ft), shape_half_axes: wp.array(dtype=vec3),
+        shape_exponents: wp.array(dtype=vec3), shape_volume: wp.array(dtype=ft), shape_inertia: wp.array(dtype=vec3),
+        dt: ft,
+    ):
+        # A pair with a superquadric, j's shape and mass looked up: superquadric_forces.pair_contact.
+        mj, inertia_j = mass_and_inertia(shape_j, rj, material_density[mat_j], shape_volume, shape_inertia)
+        return sq_pair_contact(
+            d, id_i, id_j, qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi, wi, qj, shape_j,
+            shape_of(shape_j, shape_half_axes), shape_of(shape_j, shape_exponents), rj, mj, inertia_j, vj, wj,
+            spring, warm, p, dt,
+        )
+
+    @wp.func
     def particle_pair(
         d: vec3, dist2: ft, id_i: int, id_j: int, mat_i: int, mat_j: int,
         qi: quat, shape_i: int, axes_i: vec3, exps_i: vec3, ri: ft, mi: ft, inertia_i: vec3, vi: vec3, wi: vec3,
@@ -131,12 +148,10 @@ def step_kernels(cfg: KernelConfig):
             n, delta, fn, f, t, s_new, lever = pair_contact(
                 d, dist2, ri, rj, mi, sphere_mass(rj, material_density[mat_j]), vi, vj, wi, wj, spring, p, dt)
             return True, n, delta, fn, f, t, s_new, warm, lever, 0, True
-        mj, inertia_j = mass_and_inertia(shape_j, rj, material_density[mat_j], shape_volume, shape_inertia)
-        return sq_pair_contact(
-            d, id_i, id_j, qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi, wi, qj, shape_j,
-            shape_of(shape_j, shape_half_axes), shape_of(shape_j, shape_exponents), rj, mj, inertia_j, vj, wj,
-            spring, warm, p, dt,
-        )
+        touching, n, delta, fn, f, t, unused_t_j, s_new, warm_new, lever, evaluations, converged = superquadric_pair(
+            d, id_i, id_j, mat_j, qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi, wi, qj, shape_j, rj, vj, wj,
+            spring, warm, p, material_density, shape_half_axes, shape_exponents, shape_volume, shape_inertia, dt)
+        return touching, n, delta, fn, f, t, s_new, warm_new, lever, evaluations, converged
 
     @wp.func
     def particle_wall(
@@ -418,10 +433,10 @@ def step_kernels(cfg: KernelConfig):
                 s = zero
                 if wp.static(cfg.friction):
                     s = spring[k, i]
-                touching, n, delta, fn, f_i, t_i, s_i, warm, lever, evaluations, converged = particle_pair(
-                    d, wp.dot(d, d), id_i, id_j, mat_i, material[j], qi, shape_i, axes_i, exps_i, ri, mi, inertia_i,
-                    vi, wi, orientation[j], shape_j, rj, velocity[j], angular_velocity[j], s, warm_start[k, i],
-                    pair_params, material_density, shape_half_axes, shape_exponents, shape_volume, shape_inertia, dt,
+                touching, n, delta, fn, f_i, t_i, t_ji, s_i, warm, lever, evaluations, converged = superquadric_pair(
+                    d, id_i, id_j, material[j], qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi, wi, orientation[j],
+                    shape_j, rj, velocity[j], angular_velocity[j], s, warm_start[k, i], pair_params[mat_i, material[j]],
+                    material_density, shape_half_axes, shape_exponents, shape_volume, shape_inertia, dt,
                 )
                 warm_start[k, i] = warm
                 if back >= 0:
@@ -433,9 +448,7 @@ def step_kernels(cfg: KernelConfig):
                     pair_gap[k, i] = ft(0.0)
                     f = f_i
                     t = t_i
-                    # j's torque: the same force, reversed, at the same point; rolling torque reversed
-                    rolling = t_i - wp.cross(lever, f_i)
-                    t_j = wp.cross(lever - d, -f_i) - rolling
+                    t_j = t_ji
                     s_new = s_i
             if wp.static(cfg.friction):
                 spring[k, i] = s_new

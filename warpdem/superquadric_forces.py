@@ -1,10 +1,10 @@
 """Contact forces and rotation of superquadric particles (Warp functions for the step kernels).
 
-A pair is always computed in a canonical order, A = the particle with the lower id, so that the
-two evaluations of one contact (from i's row and from j's row of the neighbour list) do exactly
-the same operations and the forces are equal and opposite to the last bit, as for spheres. Both
-rows store the same warm start (the midway point relative to x_A) and the spring as seen from
-their own particle (-spring from B).
+A pair is always computed in a canonical order, A = the particle with the lower id, so that any
+evaluation of one contact (the step's pair pass, or a report from either row of the neighbour
+list) does exactly the same operations and the forces are equal and opposite to the last bit, as
+for spheres. Both rows hold the same warm start (the midway point relative to x_A) and the spring
+as seen from their own particle (-spring from B).
 
 Rotation: the integrator's variable is the space-frame angular momentum L. A step kicks it,
 L_{n+1/2} = L_{n-1/2} + dt T_n, then rotates the body freely for dt with the DLM splitting of
@@ -58,8 +58,8 @@ def make_superquadric_forces(cfg: KernelConfig):
         spring: vec3, warm: vec3, p: params_t, dt: ft,
     ):
         # d = x_j - x_i (minimum image). Returns (touching, normal from i to j, overlap, normal
-        # force magnitude, force on i, torque on i, i's new spring, new warm start, lever arm of
-        # i [m], solver evaluations, converged).
+        # force magnitude, force on i, torque on i, torque on j, i's new spring, new warm start,
+        # lever arm of i [m], solver evaluations, converged).
         swap = id_j < id_i
         d_ab = d
         s_a = spring
@@ -91,7 +91,7 @@ def make_superquadric_forces(cfg: KernelConfig):
             origin, qa, shape_a, axes_a, ea[0], ea[1], ra, d_ab, qb, shape_b, axes_b, eb[0], eb[1], rb, warm)
         zero = vec3(ft(0.0))
         if not touching:  # delta <= 0: minus a lower bound of the distance
-            return False, zero, delta, ft(0.0), zero, zero, spring, warm_new, zero, evaluations, converged
+            return False, zero, delta, ft(0.0), zero, zero, zero, spring, warm_new, zero, evaluations, converged
         # the contact law, seen from A
         va = vi
         vb = vj
@@ -111,11 +111,11 @@ def make_superquadric_forces(cfg: KernelConfig):
         fn, f_t, t_roll, s_new = contact(n, delta, r_eff, mi * mj / (mi + mj), ia * ib / (ia + ib), v_rel, wa - wb,
                                          s_a, p, dt)
         force_a = f_t - fn * n
+        torque_a = wp.cross(lever_a, force_a) + t_roll
+        torque_b = wp.cross(lever_b, -force_a) - t_roll
         if swap:
-            return True, -n, delta, fn, -force_a, wp.cross(lever_b, -force_a) - t_roll, -s_new, warm_new, lever_b, \
-                evaluations, converged
-        return True, n, delta, fn, force_a, wp.cross(lever_a, force_a) + t_roll, s_new, warm_new, lever_a, \
-            evaluations, converged
+            return True, -n, delta, fn, -force_a, torque_b, torque_a, -s_new, warm_new, lever_b, evaluations, converged
+        return True, n, delta, fn, force_a, torque_a, torque_b, s_new, warm_new, lever_a, evaluations, converged
 
     @wp.func
     def wall_contact(
