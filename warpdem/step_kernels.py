@@ -116,6 +116,18 @@ def step_kernels(cfg: KernelConfig):
         return r
 
     @wp.func
+    def superquadric_body(i: int, radius_i: ft, density: ft, shape: wp.array(dtype=wp.int32),
+                          orientation: wp.array(dtype=quat), shape_half_axes: wp.array(dtype=vec3),
+                          shape_exponents: wp.array(dtype=vec3), shape_volume: wp.array(dtype=ft),
+                          shape_inertia: wp.array(dtype=vec3)):
+        # What the kernels need of particle i in a superquadric scene: (shape, mass, principal
+        # moments, orientation, half-axes, exponents).
+        shape_i = shape[i]
+        mi, inertia_i = mass_and_inertia(shape_i, radius_i, density, shape_volume, shape_inertia)
+        return (shape_i, mi, inertia_i, orientation[i], shape_of(shape_i, shape_half_axes),
+                shape_of(shape_i, shape_exponents))
+
+    @wp.func
     def superquadric_pair(
         d: vec3, id_i: int, id_j: int, mat_j: int,
         qi: quat, shape_i: int, axes_i: vec3, exps_i: vec3, ri: ft, mi: ft, inertia_i: vec3, vi: vec3, wi: vec3,
@@ -227,14 +239,10 @@ def step_kernels(cfg: KernelConfig):
         qi = quat()
         axes_i = vec3(ft(0.0))
         exps_i = vec3(ft(0.0))
-        id_i = int(0)
         if wp.static(sq):
-            shape_i = shape[i]
-            mi, inertia_i = mass_and_inertia(shape_i, ri, material_density[mat_i], shape_volume, shape_inertia)
-            qi = orientation_in[i]
-            axes_i = shape_of(shape_i, shape_half_axes)
-            exps_i = shape_of(shape_i, shape_exponents)
-            id_i = particle_id[i]
+            shape_i, mi, inertia_i, qi, axes_i, exps_i = superquadric_body(
+                i, ri, material_density[mat_i], shape, orientation_in, shape_half_axes, shape_exponents, shape_volume,
+                shape_inertia)
         force = mi * gravity
         torque = vec3(ft(0.0))
         # which springs can be non-zero: see contact_masks.py
@@ -397,12 +405,10 @@ def step_kernels(cfg: KernelConfig):
         wi = angular_velocity[i]
         ri = radius[i]
         mat_i = material[i]
-        shape_i = shape[i]
         id_i = particle_id[i]
-        mi, inertia_i = mass_and_inertia(shape_i, ri, material_density[mat_i], shape_volume, shape_inertia)
-        qi = orientation[i]
-        axes_i = shape_of(shape_i, shape_half_axes)
-        exps_i = shape_of(shape_i, shape_exponents)
+        shape_i, mi, inertia_i, qi, axes_i, exps_i = superquadric_body(
+            i, ri, material_density[mat_i], shape, orientation, shape_half_axes, shape_exponents, shape_volume,
+            shape_inertia)
         zero = vec3(ft(0.0))
         for k in range(neighbor_count[i]):
             j = neighbor[k, i]
@@ -516,11 +522,9 @@ def step_kernels(cfg: KernelConfig):
         exps_i = vec3(ft(0.0))
         id_i = int(0)
         if wp.static(sq):
-            shape_i = shape[i]
-            mi, inertia_i = mass_and_inertia(shape_i, ri, material_density[mat_i], shape_volume, shape_inertia)
-            qi = orientation[i]
-            axes_i = shape_of(shape_i, shape_half_axes)
-            exps_i = shape_of(shape_i, shape_exponents)
+            shape_i, mi, inertia_i, qi, axes_i, exps_i = superquadric_body(
+                i, ri, material_density[mat_i], shape, orientation, shape_half_axes, shape_exponents, shape_volume,
+                shape_inertia)
             id_i = particle_id[i]
         zero = vec3(ft(0.0))
         for k in range(neighbor_count[i]):
