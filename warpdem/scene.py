@@ -241,9 +241,7 @@ class Scene:
             material: name of a material added before, with a density.
             velocities, angular_velocities: shape (N, 3) [m/s], [rad/s]; default zero.
         """
-        mat_index = self._material_index(material, "add_spheres material")
-        if self.materials[material].density is None:
-            raise ValueError(f"material {material!r} density = None: particles need a density > 0 [kg/m^3]")
+        mat_index = self._particle_material(material, "add_spheres material")
         pos = check_vectors("add_spheres positions", positions, None, "m")
         n = pos.shape[0]
         r = np.asarray(radii, dtype=np.float64)
@@ -255,12 +253,7 @@ class Scene:
         if bad.any():
             k = int(np.argmax(bad))
             raise ValueError(f"add_spheres radii[{k}] = {r[k]}: must be a finite number > 0 [m]")
-        vel = np.zeros((n, 3)) if velocities is None else check_vectors("add_spheres velocities", velocities, n, "m/s")
-        ang = (
-            np.zeros((n, 3))
-            if angular_velocities is None
-            else check_vectors("add_spheres angular_velocities", angular_velocities, n, "rad/s")
-        )
+        vel, ang = _initial_motion("add_spheres", velocities, angular_velocities, n)
         return self.particles.append(pos, vel, ang, r, np.full(n, mat_index), np.full(n, -1),
                                      np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)))
 
@@ -282,9 +275,7 @@ class Scene:
         """
         from . import superquadric as sq
 
-        mat_index = self._material_index(material, "add_superquadrics material")
-        if self.materials[material].density is None:
-            raise ValueError(f"material {material!r} density = None: particles need a density > 0 [kg/m^3]")
+        mat_index = self._particle_material(material, "add_superquadrics material")
         pos = check_vectors("add_superquadrics positions", positions, None, "m")
         n = pos.shape[0]
         axes = _per_particle("add_superquadrics half_axes", half_axes, n, 3, "m")
@@ -306,10 +297,7 @@ class Scene:
         for row in rows:
             sq.check_exponents("add_superquadrics exponents", *row[3:])
         quat = _unit_quaternions("add_superquadrics orientations", orientations, n)
-        vel = np.zeros((n, 3)) if velocities is None else check_vectors(
-            "add_superquadrics velocities", velocities, n, "m/s")
-        ang = np.zeros((n, 3)) if angular_velocities is None else check_vectors(
-            "add_superquadrics angular_velocities", angular_velocities, n, "rad/s")
+        vel, ang = _initial_motion("add_superquadrics", velocities, angular_velocities, n)
         known = {shape: k for k, shape in enumerate(self.shapes)}
         row_shape, row_bound = np.empty(len(rows), dtype=np.int32), np.empty(len(rows))
         for k, row in enumerate(rows):
@@ -405,6 +393,13 @@ class Scene:
     def material_names(self) -> list[str]:
         return list(self.materials)
 
+    def _particle_material(self, name: str, field_name: str) -> int:
+        """Index of a material that particles can be made of (it has a density)."""
+        index = self._material_index(name, field_name)
+        if self.materials[name].density is None:
+            raise ValueError(f"material {name!r} density = None: particles need a density > 0 [kg/m^3]")
+        return index
+
     def _material_index(self, name: str, field_name: str) -> int:
         if name not in self.materials:
             known = ", ".join(repr(m) for m in self.materials) or "none defined yet"
@@ -434,6 +429,14 @@ class Scene:
             f"{len(self.planes)} planes, {len(self.materials)} materials, contact={self.contact}, "
             f"rolling={self.rolling}, precision={self.precision}"
         )
+
+
+def _initial_motion(where: str, velocities, angular_velocities, n: int):
+    """Checked (velocities [m/s], angular velocities [rad/s]), each (n, 3); None gives zeros."""
+    vel = np.zeros((n, 3)) if velocities is None else check_vectors(f"{where} velocities", velocities, n, "m/s")
+    ang = (np.zeros((n, 3)) if angular_velocities is None
+           else check_vectors(f"{where} angular_velocities", angular_velocities, n, "rad/s"))
+    return vel, ang
 
 
 def _per_particle(field_name: str, values, n: int, width: int, unit: str) -> np.ndarray:

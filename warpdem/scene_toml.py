@@ -134,9 +134,7 @@ def _add_sphere_block(scene: Scene, block: dict, where: str, base_dir: Path) -> 
     elif "radius_range" in block:
         lo, hi = block["radius_range"]
         radii = uniform_radii(n, lo, hi, seed=seed + 1)
-    velocities = block.get("velocities")
-    if "velocity" in block:
-        velocities = np.tile(np.asarray(block["velocity"], dtype=np.float64), (n, 1))
+    velocities = _block_velocities(block, n)
     scene.add_spheres(positions, radii, block.get("material"), velocities=velocities,
                       angular_velocities=block.get("angular_velocities"))
 
@@ -160,13 +158,18 @@ def _add_superquadric_block(scene: Scene, block: dict, where: str) -> None:
         if orientations is not None:
             raise ValueError(f"{where}: give orientations or random_orientations = true, not both")
         orientations = random_orientations(n, seed=seed + 2)
-    velocities = block.get("velocities")
-    if "velocity" in block:
-        velocities = np.tile(np.asarray(block["velocity"], dtype=np.float64), (n, 1))
+    velocities = _block_velocities(block, n)
     scene.add_superquadrics(positions, block["half_axes"], exponents=block.get("exponents"),
                             blockiness=block.get("blockiness"), material=block.get("material"),
                             orientations=orientations, velocities=velocities,
                             angular_velocities=block.get("angular_velocities"))
+
+
+def _block_velocities(block: dict, n: int):
+    """A block's velocities: ``velocities`` per particle, or one ``velocity`` for all (or None)."""
+    if "velocity" in block:
+        return np.tile(np.asarray(block["velocity"], dtype=np.float64), (n, 1))
+    return block.get("velocities")
 
 
 def scene_to_dict(scene: Scene, include_particles: bool = True) -> dict:
