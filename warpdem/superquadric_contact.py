@@ -55,15 +55,15 @@ MAX_TURN = 0.5  # rad per Newton step
 
 SuperquadricGeometry = namedtuple(
     "SuperquadricGeometry",
-    "implicit_derivatives tangent_basis body_support contact_normal_solve midway_point_solve pair_geometry "
-    "support_height hertz_radius",
+    "tangent_basis body_support midway_point_solve contact_normal_solve pair_geometry hertz_radius",
 )
 
 
 @functools.cache
 def make_superquadric_geometry(ft):
-    """Warp functions for one float type: ``implicit_derivatives``, ``tangent_basis``,
-    ``body_support`` and ``contact_normal_solve`` (see the module docstring)."""
+    """Warp functions for one float type, as a ``SuperquadricGeometry``: the tangent basis, the
+    support point with its shape operator, the two solve stages, the whole pair solve and the
+    Hertz radius (see the module docstring)."""
     vec3 = wp.types.vector(3, ft)
     mat33 = wp.types.matrix((3, 3), ft)
     mat44 = wp.types.matrix((4, 4), ft)
@@ -172,32 +172,22 @@ def make_superquadric_geometry(ft):
         pa, sa = body_support(xa, qa, shape_a, axes_a, ea1, ea2, ra, n, t1, t2)
         pb, sb = body_support(xb, qb, shape_b, axes_b, eb1, eb2, rb, -n, t1, t2)
         dd = pa - pb
-        return wp.dot(n, dd), wp.dot(t1, dd), wp.dot(t2, dd), pa, pb, sa, sb, t1, t2
-
-    @wp.func
-    def support_height(center: vec3, orientation: quat, shape: int, half_axes: vec3, eps1: ft, eps2: ft, radius: ft,
-                       n: vec3):
-        # n . (the body's support point along n) [m]: h(n) + n . centre
-        if shape < 0:
-            return wp.dot(n, center) + radius
-        s = support_point(wp.quat_rotate_inv(orientation, n), half_axes, eps1, eps2)
-        return wp.dot(n, center + wp.quat_rotate(orientation, s))
+        return wp.dot(n, dd), wp.dot(t1, dd), wp.dot(t2, dd), sa, sb, t1, t2
 
     @wp.func
     def contact_normal_solve(xa: vec3, qa: quat, shape_a: int, axes_a: vec3, ea1: ft, ea2: ft, ra: ft,
                              xb: vec3, qb: quat, shape_b: int, axes_b: vec3, eb1: ft, eb2: ft, rb: ft,
                              start: vec3):
         # Minimise delta(n) from the unit direction `start` (the midway-point normal). Returns
-        # (n, delta, S_A + S_B as (s11, s12, s22), evaluations, converged). Only steps that lower
-        # delta are taken, so the result is never worse than the start.
+        # (n, delta, S_A + S_B as (s11, s12, s22), evaluations). Only steps that lower delta are
+        # taken, so the result is never worse than the start.
         scale = wp.min(ra, rb)
         tol_delta = tolerance_delta * scale
         noise = accept_noise * scale
         n = vec3(start)
         evaluations = int(1)
-        delta, g1, g2, pa, pb, sa, sb, t1, t2 = evaluate(xa, qa, shape_a, axes_a, ea1, ea2, ra, xb, qb, shape_b,
-                                                         axes_b, eb1, eb2, rb, n)
-        converged = int(0)
+        delta, g1, g2, sa, sb, t1, t2 = evaluate(xa, qa, shape_a, axes_a, ea1, ea2, ra, xb, qb, shape_b, axes_b, eb1,
+                                                 eb2, rb, n)
         while evaluations < NEWTON_MAX_EVALUATIONS:
             ca = radius_of_curvature(sa, ft(CURVATURE_RADIUS_LIMIT) * ra)
             cb = radius_of_curvature(sb, ft(CURVATURE_RADIUS_LIMIT) * rb)
@@ -218,7 +208,6 @@ def make_superquadric_geometry(ft):
             decrement = -ft(0.5) * (u1 * g1 + u2 * g2)
             turn = wp.sqrt(u1 * u1 + u2 * u2)
             if decrement <= tol_delta and turn <= tol_turn:
-                converged = 1
                 break
             if turn > ft(MAX_TURN):
                 u1 = u1 * (ft(MAX_TURN) / turn)
@@ -229,7 +218,7 @@ def make_superquadric_geometry(ft):
             accepted = int(0)
             while accepted == 0 and evaluations < NEWTON_MAX_EVALUATIONS and turn >= ft(0.1) * tol_turn:
                 n_try = wp.normalize(n + u1 * t1 + u2 * t2)
-                d_try, h1, h2, pa_t, pb_t, sa_t, sb_t, t1_t, t2_t = evaluate(
+                d_try, h1, h2, sa_t, sb_t, t1_t, t2_t = evaluate(
                     xa, qa, shape_a, axes_a, ea1, ea2, ra, xb, qb, shape_b, axes_b, eb1, eb2, rb, n_try)
                 evaluations += 1
                 if d_try <= delta + noise:
@@ -238,8 +227,6 @@ def make_superquadric_geometry(ft):
                     delta = d_try
                     g1 = h1
                     g2 = h2
-                    pa = pa_t
-                    pb = pb_t
                     sa = sa_t
                     sb = sb_t
                     t1 = t1_t
@@ -248,11 +235,9 @@ def make_superquadric_geometry(ft):
                     u1 = ft(0.5) * u1
                     u2 = ft(0.5) * u2
                     turn = ft(0.5) * turn
-            if accepted == 0:
-                if turn < ft(0.1) * tol_turn:
-                    converged = 1
+            if accepted == 0:  # minimal to the angular tolerance, or out of evaluations
                 break
-        return n, delta, sa + sb, evaluations, converged != 0
+        return n, delta, sa + sb, evaluations
 
     @wp.func
     def gauge(x: vec3, center: vec3, orientation: quat, shape: int, half_axes: vec3, eps1: ft, eps2: ft, radius: ft,
@@ -409,12 +394,12 @@ def make_superquadric_geometry(ft):
             if converged:
                 gap = (g - ft(1.0)) * (inscribed(shape_a, axes_a, ra) + inscribed(shape_b, axes_b, rb))
             return False, n_mid, -gap, x_mid, vec3(ft(0.0)), warm_next, evals_mid, converged
-        n, delta, s_sum, evals_polish, polished = contact_normal_solve(
+        n, delta, s_sum, evals_polish = contact_normal_solve(
             xa, qa, shape_a, axes_a, ea1, ea2, ra, xb, qb, shape_b, axes_b, eb1, eb2, rb, n_mid)
         return delta > ft(0.0), n, delta, x_mid, s_sum, warm_next, evals_mid + evals_polish, converged
 
-    return SuperquadricGeometry(implicit_derivatives, tangent_basis, body_support, contact_normal_solve,
-                                midway_point_solve, pair_geometry, support_height, hertz_radius)
+    return SuperquadricGeometry(tangent_basis, body_support, midway_point_solve, contact_normal_solve, pair_geometry,
+                                hertz_radius)
 
 
 __all__ = ["make_superquadric_geometry", "NEWTON_MAX_EVALUATIONS", "NEWTON_TOLERANCE", "HERTZ_RADIUS_CAP"]
