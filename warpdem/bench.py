@@ -94,7 +94,7 @@ def measure(n: int, device, steps: int, settle_time=None, precision: str = "floa
         "n": n,
         "shape": shape if radius_ratio == 1.0 else f"sphere 1:{radius_ratio:g}",
         "solver_evaluations": evaluations,
-        "nonconverged": sim.monitor(warn=False).nonconverged_contacts,
+        "nonconverged": sim.solver.nonconverged_count,
         "law": law + ("" if rolling == "none" else "+rolling") + ("" if friction > 0 else " mu=0"),
         "precision": precision,
         "steps": steps,

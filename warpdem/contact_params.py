@@ -109,15 +109,12 @@ def critical_time_step(scene: Scene) -> float:
     A superquadric's normal force has a lever arm too, so both of its modes use
     1 / (1/m + r_b^2 / I_min) (r_b: bounding radius, I_min: smallest principal moment).
     """
-    from .model import particle_masses, principal_inertia
+    from .model import particle_masses, particle_sizes, principal_inertia
 
     p = scene.particles
     mats = list(scene.materials.values())
     used = sorted(set(p.material.tolist()))
-    size = p.radius.copy()
-    if scene.shapes:
-        smallest = np.array([min(shape.half_axes) for shape in scene.shapes])
-        size[p.is_superquadric] = smallest[p.shape[p.is_superquadric]]
+    size = particle_sizes(scene)
     if scene.contact == "hertz_mindlin":
         dt = math.inf
         for k in used:

@@ -210,6 +210,17 @@ def particle_masses(scene: Scene) -> np.ndarray:
     return mass
 
 
+def particle_sizes(scene: Scene) -> np.ndarray:
+    """A length per particle (N,) [m] for overlap ratios and the Rayleigh step: a sphere's radius,
+    a superquadric's smallest half-axis."""
+    p = scene.particles
+    size = p.radius.copy()
+    if scene.shapes:
+        smallest = np.array([min(shape.half_axes) for shape in scene.shapes])
+        size[p.is_superquadric] = smallest[p.shape[p.is_superquadric]]
+    return size
+
+
 def angular_momentum(scene: Scene, orientation=None, angular_velocity=None) -> np.ndarray:
     """Space-frame angular momentum L = R I R^T w (N, 3) [kg m^2/s] (orientation (w, x, y, z))."""
     p = scene.particles

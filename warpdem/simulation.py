@@ -11,7 +11,7 @@ import warp as wp
 
 from .contact_params import critical_time_step
 from .errors import NumericalSafetyWarning, SimulationError, check_choice, check_positive, check_range
-from .model import build_model, particle_masses, principal_inertia, rotation_matrices
+from .model import build_model, particle_masses, particle_sizes, principal_inertia, rotation_matrices
 from .progress import ProgressBar
 from .scene import Scene
 from .solver import Solver
@@ -120,11 +120,10 @@ class Simulation:
                              use_graph=graph)
         self.solver.rebuild_now()
         self._contact_buffers = None
-        p = scene.particles
-        self._sizes = p.radius.copy()
-        if scene.shapes:
-            smallest = np.array([min(shape.half_axes) for shape in scene.shapes])
-            self._sizes[p.is_superquadric] = smallest[p.shape[p.is_superquadric]]
+        # host constants of the particles (the monitors need them at every check)
+        self._sizes = particle_sizes(scene)
+        self._masses = particle_masses(scene)
+        self._inertia = principal_inertia(scene)
         if not allow_overlap:
             self._check_initial_overlaps()
 
@@ -237,20 +236,20 @@ class Simulation:
     def angular_momenta(self) -> np.ndarray:
         """Space-frame angular momenta about the centres (N, 3) [kg m^2/s] (at t - dt/2)."""
         if not self.model.config.superquadrics:
-            return principal_inertia(self.scene) * self.angular_velocities()
+            return self._inertia * self.angular_velocities()
         return self._scene_order(self.solver.state.angular_momentum)
 
     def masses(self) -> np.ndarray:
         """Particle masses (N,) [kg]."""
-        return particle_masses(self.scene)
+        return self._masses.copy()
 
     def kinetic_energy(self) -> float:
         """Translational plus rotational kinetic energy [J] (float64 on the host).
 
         Superquadrics: 1/2 pi . I^-1 pi with the body-frame momentum pi = R^T L."""
-        m = self.masses()
+        m = self._masses
         v = self.velocities()
-        inertia = principal_inertia(self.scene)
+        inertia = self._inertia
         if self.model.config.superquadrics:
             body = np.einsum("nji,nj->ni", rotation_matrices(self.orientations()), self.angular_momenta())
             rotational = 0.5 * (body * body / inertia).sum()
