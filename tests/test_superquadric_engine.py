@@ -252,14 +252,18 @@ def test_collisions_conserve_momentum_and_angular_momentum():
 
 def test_superquadric_runs_are_bitwise_reproducible():
     """Same scene, same bits (float32, friction, warm starts and springs carried over rebuilds);
-    and a list that starts too small regrows without changing a bit."""
-    def run(**kw):  # noqa: E306
+    a list that starts too small regrows without changing a bit; and the pair pass gives the same
+    bits with several threads per row (the GPU layout: here 3 threads, each every third entry)."""
+    def run(pair_threads=None, **kw):  # noqa: E306
         sim = wd.Simulation(_cluster(precision="float32"), device="cpu", **kw)
+        sim.solver.pair_threads_per_row = pair_threads
+        sim.solver._invalidate()
         sim.run(duration=0.1)
         return sim
-    a, b, small = run(), run(), run(neighbor_capacity=1)
+    a, b, small, threads = run(), run(), run(neighbor_capacity=1), run(pair_threads=3)
     assert a.solver.rebuild_count > 2
-    for other in (b, small):
+    assert a.solver.neighbors.count.numpy().max() > 3  # rows longer than the stride
+    for other in (b, small, threads):
         assert np.array_equal(a.positions(), other.positions())
         assert np.array_equal(a.orientations(), other.orientations())
         assert np.array_equal(a.angular_momenta(), other.angular_momenta())

@@ -58,6 +58,10 @@ class Solver:
         self.step_kernel, self.evaluate_kernel, self.pairs_kernel = step_kernels(model.config)
         self._graphs = {}  # (parity, length) -> captured graph
         self._launches = None
+        # threads per list row of the superquadric pair pass; None: one per entry on a GPU (a warp
+        # then waits for one solve, not a row of them), one per row on a CPU (no idle threads).
+        # Set it before the first step, or call _invalidate() after.
+        self.pair_threads_per_row = None
         # squared displacement that triggers a rebuild; negative: every step
         self._trigger = -1.0 if rebuild_every_step else (0.5 * self.neighbors.skin) ** 2
 
@@ -105,13 +109,14 @@ class Solver:
         if not m.config.superquadrics:
             return [None, None]
         ft, v3 = m.config.float_type, m.vec3
+        entry_stride = self.pair_threads_per_row or (nl.capacity if wp.get_device(m.device).is_cuda else 1)
         return [
             wp.launch(
-                self.pairs_kernel, m.particle_count,
+                self.pairs_kernel, (entry_stride, m.particle_count),
                 inputs=[cur.position, cur.velocity, cur.angular_velocity, cur.orientation, cur.radius, cur.material,
                         cur.particle_id, cur.shape, nl.count, nl.neighbor, nl.spring, nl.warm_start, m.pair_params,
                         m.material_density, m.shape_half_axes, m.shape_exponents, m.shape_volume, m.shape_inertia,
-                        v3(*m.box_length), ft(self.dt), self.status],
+                        v3(*m.box_length), ft(self.dt), self.status, entry_stride],
                 outputs=[nl.pair_gap, nl.pair_force, nl.pair_torque], device=m.device, record_cmd=True,
             )
             for cur in (self._views[0][0], self._views[1][0])

@@ -387,34 +387,33 @@ def step_kernels(cfg: KernelConfig):
         box_length: vec3,
         dt: ft,
         status: wp.array(dtype=wp.int32),
+        entry_stride: int,
         pair_gap: wp.array2d(dtype=ft),
         pair_force: wp.array2d(dtype=vec3),
         pair_torque: wp.array2d(dtype=vec3),
     ):
-        # Each pair with a superquadric is solved once, by its lower-id particle, which writes the
-        # force, torque, spring and warm start of both rows (j's entry for i found by a search of
-        # j's row); the step kernel then only sums. Other threads write other entries: no race.
+        # Thread (first, i) takes entries first, first + entry_stride, ... of row i: one entry per
+        # thread on a GPU (entry_stride = list capacity), the whole row on a CPU (entry_stride = 1).
+        # Each pair with a superquadric is solved once, by the entry of its lower-id particle, which writes the force, torque, spring and warm start of
+        # both rows (j's entry for i found by a search of j's row); the step kernel then only sums.
+        # Other threads write other entries: no race. One entry per GPU thread keeps a warp's lanes
+        # at one solve each instead of the longest row's solves in series.
         # A pair found apart keeps a lower bound of its distance in pair_gap (bounding spheres, or
         # the midway gauge) and is skipped until its motion could have used the gap up; a rebuild
         # zeroes the gaps, so every entry of a new list is solved once.
-        i = wp.tid()
+        first, i = wp.tid()
         if status[st.FROZEN] != 0:
             return
-        xi = position[i]
+        sphere_i = shape[i] < 0
+        id_i = particle_id[i]
         vi = velocity[i]
         wi = angular_velocity[i]
         ri = radius[i]
-        mat_i = material[i]
-        id_i = particle_id[i]
-        shape_i, mi, inertia_i, qi, axes_i, exps_i = superquadric_body(
-            i, ri, material_density[mat_i], shape, orientation, shape_half_axes, shape_exponents, shape_volume,
-            shape_inertia)
-        zero = vec3(ft(0.0))
-        for k in range(neighbor_count[i]):
+        for k in range(first, neighbor_count[i], entry_stride):
             j = neighbor[k, i]
             shape_j = shape[j]
             id_j = particle_id[j]
-            if (shape_i < 0 and shape_j < 0) or id_j < id_i:
+            if (sphere_i and shape_j < 0) or id_j < id_i:
                 continue
             rj = radius[j]
             gap = pair_gap[k, i]
@@ -424,6 +423,12 @@ def step_kernels(cfg: KernelConfig):
                 speed = wp.length(velocity[j] - vi) + wp.length(wi) * ri + wp.length(angular_velocity[j]) * rj
                 pair_gap[k, i] = gap - ft(2.0) * dt * speed
                 continue
+            xi = position[i]
+            mat_i = material[i]
+            shape_i, mi, inertia_i, qi, axes_i, exps_i = superquadric_body(
+                i, ri, material_density[mat_i], shape, orientation, shape_half_axes, shape_exponents, shape_volume,
+                shape_inertia)
+            zero = vec3(ft(0.0))
             back = int(-1)  # j's entry for i
             for m in range(neighbor_count[j]):
                 if neighbor[m, j] == i:
