@@ -62,7 +62,7 @@ def detection_kernels(ft, periodic: tuple, superquadrics: bool = False):
             return ((c % dims) + dims) % dims
         return c
 
-    @wp.kernel(module="unique")
+    @wp.kernel(module="unique", enable_backward=False)
     def compute_cell_keys(
         position: wp.array(dtype=vec3),
         grid_lo: vec3,
@@ -75,7 +75,7 @@ def detection_kernels(ft, periodic: tuple, superquadrics: bool = False):
         keys[i] = linear_cell(cell_of(position[i], grid_lo, grid_inv_cell, grid_dims), grid_dims)
         values[i] = i
 
-    @wp.kernel(module="unique")
+    @wp.kernel(module="unique", enable_backward=False)
     def find_cell_ranges(
         sorted_keys: wp.array(dtype=wp.int32),
         count: int,
@@ -89,7 +89,7 @@ def detection_kernels(ft, periodic: tuple, superquadrics: bool = False):
         if q == count - 1 or sorted_keys[q + 1] != c:
             cell_end[c] = q + 1
 
-    @wp.kernel(module="unique")
+    @wp.kernel(module="unique", enable_backward=False)
     def gather_particles(
         order: wp.array(dtype=wp.int32),
         status: wp.array(dtype=wp.int32),
@@ -134,7 +134,7 @@ def detection_kernels(ft, periodic: tuple, superquadrics: bool = False):
             out_wall_spring[w, q] = wall_spring[w, p]
         out_wall_contact_mask[q] = wall_contact_mask[p]
 
-    @wp.kernel(module="unique")
+    @wp.kernel(module="unique", enable_backward=False)
     def build_neighbors(
         position: wp.array(dtype=vec3),  # sorted order (output of gather_particles)
         radius: wp.array(dtype=ft),
@@ -218,7 +218,7 @@ def detection_kernels(ft, periodic: tuple, superquadrics: bool = False):
             wp.atomic_min(status, st.OVERFLOW_STEP, block_step)
             status[st.FROZEN] = 1
 
-    @wp.kernel(module="unique")
+    @wp.kernel(module="unique", enable_backward=False)
     def commit_rebuild(
         status: wp.array(dtype=wp.int32),
         rebuild_flag: wp.array(dtype=wp.int32),

@@ -178,7 +178,7 @@ def step_kernels(cfg: KernelConfig):
         return sq_wall_contact(xi, qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi, wi, plane_point, normal,
                                wall_velocity, spring, p, dt)
 
-    @wp.kernel(module="unique")
+    @wp.kernel(module="unique", enable_backward=False)
     def step(
         position_in: wp.array(dtype=vec3),
         velocity_in: wp.array(dtype=vec3),
@@ -364,7 +364,7 @@ def step_kernels(cfg: KernelConfig):
         if wp.dot(moved, moved) > half_skin_squared:
             rebuild_flag[0] = 1
 
-    @wp.kernel(module="unique")
+    @wp.kernel(module="unique", enable_backward=False)
     def superquadric_pairs(
         position: wp.array(dtype=vec3),
         velocity: wp.array(dtype=vec3),
@@ -471,7 +471,7 @@ def step_kernels(cfg: KernelConfig):
                 pair_force[back, j] = -f
                 pair_torque[back, j] = t_j
 
-    @wp.kernel(module="unique")
+    @wp.kernel(module="unique", enable_backward=False)
     def evaluate_contacts(
         position: wp.array(dtype=vec3),
         velocity: wp.array(dtype=vec3),
