@@ -41,6 +41,7 @@ class KernelConfig:
     periodic: tuple  # (bool, bool, bool)
     local_damping: bool = False  # Cundall local damping compiled in
     superquadrics: bool = False  # superquadric particles present: orientation, angular momentum, narrow phase
+    wall_loads: bool = False  # a specimen box: the step sums its walls' loads for the wall servo
 
 
 def make_contact_law(cfg: KernelConfig):

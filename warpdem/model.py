@@ -47,6 +47,9 @@ class Model:
     shape_exponents: wp.array  # (S,) (eps1, eps2, 0) [-]
     shape_volume: wp.array  # (S,) [m^3]
     shape_inertia: wp.array  # (S,) principal moments per unit density [m^5]
+    specimen_walls: tuple  # the specimen box's six wall indices (-x, +x, -y, +y, -z, +z), or ()
+    wall_slot: wp.array  # (W,) int32: 0..5 for the specimen box walls (-x, +x, -y, +y, -z, +z), else -1
+    load_units: tuple  # (force [N], stiffness [N/m], damping [N s/m]) of one count of the wall-load sums
 
     @property
     def wall_count(self) -> int:
@@ -129,6 +132,7 @@ def build_model(scene: Scene, device) -> tuple[Model, State]:
         periodic=scene.domain.periodic if scene.domain else (False, False, False),
         local_damping=scene.local_damping > 0.0,
         superquadrics=superquadrics,
+        wall_loads=scene.specimen_walls is not None,
     )
     v3 = wp.types.vector(3, ft)
     params_t = wp.types.vector(PAIR_PARAM_COUNT, ft)
@@ -153,6 +157,9 @@ def build_model(scene: Scene, device) -> tuple[Model, State]:
         radius_max=float(p.radius.max()),
         radius_min=float(p.radius.min()),
         **_shape_table(scene, dev, ft, np_ft),
+        specimen_walls=tuple(scene.specimen_walls or ()),
+        wall_slot=wp.array(_wall_slots(scene), dtype=wp.int32, device=dev),
+        load_units=_load_units(scene),
     )
     nq = p.count if superquadrics else 0
     state = State(
@@ -169,6 +176,31 @@ def build_model(scene: Scene, device) -> tuple[Model, State]:
         shape=wp.array(p.shape[:nq].astype(np.int32), dtype=wp.int32, device=dev),
     )
     return model, state
+
+
+def _wall_slots(scene: Scene) -> np.ndarray:
+    slots = np.full(max(len(scene.planes), 1), -1, dtype=np.int32)
+    for slot, w in enumerate(scene.specimen_walls or ()):
+        slots[w] = slot
+    return slots
+
+
+# Wall loads are summed in int64 fixed point: integer addition is associative, so the sum (and the
+# servo that reads it) is the same bits whatever order GPU threads add in. One count is 2^-40 of
+# a force scale E r_max^2 (the force of an overlap ~ r): contact forces resolved to ~1e-12 of it,
+# sums to 2^23 of it, far above any wall load of a granular specimen.
+LOAD_FRACTION_BITS = 40
+
+
+def _load_units(scene: Scene) -> tuple[float, float, float]:
+    p = scene.particles
+    r = float(p.radius.max())
+    mats = [scene.materials[n] for n in np.array(scene.material_names())[np.unique(p.material)]]
+    modulus = max(max(m.young or 0.0, (m.normal_stiffness or 0.0) / r) for m in mats)
+    force = modulus * r * r * 2.0**-LOAD_FRACTION_BITS
+    density = max(m.density or 0.0 for m in mats)
+    time = r * np.sqrt(density / modulus)  # the contact time scale: damping ~ force / speed
+    return force, force / r, force * time / r
 
 
 def rotation_matrices(q: np.ndarray) -> np.ndarray:

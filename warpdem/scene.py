@@ -159,6 +159,7 @@ class Scene:
         self.particles = Particles()
         self.shapes: list[SuperquadricShape] = []  # indexed by Particles.shape
         self.planes: list[Plane] = []
+        self.specimen_walls: list[int] | None = None  # the six walls of the specimen box, if any
         self.domain: Domain | None = None
         self.source_text: str | None = None  # the TOML text, when read from a file
         self.run_settings: dict = {}  # [run] table of a scene file (used by the CLI)
@@ -332,10 +333,16 @@ class Scene:
         )
         return len(self.planes) - 1
 
-    def add_box(self, lo, hi, material: str) -> list[int]:
+    def add_box(self, lo, hi, material: str, specimen: bool = False) -> list[int]:
         """Add the six inward-facing planes of the box [lo, hi] [m]; returns their wall indices
-        in the order -x, +x, -y, +y, -z, +z."""
+        in the order -x, +x, -y, +y, -z, +z.
+
+        ``specimen=True`` makes it the specimen box of an element test: its walls can then be
+        stress- or strain-controlled during the run (``Simulation.specimen``), and the step
+        reports their loads (one box per scene)."""
         lo_v, hi_v = _check_box("add_box", lo, hi)
+        if specimen and self.specimen_walls is not None:
+            raise ValueError("add_box specimen=True: the scene already has a specimen box (one per scene)")
         walls = []
         for axis in range(3):
             n = [0.0, 0.0, 0.0]
@@ -343,6 +350,8 @@ class Scene:
             walls.append(self.add_plane(lo_v, n, material))
             n[axis] = -1.0
             walls.append(self.add_plane(hi_v, n, material))
+        if specimen:
+            self.specimen_walls = walls
         return walls
 
     def set_domain(self, lo, hi, periodic=(False, False, False)) -> None:

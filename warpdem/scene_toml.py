@@ -24,7 +24,7 @@ else:  # pragma: no cover
 
 SCENE_KEYS = ("gravity", "contact", "precision", "rolling", "local_damping", "clip_normal_force")
 TOP_KEYS = SCENE_KEYS + ("materials", "pairs", "spheres", "superquadrics", "planes", "boxes", "domain", "run",
-                         "output")
+                         "output", "specimen_walls")
 MATERIAL_KEYS = ("density", "young", "poisson", "friction", "restitution", "rolling_friction", "normal_stiffness",
                  "stiffness_ratio")
 PAIR_KEYS = ("materials", "friction", "restitution", "rolling_friction", "normal_stiffness")
@@ -34,7 +34,7 @@ SUPERQUADRIC_KEYS = ("material", "positions", "lattice", "seed", "half_axes", "e
                      "orientations", "random_orientations", "velocities", "velocity", "angular_velocities")
 LATTICE_KEYS = ("lo", "hi", "spacing", "jitter", "count")
 PLANE_KEYS = ("point", "normal", "material", "velocity")
-BOX_KEYS = ("lo", "hi", "material")
+BOX_KEYS = ("lo", "hi", "material", "specimen")
 DOMAIN_KEYS = ("lo", "hi", "periodic")
 RUN_KEYS = ("duration", "steps", "dt", "dt_factor", "skin", "allow_overlap", "device", "block_steps")
 OUTPUT_KEYS = ("interval", "contacts", "file")
@@ -94,6 +94,12 @@ def scene_from_dict(data: dict, base_dir=Path(".")) -> Scene:
     for k, box in enumerate(data.get("boxes", [])):
         _check_keys(f"[[boxes]] #{k + 1}", box, BOX_KEYS)
         scene.add_box(**box)
+    if "specimen_walls" in data:  # a scene written by to_dict: the specimen box as its six planes
+        walls = [int(w) for w in data["specimen_walls"]]
+        if len(walls) != 6 or not all(0 <= w < len(scene.planes) for w in walls):
+            raise ValueError(f"specimen_walls = {data['specimen_walls']!r}: expected six wall indices "
+                             f"(-x, +x, -y, +y, -z, +z) of the {len(scene.planes)} planes")
+        scene.specimen_walls = walls
     if "domain" in data:
         _check_keys("[domain]", data["domain"], DOMAIN_KEYS)
         scene.set_domain(**data["domain"])
@@ -190,6 +196,8 @@ def scene_to_dict(scene: Scene, include_particles: bool = True) -> dict:
             for w in scene.planes
         ],
     }
+    if scene.specimen_walls is not None:
+        out["specimen_walls"] = list(scene.specimen_walls)
     if scene.domain is not None:
         out["domain"] = {"lo": list(scene.domain.lo), "hi": list(scene.domain.hi), "periodic": list(scene.domain.periodic)}
     if include_particles:

@@ -15,6 +15,7 @@ from .model import build_model, particle_masses, particle_sizes, principal_inert
 from .progress import ProgressBar
 from .scene import Scene
 from .solver import Solver
+from .wall_control import SpecimenBox
 
 OVERLAP_TOUCH_TOLERANCE = 1e-6  # initial overlaps below this fraction of the smaller radius are ignored
 
@@ -120,6 +121,8 @@ class Simulation:
                              use_graph=graph)
         self.solver.rebuild_now()
         self._contact_buffers = None
+        # the element-test controls of a specimen box (None without one)
+        self.specimen = SpecimenBox(self) if self.model.config.wall_loads else None
         # host constants of the particles (the monitors need them at every check)
         self._sizes = particle_sizes(scene)
         self._masses = particle_masses(scene)

@@ -17,6 +17,7 @@ from .detection import NeighborList
 from .errors import SimulationError
 from .model import Model, State
 from .step_kernels import step_kernels
+from .wall_control import WallControl
 
 MAX_CACHED_GRAPHS = 16
 
@@ -56,6 +57,9 @@ class Solver:
         self.rebuild_flag = wp.ones(1, dtype=wp.int32, device=dev)
         self.clock = wp.zeros(1, dtype=wp.float64, device=dev)
         self.step_kernel, self.evaluate_kernel, self.pairs_kernel = step_kernels(model.config)
+        # the specimen box's servo state (None without one); its kernel runs after every step
+        self.wall_control = WallControl(model, model.specimen_walls, 0.0) if model.config.wall_loads else None
+        self._no_wall_load = wp.zeros((1, 4), dtype=wp.int64, device=dev)
         self._graphs = {}  # (parity, length) -> captured graph
         self._launches = None
         # threads per list row of the superquadric pair pass; None: one per entry on a GPU (a warp
@@ -78,6 +82,9 @@ class Solver:
     def _record_step_launches(self):
         m, nl = self.model, self.neighbors
         ft, v3 = m.config.float_type, m.vec3
+        wc = self.wall_control
+        wall_load = self._no_wall_load if wc is None else wc.wall_load
+        inverse_units = (0.0, 0.0, 0.0) if wc is None else tuple(1.0 / u for u in m.load_units)
         launches = []
         for parity in (0, 1):
             cur = self._views[parity][0]
@@ -91,7 +98,8 @@ class Solver:
                         cur.radius, cur.material, cur.particle_id, cur.shape, nl.count, nl.neighbor, nl.spring,
                         nl.warm_start, nl.pair_force, nl.pair_torque, nl.contact_mask, m.wall_origin,
                         m.wall_normal, m.wall_velocity,
-                        m.wall_material, nl.wall_spring, nl.wall_contact_mask, m.pair_params, m.material_density,
+                        m.wall_material, nl.wall_spring, nl.wall_contact_mask, m.wall_slot, wall_load,
+                        wp.vec3d(*inverse_units), m.pair_params, m.material_density,
                         m.shape_half_axes, m.shape_exponents, m.shape_volume, m.shape_inertia, v3(*m.gravity),
                         ft(m.local_damping), v3(*m.domain_lo), v3(*m.box_length), nl.reference_position,
                         ft(self._trigger), self.clock, ft(self.dt), 0, self.status, self.rebuild_flag,
@@ -102,6 +110,18 @@ class Solver:
                 )
             )
         return launches
+
+    def _record_control_launch(self):
+        """The specimen walls' update after each step (None without a specimen box)."""
+        wc, m = self.wall_control, self.model
+        if wc is None:
+            return None
+        return wp.launch(
+            wc.kernel, 1,
+            inputs=[wc.wall_load, wc.box_walls, wc.mode, wc.target, wc.settings, wc.position, wc.measured,
+                    m.wall_origin, m.wall_normal, m.wall_velocity, self.clock, wp.float64(self.dt), 0, self.status],
+            device=m.device, record_cmd=True,
+        )
 
     def _record_pair_launches(self):
         """The superquadric pair pass for each parity (None without superquadrics)."""
@@ -127,6 +147,7 @@ class Solver:
         if self._launches is None:
             self._launches = self._record_step_launches()
             self._pair_launches = self._record_pair_launches()
+            self._control_launch = self._record_control_launch()
         for k in range(count):
             wp.capture_if(self.rebuild_flag, on_true=self._rebuild, block_step=k)
             if self._pair_launches[self.parity] is not None:
@@ -134,6 +155,9 @@ class Solver:
             launch = self._launches[self.parity]
             launch.set_param_by_name("block_step", k)
             launch.launch()
+            if self._control_launch is not None:
+                self._control_launch.set_param_by_name("block_step", k)
+                self._control_launch.launch()
             self.parity ^= 1
 
     def _launch_block(self, length: int) -> None:

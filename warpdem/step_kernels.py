@@ -7,7 +7,8 @@ and rotation: with forces F(x_n, v_{n-1/2}),
 
 Stored velocities are therefore half-step velocities. One kernel does the whole step for a
 particle: it reads the current state of its neighbours (``*_in``) and writes its own next state
-(``*_out``), so there are no float atomics and a run is bitwise reproducible. The contact
+(``*_out``), so there are no float atomics and a run is bitwise reproducible (the loads on a
+specimen box's walls are summed with integer atomics in fixed point, exact in any order). The contact
 computation seen from j is the exact negative of the one seen from i (same operations on negated
 operands), so pair forces are equal and opposite to the last bit. ``evaluate_contacts`` computes
 the same forces without committing anything, for reports.
@@ -27,7 +28,7 @@ import warp as wp
 
 from . import status as st
 from .contact_masks import mask_bit, spring_may_be_set
-from .contact_params import PAIR_PARAM_COUNT, SPHERE_INERTIA_FACTOR, SPHERE_VOLUME_FACTOR
+from .contact_params import PAIR_DAMPING, PAIR_PARAM_COUNT, SPHERE_INERTIA_FACTOR, SPHERE_VOLUME_FACTOR
 from .laws import KernelConfig, make_contact_law, make_minimum_image
 from .superquadric_forces import make_superquadric_forces
 
@@ -166,6 +167,24 @@ def step_kernels(cfg: KernelConfig):
         return touching, n, delta, fn, f, t, s_new, warm_new, lever, evaluations, converged
 
     @wp.func
+    def add_wall_load(wall_load: wp.array2d(dtype=wp.int64), slot: int, fn: ft, delta: ft, mi: ft, p: params_t,
+                      inverse_units: wp.vec3d):
+        # A specimen wall's load, in fixed point (model.LOAD_FRACTION_BITS): the normal force, the
+        # contact's normal stiffness dF/d(delta) (Hertz 1.5 F/delta, linear F/delta) and its
+        # damping coefficient (what the wall servo's gain needs), and the contact count. Integer
+        # atomics: the same sum in any order.
+        stiffness = ft(0.0)
+        if delta > ft(0.0):
+            stiffness = wp.max(fn, ft(0.0)) / delta
+            if wp.static(cfg.law == "hertz_mindlin"):
+                stiffness = ft(1.5) * stiffness
+        damping = p[PAIR_DAMPING] * wp.sqrt(stiffness * mi)
+        wp.atomic_add(wall_load, slot, 0, wp.int64(wp.float64(fn) * inverse_units[0]))
+        wp.atomic_add(wall_load, slot, 1, wp.int64(wp.float64(stiffness) * inverse_units[1]))
+        wp.atomic_add(wall_load, slot, 2, wp.int64(wp.float64(damping) * inverse_units[2]))
+        wp.atomic_add(wall_load, slot, 3, wp.int64(1))
+
+    @wp.func
     def particle_wall(
         h: ft, xi: vec3, qi: quat, shape_i: int, axes_i: vec3, exps_i: vec3, ri: ft, mi: ft, inertia_i: vec3,
         vi: vec3, wi: vec3, plane_point: vec3, normal: vec3, wall_velocity: vec3, spring: vec3, p: params_t, dt: ft,
@@ -202,6 +221,9 @@ def step_kernels(cfg: KernelConfig):
         wall_material: wp.array(dtype=wp.int32),
         wall_spring: wp.array2d(dtype=vec3),
         wall_contact_mask: wp.array(dtype=wp.uint32),
+        wall_slot: wp.array(dtype=wp.int32),
+        wall_load: wp.array2d(dtype=wp.int64),
+        inverse_load_units: wp.vec3d,
         pair_params: wp.array2d(dtype=params_t),
         material_density: wp.array(dtype=ft),
         shape_half_axes: wp.array(dtype=vec3),
@@ -334,6 +356,10 @@ def step_kernels(cfg: KernelConfig):
             if wp.static(cfg.friction):
                 wall_spring[w, i] = s_new
                 now_wall = now_wall | mask_bit(w)
+            if wp.static(cfg.wall_loads):
+                slot = wall_slot[w]
+                if slot >= 0:
+                    add_wall_load(wall_load, slot, fn, delta, mi, pair_params[mat_i, wall_material[w]], inverse_load_units)
             force = force + f
             torque = torque + t
         if wp.static(cfg.friction):

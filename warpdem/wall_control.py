@@ -1,0 +1,246 @@
+"""The specimen box of an element test: stress- or strain-controlled walls, on the device.
+
+A scene's ``add_box(..., specimen=True)`` gives six walls (-x, +x, -y, +y, -z, +z). Each step
+sums every wall's normal load (force, contact stiffness, contact count; fixed point, see
+``model.LOAD_FRACTION_BITS``), then one small kernel moves the walls for the next step. Per axis:
+
+- **stress**: each wall of the pair is servoed on its own load to the target sigma (compression
+  positive) times the current face area A (the product of the other two spans), with the gain of
+  PFC's servo: the inward speed is v = gain (sigma A - F) / (K dt), where K is the summed normal
+  stiffness of the wall's contacts, so that one step closes ``gain`` of the force error if the
+  specimen responded as stiffly as its wall contacts. Limited to ``max_speed``; a wall without
+  contacts approaches at ``max_speed``. gain <= 0.5 is stable (the specimen is softer than its
+  wall contacts, so the closure is slower, never an overshoot of the contact layer).
+- **strain_rate**: both walls approach each other at a constant speed, eps_dot L0 / 2 each, where
+  L0 is the span when the mode was set (a constant platen speed: engineering strain rate,
+  compression positive).
+- **fixed**: the walls stand still.
+
+The wall positions are kept in float64 on the device; the planes the contact kernels see are
+re-anchored every step (origin = position - v t), so the kernels' origin + v t stays exact.
+Everything lives in device arrays that the captured step graphs read, so changing a target or a
+mode between run() calls costs no recompilation or capture.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import warp as wp
+
+from . import status as st
+from .errors import check_positive, check_range
+
+AXES = "xyz"
+FIXED, STRESS, STRAIN_RATE = 0, 1, 2
+
+
+@functools.cache
+def wall_control_kernel(ft):
+    """The per-step wall update for one float type."""
+    vec3 = wp.types.vector(3, ft)
+
+    @wp.kernel(module="unique", enable_backward=False)
+    def control_walls(
+        wall_load: wp.array2d(dtype=wp.int64),  # (6, 4) this step's sums, zeroed here
+        box_walls: wp.array(dtype=wp.int32),  # (6,) scene wall index of each slot
+        mode: wp.array(dtype=wp.int32),  # (3,) per axis
+        target: wp.array(dtype=wp.float64),  # (3,) stress [Pa]
+        settings: wp.array(dtype=wp.float64),  # (gain, max_speed [m/s], units of force, stiffness, damping)
+        position: wp.array(dtype=wp.vec3d),  # (6,) plane points now [m], advanced here
+        measured: wp.array2d(dtype=wp.float64),  # (6, 4) last step's force [N], stiffness [N/m], damping [N s/m], contacts
+        wall_origin: wp.array(dtype=vec3),
+        wall_normal: wp.array(dtype=vec3),
+        wall_velocity: wp.array(dtype=vec3),
+        clock: wp.array(dtype=wp.float64),
+        dt: wp.float64,
+        block_step: int,
+        status: wp.array(dtype=wp.int32),
+    ):
+        if status[st.FROZEN] != 0:
+            return
+        gain = settings[0]
+        max_speed = settings[1]
+        # the step just taken moved each wall by its velocity
+        for slot in range(6):
+            w = box_walls[slot]
+            v = wall_velocity[w]
+            position[slot] = position[slot] + dt * wp.vec3d(wp.float64(v[0]), wp.float64(v[1]), wp.float64(v[2]))
+            for c in range(3):
+                measured[slot, c] = wp.float64(wall_load[slot, c]) * settings[2 + c]
+            measured[slot, 3] = wp.float64(wall_load[slot, 3])
+            for c in range(4):
+                wall_load[slot, c] = wp.int64(0)
+        span = wp.vec3d(position[1][0] - position[0][0], position[3][1] - position[2][1], position[5][2] - position[4][2])
+        t_next = clock[0] + wp.float64(block_step + 1) * dt
+        for slot in range(6):
+            w = box_walls[slot]
+            axis = slot // 2
+            n = wall_normal[w]
+            v = wall_velocity[w]
+            if mode[axis] == STRESS:
+                area = span[(axis + 1) % 3] * span[(axis + 2) % 3]
+                error = target[axis] * area - measured[slot, 0]
+                speed = max_speed
+                response = measured[slot, 1] * dt + measured[slot, 2]  # force change per unit speed over a step
+                if response > wp.float64(0.0):
+                    speed = wp.clamp(gain * error / response, -max_speed, max_speed)
+                elif error <= wp.float64(0.0):
+                    speed = wp.float64(0.0)
+                v = ft(speed) * n
+                wall_velocity[w] = v
+            p = position[slot]
+            vd = wp.vec3d(wp.float64(v[0]), wp.float64(v[1]), wp.float64(v[2]))
+            anchor = p - t_next * vd
+            wall_origin[w] = vec3(ft(anchor[0]), ft(anchor[1]), ft(anchor[2]))
+
+    return control_walls
+
+
+class WallControl:
+    """Device arrays of the specimen box's control (held by the Solver)."""
+
+    def __init__(self, model, walls, time: float):
+        dev = model.device
+        origin = model.wall_origin.numpy().astype(np.float64)
+        velocity = model.wall_velocity.numpy().astype(np.float64)
+        self.walls = list(walls)
+        self.box_walls = wp.array(np.array(walls, dtype=np.int32), dtype=wp.int32, device=dev)
+        self.wall_load = wp.zeros((6, 4), dtype=wp.int64, device=dev)
+        self.mode = wp.zeros(3, dtype=wp.int32, device=dev)
+        self.target = wp.zeros(3, dtype=wp.float64, device=dev)
+        self.settings = wp.array(np.array([0.5, 0.0, *model.load_units]), dtype=wp.float64, device=dev)
+        self.position = wp.array(origin[self.walls] + velocity[self.walls] * time, dtype=wp.vec3d, device=dev)
+        self.measured = wp.zeros((6, 4), dtype=wp.float64, device=dev)
+        self.kernel = wall_control_kernel(model.config.float_type)
+
+
+class SpecimenBox:
+    """Control and read-out of the specimen box (``Simulation.specimen``).
+
+    Stresses and strains are compression positive; axes are "x", "y", "z"."""
+
+    def __init__(self, sim):
+        self._sim = sim
+        self._control = sim.solver.wall_control
+        self.reference_spans = self.spans()
+        self._modes = {a: ("fixed", 0.0) for a in AXES}
+        self.max_speed = 0.01 * sim.model.radius_min / sim.dt_critical  # see set_servo
+        self.gain = 0.5
+        self._write_settings()
+
+    # ------------------------------------------------------------------ control
+    def control(self, stress: dict | None = None, strain_rate: dict | None = None) -> None:
+        """Set the control of each axis; axes named in neither dict are held fixed.
+
+        stress: {axis: target normal stress [Pa], compression positive}; strain_rate: {axis: rate
+        [1/s], positive = shortening}. Example, drained triaxial compression at sigma_3 = 100 kPa:
+        ``control(stress={"x": 1e5, "y": 1e5}, strain_rate={"z": 0.05})``.
+        """
+        stress, strain_rate = dict(stress or {}), dict(strain_rate or {})
+        for axis in (*stress, *strain_rate):
+            if axis not in AXES:
+                raise ValueError(f"specimen control axis {axis!r}: must be one of 'x', 'y', 'z'")
+        both = set(stress) & set(strain_rate)
+        if both:
+            raise ValueError(f"specimen control: axis {sorted(both)[0]!r} is given both a stress and a strain rate")
+        spans = self.spans()
+        mode = np.zeros(3, dtype=np.int32)
+        target = np.zeros(3)
+        velocity = self._sim.model.wall_velocity.numpy()
+        normal = self._sim.model.wall_normal.numpy()
+        for k, axis in enumerate(AXES):
+            lo_wall, hi_wall = self._control.walls[2 * k], self._control.walls[2 * k + 1]
+            if axis in stress:
+                target[k] = check_range(f"specimen stress {axis}", stress[axis], 0.0, np.inf, "Pa", lo_open=True)
+                mode[k] = STRESS
+                self._modes[axis] = ("stress", target[k])
+                continue  # the kernel sets the velocity from the load
+            rate = float(strain_rate.get(axis, 0.0))
+            if not np.isfinite(rate):
+                raise ValueError(f"specimen strain_rate {axis} = {rate!r}: must be finite [1/s]")
+            speed = 0.5 * rate * spans[k]  # inward, each wall
+            for w in (lo_wall, hi_wall):
+                velocity[w] = speed * normal[w]
+            mode[k] = STRAIN_RATE if axis in strain_rate else FIXED
+            self._modes[axis] = ("strain_rate", rate) if axis in strain_rate else ("fixed", 0.0)
+        self._sim.model.wall_velocity.assign(velocity)
+        self._control.mode.assign(mode)
+        self._control.target.assign(target)
+        self._reanchor()
+
+    def set_servo(self, gain: float | None = None, max_speed: float | None = None) -> None:
+        """Servo gain (fraction of the force error closed per step, (0, 1]; default 0.5) and the
+        largest wall speed [m/s] (default: 1 % of the smallest particle size per critical time
+        step)."""
+        if gain is not None:
+            self.gain = check_range("servo gain", gain, 0.0, 1.0, "-", lo_open=True)
+        if max_speed is not None:
+            self.max_speed = check_positive("servo max_speed", max_speed, "m/s")
+        self._write_settings()
+
+    @property
+    def modes(self) -> dict:
+        """The control of each axis: {axis: (mode, value)}."""
+        return dict(self._modes)
+
+    # ------------------------------------------------------------------ read-out
+    def wall_positions(self) -> np.ndarray:
+        """Plane points of the six walls now, (6, 3) [m] (-x, +x, -y, +y, -z, +z)."""
+        return self._control.position.numpy()
+
+    def spans(self) -> np.ndarray:
+        """Box dimensions between opposite walls (3,) [m]."""
+        p = self.wall_positions()
+        return np.array([p[1, 0] - p[0, 0], p[3, 1] - p[2, 1], p[5, 2] - p[4, 2]])
+
+    def volume(self) -> float:
+        """Box volume [m^3]."""
+        return float(np.prod(self.spans()))
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lo, hi) corners of the box now [m]."""
+        p = self.wall_positions()
+        return np.array([p[0, 0], p[2, 1], p[4, 2]]), np.array([p[1, 0], p[3, 1], p[5, 2]])
+
+    def wall_loads(self) -> np.ndarray:
+        """Last step's load on each wall, (6, 4): normal force [N], summed contact stiffness [N/m]
+        and damping coefficient [N s/m], contact count."""
+        return self._control.measured.numpy()
+
+    def stress(self) -> np.ndarray:
+        """Boundary stress per axis (3,) [Pa]: the mean of the two walls' normal force over the face
+        area, from the last step's loads."""
+        force = self.wall_loads()[:, 0]
+        s = self.spans()
+        area = np.array([s[1] * s[2], s[0] * s[2], s[0] * s[1]])
+        return 0.5 * (force[0::2] + force[1::2]) / area
+
+    def strain(self) -> np.ndarray:
+        """Engineering strain per axis (3,) [-], compression positive, from ``reference_spans``."""
+        return 1.0 - self.spans() / self.reference_spans
+
+    def volumetric_strain(self) -> float:
+        """1 - V / V_ref [-], compression positive."""
+        return 1.0 - self.volume() / float(np.prod(self.reference_spans))
+
+    def reset_strain(self) -> None:
+        """Measure strains from the box as it is now (e.g. at the start of shearing)."""
+        self.reference_spans = self.spans()
+
+    # ------------------------------------------------------------------ internals
+    def _write_settings(self) -> None:
+        s = self._control.settings.numpy()
+        s[0], s[1] = self.gain, self.max_speed
+        self._control.settings.assign(s)
+
+    def _reanchor(self) -> None:
+        """Planes through the current positions for the velocities just set (as the kernel does)."""
+        m = self._sim.model
+        t = self._sim.time
+        origin = m.wall_origin.numpy()
+        velocity = m.wall_velocity.numpy().astype(np.float64)
+        for slot, w in enumerate(self._control.walls):
+            origin[w] = self.wall_positions()[slot] - t * velocity[w]
+        m.wall_origin.assign(origin)
