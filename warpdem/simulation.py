@@ -130,6 +130,35 @@ class Simulation:
         if not allow_overlap:
             self._check_initial_overlaps()
 
+    # ------------------------------------------------------------------ run-time parameters
+    def set_friction(self, friction: float | None, materials=None) -> None:
+        """Change the particle-particle Coulomb friction for the following steps (e.g. a low
+        friction while a specimen is prepared, which densifies it); ``None`` restores the scene's.
+
+        materials: names whose pairs with each other change (default: every material that has
+        particles); pairs with walls keep theirs. The scene must have friction somewhere (a
+        frictionless scene compiles no tangential history to switch on).
+        """
+        from .contact_params import PAIR_FRICTION, pair_table
+
+        table = self.model.pair_params.numpy()
+        scene_table = pair_table(self.scene)
+        names = self.scene.material_names()
+        if materials is None:
+            chosen = sorted({names[k] for k in np.unique(self.scene.particles.material)})
+        else:
+            chosen = [materials] if isinstance(materials, str) else list(materials)
+        index = [self.scene._material_index(n, "set_friction materials") for n in chosen]
+        if friction is not None:
+            friction = check_range("set_friction friction", friction, 0.0, np.inf, "-")
+            if friction > 0 and not self.model.config.friction:
+                raise ValueError("set_friction: this scene was built without friction (every pair mu = 0), so its "
+                                 "kernels carry no tangential history; give a material friction > 0 in the scene")
+        for a in index:
+            for b in index:
+                table[a, b, PAIR_FRICTION] = scene_table[a, b, PAIR_FRICTION] if friction is None else friction
+        self.model.pair_params.assign(table)
+
     # ------------------------------------------------------------------ time
     @property
     def time(self) -> float:
@@ -245,6 +274,12 @@ class Simulation:
     def masses(self) -> np.ndarray:
         """Particle masses (N,) [kg]."""
         return self._masses.copy()
+
+    def solid_volume(self) -> float:
+        """Total volume of the particles [m^3] (spheres and superquadrics, overlaps not removed)."""
+        names = self.scene.material_names()
+        density = np.array([self.scene.materials[names[m]].density for m in self.scene.particles.material])
+        return float((self._masses / density).sum())
 
     def kinetic_energy(self) -> float:
         """Translational plus rotational kinetic energy [J] (float64 on the host).

@@ -12,8 +12,8 @@ sums every wall's normal load (force, contact stiffness, contact count; fixed po
   contacts approaches at ``max_speed``. gain <= 0.5 is stable (the specimen is softer than its
   wall contacts, so the closure is slower, never an overshoot of the contact layer).
 - **strain_rate**: both walls approach each other at a constant speed, eps_dot L0 / 2 each, where
-  L0 is the span when the mode was set (a constant platen speed: engineering strain rate,
-  compression positive).
+  L0 is the strain reference span (``reference_spans``): a constant platen speed, i.e. a constant
+  engineering strain rate d(strain)/dt, compression positive.
 - **fixed**: the walls stand still.
 
 The wall positions are kept in float64 on the device; the planes the contact kernels see are
@@ -145,7 +145,6 @@ class SpecimenBox:
         both = set(stress) & set(strain_rate)
         if both:
             raise ValueError(f"specimen control: axis {sorted(both)[0]!r} is given both a stress and a strain rate")
-        spans = self.spans()
         mode = np.zeros(3, dtype=np.int32)
         target = np.zeros(3)
         velocity = self._sim.model.wall_velocity.numpy()
@@ -160,7 +159,7 @@ class SpecimenBox:
             rate = float(strain_rate.get(axis, 0.0))
             if not np.isfinite(rate):
                 raise ValueError(f"specimen strain_rate {axis} = {rate!r}: must be finite [1/s]")
-            speed = 0.5 * rate * spans[k]  # inward, each wall
+            speed = 0.5 * rate * self.reference_spans[k]  # inward, each wall
             for w in (lo_wall, hi_wall):
                 velocity[w] = speed * normal[w]
             mode[k] = STRAIN_RATE if axis in strain_rate else FIXED

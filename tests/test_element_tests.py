@@ -1,0 +1,105 @@
+"""Element tests on a small specimen: preparation, isotropic compression, drained and
+constant-volume triaxial shear; run-time friction."""
+
+import numpy as np
+import pytest
+
+import warpdem as wd
+from warpdem import element_tests as et
+from warpdem import generate
+
+L = 0.008  # specimen box side [m]
+P0 = 5e4  # [Pa]
+
+
+def _specimen_scene(friction=0.5):
+    pos, r = generate.random_packing((0, 0, 0), (L, L, L), generate.uniform_diameters(0.8e-3, 1.0e-3, 5000, seed=1),
+                                     porosity=0.72, seed=2)
+    scene = wd.Scene(gravity=(0, 0, 0))
+    scene.add_material("sand", density=2650.0, young=3e8, poisson=0.25, friction=friction, restitution=0.3)
+    scene.add_material("platen", young=3e9, poisson=0.25, friction=0.0, restitution=0.3)
+    scene.add_spheres(pos, r, "sand")
+    scene.add_box((0, 0, 0), (L, L, L), "platen", specimen=True)
+    return scene
+
+
+@pytest.fixture(scope="module")
+def compressed():
+    """A specimen prepared at low friction (denser), compressed to P0, friction restored."""
+    sim = wd.Simulation(_specimen_scene(), device="cpu")
+    sim.set_friction(0.1)
+    report = et.isotropic_compression(sim, P0, max_time=0.2)
+    sim.set_friction(None)
+    assert et.run_to_equilibrium(sim, max_time=0.05).reached
+    return sim, report
+
+
+def test_isotropic_compression_reaches_the_target_at_equilibrium(compressed):
+    sim, report = compressed
+    assert report.reached and report.unbalanced_force_ratio < 0.01
+    np.testing.assert_allclose(sim.specimen.stress(), P0, rtol=0.01)
+    state = et.specimen_state(sim)
+    assert state["volumetric_strain"] > 0.3  # the loose cloud was compressed
+    assert 4.0 < state["coordination_number"] < 6.5
+    assert state["mechanical_coordination_number"] >= state["coordination_number"]
+    # an isotropically compressed random packing has an isotropic fabric (statistical error of
+    # <n n> over ~900 contacts ~0.01 a component)
+    np.testing.assert_allclose(state["fabric"], np.eye(3) / 3, atol=0.04)
+
+
+def _copy(sim):
+    """A fresh simulation of the same scene, compressed the same way (runs are deterministic)."""
+    other = wd.Simulation(_specimen_scene(), device="cpu")
+    other.set_friction(0.1)
+    et.isotropic_compression(other, P0, max_time=0.2)
+    other.set_friction(None)
+    et.run_to_equilibrium(other, max_time=0.05)
+    np.testing.assert_array_equal(other.positions(), sim.positions())
+    return other
+
+
+def test_drained_triaxial_compression(compressed):
+    """sigma_3 held by the servo (within 2 %: a proportional servo lags a moving wall by
+    ~ speed (K dt + C) / gain, here ~0.7 %), the axial strain reached, q rising from ~0 to a peak
+    stress ratio a frictional sphere packing can carry (M < 1.2 without rolling resistance),
+    quasi-static."""
+    sim = _copy(compressed[0])
+    rec = et.shear(sim, P0, axial_strain_rate=0.5, axial_strain=0.04, records=8)
+    assert 0.04 <= rec["axial_strain"][-1] <= 0.04 + 0.5 * sim.dt * (1 + 1e-9)  # whole steps: at most one over
+    np.testing.assert_allclose(rec["stress"][1:, :2], P0, rtol=0.02)
+    eta = rec["q"] / rec["p"]
+    assert eta[0] < 0.02 and 0.4 < eta.max() < 1.2
+    assert np.all(rec["inertial_number"] < et.QUASI_STATIC_INERTIAL_NUMBER)
+    assert np.all(rec["deviator"][1:] > 0)
+
+
+def test_constant_volume_shear_keeps_the_volume(compressed):
+    sim = _copy(compressed[0])
+    rec = et.shear(sim, P0, axial_strain_rate=2.0, axial_strain=0.03, constant_volume=True, records=6)
+    assert np.all(np.abs(rec["volumetric_strain"]) < 2e-4)
+    assert 0.03 <= rec["axial_strain"][-1] <= 0.03 + 2.0 * sim.dt * (1 + 1e-9)
+    assert rec["q"].max() > 0.2 * P0  # sheared: a deviator built up with the volume held
+
+
+def test_set_friction_changes_and_restores():
+    sim = wd.Simulation(_specimen_scene(), device="cpu")
+    before = sim.model.pair_params.numpy().copy()
+    sim.set_friction(0.05)
+    changed = sim.model.pair_params.numpy()
+    assert changed[0, 0, 3] == 0.05 and changed[0, 1, 3] == before[0, 1, 3]  # sand-sand only, not sand-platen
+    sim.set_friction(None)
+    np.testing.assert_array_equal(sim.model.pair_params.numpy(), before)
+    frictionless = wd.Simulation(_specimen_scene(friction=0.0), device="cpu")
+    with pytest.raises(ValueError, match="built without friction"):
+        frictionless.set_friction(0.3)
+
+
+def test_element_test_errors():
+    scene = wd.Scene()
+    scene.add_material("m", density=1000.0, young=1e7, poisson=0.3)
+    scene.add_spheres([[0, 0, 0]], 0.001, "m")
+    with pytest.raises(ValueError, match="no specimen box"):
+        et.isotropic_compression(wd.Simulation(scene, device="cpu"), 1e5)
+    sim = wd.Simulation(_specimen_scene(), device="cpu")
+    with pytest.raises(ValueError, match="sign of the rate"):
+        et.shear(sim, P0, axial_strain_rate=-1.0, axial_strain=0.1)

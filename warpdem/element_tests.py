@@ -1,0 +1,212 @@
+"""Element-test procedures on a specimen box, one call each (quasi-static, compression positive).
+
+- :func:`run_to_equilibrium`: run until the unbalanced force ratio (and optionally the kinetic
+  energy) is below a threshold; reports what it reached.
+- :func:`isotropic_compression`: servo all three axes to p0, then to equilibrium.
+- :func:`shear`: drained triaxial compression (axial strain rate > 0) or extension (< 0) at
+  constant lateral stress sigma_3, or constant-volume shear (the undrained-equivalent test), to a
+  given axial strain, recording :func:`specimen_state` along the way.
+
+The inertial number I = eps_dot d50 sqrt(rho / p) is recorded; above 1e-3 the test is no longer
+quasi-static (inertia shows in the stress) and a warning says so, with the rate that would do.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import analysis
+from .errors import NumericalSafetyWarning, check_positive
+
+AXES = "xyz"
+QUASI_STATIC_INERTIAL_NUMBER = 1e-3
+
+
+@dataclass
+class EquilibriumReport:
+    """Where a run-to-equilibrium stopped."""
+
+    reached: bool
+    time: float  # [s], simulated time at the end
+    steps: int  # taken by this call
+    unbalanced_force_ratio: float
+    kinetic_energy: float  # [J]
+
+    def __str__(self):
+        state = "reached" if self.reached else "NOT reached"
+        return (f"equilibrium {state} at t = {self.time:.6g} s after {self.steps} steps: unbalanced force ratio "
+                f"{self.unbalanced_force_ratio:.3g}, kinetic energy {self.kinetic_energy:.3g} J")
+
+
+def unbalanced_force_ratio(sim) -> float:
+    """Mean |net force| / mean |contact force|, net force = contacts + gravity (host, float64)."""
+    contact_force, _ = sim.contact_forces()
+    net = contact_force + sim.masses()[:, None] * np.asarray(sim.scene.gravity)
+    return analysis.unbalanced_force_ratio(net, sim.contacts())
+
+
+def run_to_equilibrium(sim, unbalanced: float = 0.01, kinetic_energy: float | None = None, max_time: float = 1.0,
+                       check_every: int | None = None, condition=None) -> EquilibriumReport:
+    """Run until the unbalanced force ratio < ``unbalanced`` (and the kinetic energy <
+    ``kinetic_energy`` [J] if given, and ``condition(sim)`` if given), checked every
+    ``check_every`` steps (default: a block), for at most ``max_time`` [s] of simulated time."""
+    check_every = int(check_every or sim.solver.block_steps)
+    start = sim.step_count
+    limit = start + int(np.ceil(check_positive("max_time", max_time, "s") / sim.dt))
+    while True:
+        sim.step(check_every)
+        ratio = unbalanced_force_ratio(sim)
+        energy = sim.kinetic_energy()
+        done = ratio < unbalanced and (kinetic_energy is None or energy < kinetic_energy)
+        done = done and (condition is None or condition(sim))
+        if done or sim.step_count >= limit:
+            return EquilibriumReport(done, sim.time, sim.step_count - start, ratio, energy)
+
+
+def isotropic_compression(sim, p0: float, tolerance: float = 0.01, unbalanced: float = 0.01,
+                          max_time: float = 1.0) -> EquilibriumReport:
+    """Servo every axis of the specimen box to ``p0`` [Pa] and run until each axis is within
+    ``tolerance`` of it and the unbalanced force ratio is below ``unbalanced``."""
+    box = _specimen(sim)
+    p0 = check_positive("p0", p0, "Pa")
+    box.control(stress={a: p0 for a in AXES})
+
+    def on_target(s):
+        return bool(np.all(np.abs(s.specimen.stress() / p0 - 1.0) < tolerance))
+
+    report = run_to_equilibrium(sim, unbalanced=unbalanced, max_time=max_time, condition=on_target)
+    if not report.reached:
+        warnings.warn(f"isotropic_compression to {p0:g} Pa: {report}; stresses {box.stress()} Pa",
+                      NumericalSafetyWarning, stacklevel=2)
+    return report
+
+
+def specimen_state(sim) -> dict:
+    """Macro and micro measures of the specimen now (floats and small arrays, compression positive).
+
+    Boundary stresses and strains from the specimen box; void ratio from its volume and the
+    particles' solid volume; coordination, fabric and force network from the contacts."""
+    box = _specimen(sim)
+    c = sim.contacts()
+    n = sim.particle_count
+    stress = box.stress()
+    sigma = np.diag(stress)
+    inv = analysis.stress_invariants(sigma)
+    solid = float(sim.solid_volume())
+    phi_all = analysis.fabric_tensor(c)
+    phi_strong = analysis.fabric_tensor(c, strong_only=True)
+    network = analysis.force_network(c)
+    strain = box.strain()
+    return {
+        "time": sim.time,
+        "stress": stress,
+        "strain": strain,
+        "volumetric_strain": box.volumetric_strain(),
+        "p": inv["p"], "q": inv["q"], "stress_ratio": inv["stress_ratio"],
+        "void_ratio": box.volume() / solid - 1.0,
+        "coordination_number": analysis.coordination_number(c, n),
+        "mechanical_coordination_number": analysis.mechanical_coordination_number(c, n),
+        "fabric": phi_all, "fabric_anisotropy": analysis.fabric_anisotropy(phi_all),
+        "strong_fabric_anisotropy": analysis.fabric_anisotropy(phi_strong),
+        "strong_fraction": network["strong_fraction"],
+        "unbalanced_force_ratio": unbalanced_force_ratio(sim),
+    }
+
+
+def shear(sim, sigma3: float, axial_strain_rate: float, axial_strain: float, axis: str = "z",
+          constant_volume: bool = False, records: int = 50, progress: bool = False) -> dict:
+    """Shear the specimen along ``axis`` to ``axial_strain`` (engineering, from the start of this
+    call; its sign follows the rate: > 0 compression, < 0 extension).
+
+    Drained (default): the two lateral axes servo at ``sigma3`` [Pa]. ``constant_volume``: the
+    lateral walls move so that the box volume stays at its start value (the undrained-equivalent
+    test of dry DEM; sigma3 is then only the start state). Returns a dict of arrays over
+    ``records`` + 1 samples: every :func:`specimen_state` field plus ``axial_strain``,
+    ``deviator`` (sigma_axial - sigma_lateral, signed) and ``inertial_number``.
+    """
+    box = _specimen(sim)
+    if axis not in AXES:
+        raise ValueError(f"shear axis {axis!r}: must be one of 'x', 'y', 'z'")
+    rate = float(axial_strain_rate)
+    if rate == 0 or not np.isfinite(rate):
+        raise ValueError(f"shear axial_strain_rate = {axial_strain_rate!r}: must be finite and non-zero [1/s]")
+    target = float(axial_strain)
+    if target == 0 or np.sign(target) != np.sign(rate):
+        raise ValueError(f"shear axial_strain = {axial_strain!r}: must be non-zero with the sign of the rate "
+                         f"({rate:+g} /s)")
+    sigma3 = check_positive("sigma3", sigma3, "Pa")
+    k = AXES.index(axis)
+    lateral = [a for a in AXES if a != axis]
+    box.reset_strain()
+    volume0 = box.volume()
+    duration = target / rate
+    steps_total = int(np.ceil(duration / sim.dt))
+    interval = max(1, steps_total // int(records))
+    d50 = float(np.median(2.0 * sim.radii()))
+    density = float(sim.masses().sum() / sim.solid_volume())
+    out: dict[str, list] = {}
+    warned = False
+
+    def record():
+        nonlocal warned
+        s = specimen_state(sim)
+        s["axial_strain"] = float(s["strain"][k])
+        s["deviator"] = float(s["stress"][k] - 0.5 * (s["stress"][AXES.index(lateral[0])] + s["stress"][AXES.index(lateral[1])]))
+        s["inertial_number"] = abs(rate) * d50 * np.sqrt(density / max(s["p"], 1e-30))
+        if s["inertial_number"] > QUASI_STATIC_INERTIAL_NUMBER and not warned and s["p"] > 0:
+            quasi = QUASI_STATIC_INERTIAL_NUMBER / (d50 * np.sqrt(density / s["p"]))
+            warnings.warn(f"shear: inertial number {s['inertial_number']:.2g} > {QUASI_STATIC_INERTIAL_NUMBER:g} "
+                          f"at t = {sim.time:.4g} s: not quasi-static; an axial strain rate below {quasi:.3g} /s "
+                          "would be", NumericalSafetyWarning, stacklevel=3)
+            warned = True
+        for key, value in s.items():
+            out.setdefault(key, []).append(value)
+
+    def set_control():
+        if not constant_volume:
+            box.control(stress={a: sigma3 for a in lateral}, strain_rate={axis: rate})
+            return
+        # both lateral spans scaled by the same factor so that the volume is back at its start value
+        # at the end of the next interval, the walls moving at a constant speed over it
+        spans = box.spans()
+        t_next = min(interval, steps_total - done) * sim.dt
+        axial_next = spans[k] - rate * box.reference_spans[k] * t_next
+        others = [AXES.index(a) for a in lateral]
+        scale = np.sqrt(volume0 / (axial_next * spans[others].prod()))
+        rates = {AXES[j]: (1.0 - scale) * spans[j] / (t_next * box.reference_spans[j]) for j in others}
+        box.control(strain_rate={axis: rate, **rates})
+
+    done = 0
+    record()
+    while done < steps_total:
+        set_control()
+        step = min(interval, steps_total - done)
+        sim.step(step)
+        done += step
+        record()
+        if progress:
+            print(f"shear: axial strain {out['axial_strain'][-1]:+.4f} of {target:+.4f}, q = {out['q'][-1]:.4g} Pa",
+                  flush=True)
+    box.control(stress={a: sigma3 for a in lateral}) if not constant_volume else box.control()
+    return {key: np.array(v) for key, v in out.items()}
+
+
+def write_record(path, record: dict, group: str = "shear") -> None:
+    """Write a :func:`shear` record to an HDF5 file (one dataset per field, float64)."""
+    import h5py
+
+    with h5py.File(path, "a") as f:
+        if group in f:
+            del f[group]
+        g = f.create_group(group)
+        for key, value in record.items():
+            g.create_dataset(key, data=np.asarray(value, dtype=np.float64))
+
+
+def _specimen(sim):
+    if sim.specimen is None:
+        raise ValueError("element test: the scene has no specimen box; add one with add_box(..., specimen=True)")
+    return sim.specimen
