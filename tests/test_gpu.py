@@ -80,3 +80,22 @@ def test_cuda_superquadric_runs_are_reproducible_and_match_the_cpu(cuda):
     assert np.abs(gpu.positions() - cpu.positions()).max() < 1e-9
     assert np.abs(gpu.orientations() - cpu.orientations()).max() < 1e-7
     assert gpu.monitor().nonconverged_contacts == 0
+
+
+def test_cuda_specimen_servo_is_reproducible_and_matches_the_cpu(cuda):
+    """The wall loads are summed with integer atomics, so two CUDA runs give the same bits
+    though the threads add in any order; in float64 the CUDA run follows the CPU run."""
+    from test_specimen_box import _loose_specimen
+
+    def run(device, precision):
+        sim = wd.Simulation(_loose_specimen(precision=precision)[0], device=device)
+        sim.specimen.control(stress={"x": 5e4, "y": 5e4, "z": 5e4})
+        sim.run(steps=3000)
+        return sim
+
+    a, b = run(cuda, "float32"), run(cuda, "float32")
+    np.testing.assert_array_equal(a.positions(), b.positions())
+    np.testing.assert_array_equal(a.specimen.wall_positions(), b.specimen.wall_positions())
+    np.testing.assert_allclose(a.specimen.stress(), 5e4, rtol=0.05)  # still converging at 3000 steps
+    g, c = run(cuda, "float64"), run("cpu", "float64")
+    np.testing.assert_allclose(g.specimen.wall_positions(), c.specimen.wall_positions(), rtol=0, atol=1e-9)
