@@ -103,3 +103,53 @@ def test_element_test_errors():
     sim = wd.Simulation(_specimen_scene(), device="cpu")
     with pytest.raises(ValueError, match="sign of the rate"):
         et.shear(sim, P0, axial_strain_rate=-1.0, axial_strain=0.1)
+
+
+def _periodic_cloud(friction=0.3):
+    pos, r = generate.random_packing((0, 0, 0), (L, L, L), generate.uniform_diameters(0.8e-3, 1.0e-3, 5000, seed=1),
+                                     porosity=0.72, seed=2)
+    scene = wd.Scene(gravity=(0, 0, 0))
+    scene.add_material("sand", density=2650.0, young=3e8, poisson=0.25, friction=friction, restitution=0.3)
+    scene.add_spheres(pos, r, "sand")
+    scene.set_domain((0, 0, 0), (L, L, L), periodic=(True, True, True))
+    return scene
+
+
+def test_radius_expansion_to_a_porosity_in_a_periodic_cell():
+    """Grown from porosity 0.72 to 0.39 (jammed: below ~0.4 a frictional packing carries load):
+    the last growth is cut to meet the target exactly, the packing comes to rest, and the grid rebuilt for the larger radii misses no
+    contact (every pair closer than r_i + r_j, periodic images included, is in contacts())."""
+    sim = wd.Simulation(_periodic_cloud(), device="cpu")
+    r0 = sim.radii().copy()
+    report = et.radius_expansion(sim, porosity=0.39, growth_per_step=5e-5, check_every=256)
+    assert report.reached
+    porosity = 1.0 - sim.solid_volume() / L**3
+    assert porosity == pytest.approx(0.39, abs=1e-9)
+    np.testing.assert_allclose(sim.radii() / r0, sim.radii()[0] / r0[0], rtol=1e-6)  # uniform growth
+    x, r = sim.positions(), sim.radii()
+    d = x[:, None] - x[None]
+    d -= L * np.round(d / L)
+    gap = np.linalg.norm(d, axis=-1) - (r[:, None] + r[None])
+    i, j = np.nonzero(np.triu(gap < 0, 1))
+    c = sim.contacts()
+    found = set(zip(np.minimum(c["i"], c["j"]), np.maximum(c["i"], c["j"])))
+    assert len(i) > 2 * sim.particle_count and set(zip(i, j)) == found
+
+
+def test_radius_expansion_to_a_mean_stress_in_a_specimen_box():
+    sim = wd.Simulation(_specimen_scene(), device="cpu")
+    report = et.radius_expansion(sim, mean_stress=P0, growth_per_step=5e-5)
+    assert report.reached and report.unbalanced_force_ratio < 0.01
+    p = sim.specimen.stress().mean()
+    assert 0.8 * P0 < p < 1.25 * P0  # reached at the stop; the settling afterwards relaxes it a little
+
+
+def test_radius_expansion_errors():
+    sim = wd.Simulation(_periodic_cloud(), device="cpu")
+    with pytest.raises(ValueError, match="exactly one"):
+        et.radius_expansion(sim)
+    scene = wd.Scene(gravity=(0, 0, 0))
+    scene.add_material("m", density=1000.0, young=1e7, poisson=0.3)
+    scene.add_superquadrics([[0, 0, 0]], (0.002, 0.001, 0.001), exponents=(1.0, 1.0), material="m")
+    with pytest.raises(ValueError, match="superquadric"):
+        wd.Simulation(scene, device="cpu").scale_radii(1.1)

@@ -41,8 +41,9 @@ class CellGrid:
         return int(np.prod(self.dims))
 
     @classmethod
-    def build(cls, model: Model, skin: float) -> "CellGrid":
-        reach = 2.0 * model.radius_max + skin
+    def build(cls, model: Model, skin: float, radius_max: float | None = None) -> "CellGrid":
+        """The grid for interaction range 2 radius_max + skin (default: the model's largest radius)."""
+        reach = 2.0 * (model.radius_max if radius_max is None else radius_max) + skin
         extent = np.maximum(model.domain_hi - model.domain_lo, reach)
         budget = max(4096, MAX_CELLS_PER_PARTICLE * model.particle_count)
         cell = reach
@@ -98,6 +99,15 @@ class NeighborList:
         self.key_bits = max(1, int(self.grid.cell_count - 1).bit_length())
         self.capacity = 0
         self._allocate_lists(capacity)
+
+    def regrid(self, radius_max: float) -> None:
+        """Rebuild the cell grid for particles up to ``radius_max`` [m] (after radii grew); the
+        caller rebuilds the list and recaptures any graph (the grid enters the launches)."""
+        self.grid = CellGrid.build(self.model, self.skin, radius_max)
+        dev = self.model.device
+        self.cell_start = wp.zeros(self.grid.cell_count, dtype=wp.int32, device=dev)
+        self.cell_end = wp.zeros(self.grid.cell_count, dtype=wp.int32, device=dev)
+        self.key_bits = max(1, int(self.grid.cell_count - 1).bit_length())
 
     def _allocate_lists(self, capacity: int) -> None:
         n, dev, v3 = self.model.particle_count, self.model.device, self.model.vec3

@@ -3,6 +3,7 @@
 - :func:`run_to_equilibrium`: run until the unbalanced force ratio (and optionally the kinetic
   energy) is below a threshold; reports what it reached.
 - :func:`isotropic_compression`: servo all three axes to p0, then to equilibrium.
+- :func:`radius_expansion`: grow the spheres in place to a porosity or a mean stress.
 - :func:`shear`: drained triaxial compression (axial strain rate > 0) or extension (< 0) at
   constant lateral stress sigma_3, or constant-volume shear (the undrained-equivalent test), to a
   given axial strain, recording :func:`specimen_state` along the way.
@@ -81,6 +82,76 @@ def isotropic_compression(sim, p0: float, tolerance: float = 0.01, unbalanced: f
     if not report.reached:
         warnings.warn(f"isotropic_compression to {p0:g} Pa: {report}; stresses {box.stress()} Pa",
                       NumericalSafetyWarning, stacklevel=2)
+    return report
+
+
+def _volume_and_mean_stress(sim) -> tuple[float, float]:
+    """The specimen's volume [m^3] and mean stress [Pa]: from the specimen box, or over a fully
+    periodic cell (Love-Weber with periodic branch vectors)."""
+    if sim.specimen is not None:
+        return sim.specimen.volume(), float(sim.specimen.stress().mean())
+    if all(sim.model.periodic):
+        volume = float(np.prod(sim.model.box_length))
+        sigma = analysis.love_weber_stress(sim.contacts(), sim.positions(), volume, separation=sim._separation)
+        return volume, float(np.trace(sigma) / 3.0)
+    raise ValueError("radius expansion needs a specimen box (add_box(..., specimen=True)) or a fully periodic domain")
+
+
+def radius_expansion(sim, porosity: float | None = None, mean_stress: float | None = None,
+                     growth_per_step: float = 1e-5, check_every: int = 256, stress_tolerance: float = 0.05,
+                     unbalanced: float = 0.01, max_time: float = 1.0) -> EquilibriumReport:
+    """Grow every sphere's radius in place until the specimen's porosity is down to ``porosity``
+    or its mean stress is up to ``mean_stress`` [Pa] (one of the two), then run to equilibrium
+    (the stress relaxes somewhat as the packing settles: the report and specimen_state say where
+    it ended). Radii grow by the factor (1 + growth_per_step) per step, applied every
+    ``check_every`` steps; slow growth keeps the packing near equilibrium (a denser, more
+    isotropic specimen than fast growth). A porosity target is met exactly (the last growth is
+    cut to it); for a stress target the growth slows as the stress rises, so that the last
+    interval lands near it. Works in a specimen box (its walls as set, e.g. fixed)
+    or a fully periodic cell."""
+    if (porosity is None) == (mean_stress is None):
+        raise ValueError("radius_expansion: give exactly one of porosity and mean_stress")
+    growth = check_positive("growth_per_step", growth_per_step, "-")
+    check_every = int(check_positive("check_every", check_every, "steps"))
+    start = sim.step_count
+    limit = start + int(np.ceil(check_positive("max_time", max_time, "s") / sim.dt))
+
+    volume, p = _volume_and_mean_stress(sim)
+    scale = 1.0  # radii now / radii at the start
+    below, above = (1.0, p), None  # (scale, mean stress) bracketing a stress target
+
+    def done():
+        if porosity is not None:
+            return 1.0 - sim.solid_volume() / volume <= porosity + 1e-12
+        return abs(p / mean_stress - 1.0) <= stress_tolerance
+
+    while not done():
+        if sim.step_count >= limit:
+            report = EquilibriumReport(False, sim.time, sim.step_count - start, unbalanced_force_ratio(sim),
+                                       sim.kinetic_energy())
+            warnings.warn(f"radius_expansion: target not reached within max_time = {max_time:g} s; {report}",
+                          NumericalSafetyWarning, stacklevel=2)
+            return report
+        target_scale = scale * (1.0 + growth) ** check_every
+        if porosity is not None:  # the last interval grows exactly to the target
+            target_scale = min(target_scale, scale * ((1.0 - porosity) * volume / sim.solid_volume()) ** (1.0 / 3.0))
+        elif above is not None:
+            # the packing jammed past the target within one interval: regula falsi on the scale,
+            # kept inside the bracket, shrinking the radii where it overshot
+            (s_lo, p_lo), (s_hi, p_hi) = below, above
+            guess = s_lo + (s_hi - s_lo) * (mean_stress - p_lo) / (p_hi - p_lo)
+            target_scale = min(max(guess, s_lo + 0.1 * (s_hi - s_lo)), s_hi - 0.1 * (s_hi - s_lo))
+        sim.scale_radii(target_scale / scale)
+        scale = target_scale
+        sim.step(check_every)
+        volume, p = _volume_and_mean_stress(sim)
+        if mean_stress is not None:
+            if p < mean_stress:
+                below = (scale, p)
+            else:
+                above = (scale, p)
+    report = run_to_equilibrium(sim, unbalanced=unbalanced, max_time=max_time)
+    report.steps = sim.step_count - start
     return report
 
 

@@ -159,6 +159,29 @@ class Simulation:
                 table[a, b, PAIR_FRICTION] = scene_table[a, b, PAIR_FRICTION] if friction is None else friction
         self.model.pair_params.assign(table)
 
+    def scale_radii(self, factor: float) -> None:
+        """Multiply every sphere's radius by ``factor`` (radius expansion: a specimen grown in
+        place to a porosity or a stress; see element_tests.radius_expansion). Masses follow (same
+        density); the scene's radii are updated to match, the grid and list are rebuilt, and the
+        overlaps this creates push the particles apart in the following steps. Spheres only."""
+        factor = check_positive("scale_radii factor", factor, "-")
+        if self.model.config.superquadrics:
+            raise ValueError("scale_radii: superquadric scenes cannot grow in place (their shapes are tabled); "
+                             "compress them with a specimen box instead")
+        radius = self.solver.state.radius
+        grown = radius.numpy() * factor
+        radius.assign(grown)
+        p = self.scene.particles
+        p.radius = p.radius * factor
+        m = self.model
+        m.radius_max, m.radius_min = float(grown.max()), float(grown.min())
+        self._sizes, self._masses, self._inertia = particle_sizes(self.scene), particle_masses(self.scene), principal_inertia(self.scene)
+        nl = self.solver.neighbors
+        if 2.0 * m.radius_max + nl.skin > nl.grid.cell.min() or factor < 1.0:
+            nl.regrid(m.radius_max * (1.1 if factor > 1.0 else 1.0))  # headroom: further growth without a new grid
+        self.solver._invalidate()
+        self.solver.rebuild_now()
+
     # ------------------------------------------------------------------ time
     @property
     def time(self) -> float:
