@@ -53,6 +53,13 @@ def cmd_run(args) -> int:
     import warpdem as wd
 
     scene = wd.Scene.from_toml(args.scene)
+    if scene.stages:
+        from .stages import run_stages
+
+        run_stages(scene, args.device, Path(args.out), from_stage=args.from_stage, progress=not args.no_progress)
+        return 0
+    if args.from_stage:
+        raise ValueError(f"--from-stage {args.from_stage!r}: the scene has no [[stages]]")
     return run_scene(scene, args.device, Path(args.out), progress=not args.no_progress, duration=args.duration)
 
 
@@ -127,6 +134,8 @@ def main(argv=None) -> int:
 
     p = sub.add_parser("run", help="run a scene file")
     p.add_argument("scene", help="scene TOML file")
+    p.add_argument("--from-stage", default=None, metavar="NAME",
+                   help="a scene with [[stages]]: start at stage NAME from the file the stage before it wrote")
     common(p)
     p.set_defaults(func=cmd_run)
     p = sub.add_parser("demo", help="run the embedded demo (gravity deposition of 5000 spheres)")

@@ -164,6 +164,7 @@ class Scene:
         self.source_text: str | None = None  # the TOML text, when read from a file
         self.run_settings: dict = {}  # [run] table of a scene file (used by the CLI)
         self.output_settings: dict = {}  # [output] table of a scene file
+        self.stages: list[dict] = []  # [[stages]] of a scene file: an element-test workflow (stages.py)
 
     # ------------------------------------------------------------------ materials
     def add_material(

@@ -24,12 +24,14 @@ else:  # pragma: no cover
 
 SCENE_KEYS = ("gravity", "contact", "precision", "rolling", "local_damping", "clip_normal_force")
 TOP_KEYS = SCENE_KEYS + ("materials", "pairs", "spheres", "superquadrics", "planes", "boxes", "domain", "run",
-                         "output", "specimen_walls")
+                         "output", "specimen_walls", "stages")
 MATERIAL_KEYS = ("density", "young", "poisson", "friction", "restitution", "rolling_friction", "normal_stiffness",
                  "stiffness_ratio")
 PAIR_KEYS = ("materials", "friction", "restitution", "rolling_friction", "normal_stiffness")
 SPHERE_KEYS = ("material", "positions", "radius", "radii", "velocities", "angular_velocities", "lattice",
-               "radius_range", "seed", "file", "velocity")
+               "radius_range", "seed", "file", "velocity", "random_packing")
+# a specimen: a size distribution placed without overlaps in a box (warpdem.generate)
+PACKING_KEYS = ("lo", "hi", "porosity", "count", "sieve_sizes", "percent_passing", "lognormal", "uniform")
 SUPERQUADRIC_KEYS = ("material", "positions", "lattice", "seed", "half_axes", "exponents", "blockiness",
                      "orientations", "random_orientations", "velocities", "velocity", "angular_velocities")
 LATTICE_KEYS = ("lo", "hi", "spacing", "jitter", "count")
@@ -109,17 +111,24 @@ def scene_from_dict(data: dict, base_dir=Path(".")) -> Scene:
     _check_keys("[output]", output, OUTPUT_KEYS)
     scene.run_settings = dict(run)
     scene.output_settings = dict(output)
+    if "stages" in data:
+        from .stages import check_stages
+
+        scene.stages = check_stages(data["stages"])
     return scene
 
 
 def _add_sphere_block(scene: Scene, block: dict, where: str, base_dir: Path) -> None:
     _check_keys(where, block, SPHERE_KEYS)
-    sources = [k for k in ("positions", "lattice", "file") if k in block]
+    sources = [k for k in ("positions", "lattice", "file", "random_packing") if k in block]
     if len(sources) != 1:
-        raise ValueError(f"{where}: give exactly one of positions, lattice or file (got {sources or 'none'})")
+        raise ValueError(f"{where}: give exactly one of positions, lattice, file or random_packing "
+                         f"(got {sources or 'none'})")
     seed = int(block.get("seed", 0))
     radii = None
-    if "positions" in block:
+    if "random_packing" in block:
+        positions, radii = _random_packing(block["random_packing"], f"{where} random_packing", seed)
+    elif "positions" in block:
         positions = block["positions"]
     elif "lattice" in block:
         _check_keys(f"{where} lattice", block["lattice"], LATTICE_KEYS)
@@ -143,6 +152,41 @@ def _add_sphere_block(scene: Scene, block: dict, where: str, base_dir: Path) -> 
     velocities = _block_velocities(block, n)
     scene.add_spheres(positions, radii, block.get("material"), velocities=velocities,
                       angular_velocities=block.get("angular_velocities"))
+
+
+def _random_packing(spec: dict, where: str, seed: int):
+    """[[spheres]] random_packing = {lo, hi, porosity | count, and one size distribution:
+    sieve_sizes + percent_passing, lognormal = [d50, sigma], or uniform = [d_min, d_max]} [m]."""
+    from . import generate
+
+    _check_keys(where, spec, PACKING_KEYS)
+    if "lo" not in spec or "hi" not in spec:
+        raise ValueError(f"{where}: needs the box lo and hi [m]")
+    distributions = [k for k in ("sieve_sizes", "lognormal", "uniform") if k in spec]
+    if len(distributions) != 1:
+        raise ValueError(f"{where}: give exactly one size distribution: sieve_sizes (with percent_passing), "
+                         f"lognormal = [d50, sigma] or uniform = [d_min, d_max] (got {distributions or 'none'})")
+    if ("porosity" in spec) == ("count" in spec):
+        raise ValueError(f"{where}: give exactly one of porosity and count")
+    lo, hi = np.asarray(spec["lo"], float), np.asarray(spec["hi"], float)
+    count = int(spec["count"]) if "count" in spec else None
+    if count is None:  # enough candidates to fill the box to the porosity, by the distribution's mean volume
+        count = 1000
+    while True:
+        if "sieve_sizes" in spec:
+            if "percent_passing" not in spec:
+                raise ValueError(f"{where}: sieve_sizes needs percent_passing")
+            d = generate.sieve_curve_diameters(spec["sieve_sizes"], spec["percent_passing"], count, seed=seed)
+        elif "lognormal" in spec:
+            d = generate.lognormal_diameters(*spec["lognormal"], count, seed=seed)
+        else:
+            d = generate.uniform_diameters(*spec["uniform"], count, seed=seed)
+        solid = float(np.sum(np.pi / 6.0 * d**3)) / float(np.prod(hi - lo))
+        if "count" in spec or solid >= 1.0 - spec["porosity"]:
+            break
+        count = int(count * 1.5 * (1.0 - spec["porosity"]) / solid) + 1
+    positions, radii = generate.random_packing(lo, hi, d, porosity=spec.get("porosity"), seed=seed + 1)
+    return positions, radii
 
 
 def _add_superquadric_block(scene: Scene, block: dict, where: str) -> None:

@@ -159,6 +159,31 @@ class Simulation:
                 table[a, b, PAIR_FRICTION] = scene_table[a, b, PAIR_FRICTION] if friction is None else friction
         self.model.pair_params.assign(table)
 
+    def current_scene(self) -> Scene:
+        """The scene as it stands now: particles at their current positions, velocities, angular
+        velocities, radii and orientations; walls through their current positions (specimen walls
+        at rest, the others keeping their velocity). Contact history is not part of a scene."""
+        from .scene_toml import scene_from_dict, scene_to_dict
+
+        p = self.scene.particles
+        saved = (p.position, p.velocity, p.angular_velocity, p.orientation)
+        p.position, p.velocity, p.angular_velocity = self.positions(), self.velocities(), self.angular_velocities()
+        if self.model.config.superquadrics:
+            p.orientation = self.orientations()
+        try:
+            data = scene_to_dict(self.scene)
+        finally:
+            p.position, p.velocity, p.angular_velocity, p.orientation = saved
+        origin = self.model.wall_origin.numpy().astype(np.float64)
+        velocity = self.model.wall_velocity.numpy().astype(np.float64)
+        for w, plane in enumerate(data["planes"]):
+            plane["point"] = (origin[w] + velocity[w] * self.time).tolist()
+            plane["velocity"] = [0.0, 0.0, 0.0] if w in self.model.specimen_walls else velocity[w].tolist()
+        scene = scene_from_dict(data)
+        scene.run_settings, scene.output_settings = dict(self.scene.run_settings), dict(self.scene.output_settings)
+        scene.stages = list(self.scene.stages)
+        return scene
+
     def scale_radii(self, factor: float) -> None:
         """Multiply every sphere's radius by ``factor`` (radius expansion: a specimen grown in
         place to a porosity or a stress; see element_tests.radius_expansion). Masses follow (same

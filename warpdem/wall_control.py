@@ -209,12 +209,15 @@ class SpecimenBox:
         return self._control.measured.numpy()
 
     def stress(self) -> np.ndarray:
-        """Boundary stress per axis (3,) [Pa]: the mean of the two walls' normal force over the face
-        area, from the last step's loads."""
-        force = self.wall_loads()[:, 0]
+        """Boundary stress per axis (3,) [Pa]: the mean of the two walls' normal contact force
+        over the face area, from the contacts as they are now (what the next step applies; the
+        servo's own per-step loads are in :meth:`wall_loads`)."""
+        forces = self._sim.wall_forces()[list(self._control.walls)]
+        normals = self._sim.model.wall_normal.numpy().astype(np.float64)[list(self._control.walls)]
+        push = -(forces * normals).sum(axis=1)  # along each wall's outward direction
         s = self.spans()
         area = np.array([s[1] * s[2], s[0] * s[2], s[0] * s[1]])
-        return 0.5 * (force[0::2] + force[1::2]) / area
+        return 0.5 * (push[0::2] + push[1::2]) / area
 
     def strain(self) -> np.ndarray:
         """Engineering strain per axis (3,) [-], compression positive, from ``reference_spans``."""

@@ -1,0 +1,91 @@
+"""Multi-stage workflows from a scene file: run in order, each stage's end written, rerun from one."""
+
+import h5py
+import numpy as np
+import pytest
+
+from warpdem import stages
+from warpdem.scene_toml import scene_from_text
+
+SCENE = """
+gravity = [0.0, 0.0, 0.0]
+[materials.sand]
+density = 2650.0
+young = 3e8
+poisson = 0.25
+friction = 0.5
+restitution = 0.3
+[materials.platen]
+young = 3e9
+poisson = 0.25
+restitution = 0.3
+[[spheres]]
+material = "sand"
+seed = 3
+random_packing = { lo = [0.0, 0.0, 0.0], hi = [0.006, 0.006, 0.006], porosity = 0.75, uniform = [0.8e-3, 1.0e-3] }
+[[boxes]]
+lo = [0.0, 0.0, 0.0]
+hi = [0.006, 0.006, 0.006]
+material = "platen"
+specimen = true
+[[stages]]
+name = "consolidate"
+procedure = "isotropic_compression"
+p0 = 5e4
+friction = 0.1
+[[stages]]
+name = "hold"
+procedure = "run"
+steps = 256
+[[stages]]
+name = "shear"
+procedure = "shear"
+sigma3 = 5e4
+axial_strain_rate = 2.0
+axial_strain = 0.01
+records = 4
+"""
+
+
+def test_stages_run_in_order_and_a_later_stage_reruns_from_its_predecessor(tmp_path):
+    scene = scene_from_text(SCENE)
+    assert [s["name"] for s in scene.stages] == ["consolidate", "hold", "shear"]
+    stages.run_stages(scene, "cpu", tmp_path, progress=False)
+    files = [stages.stage_file(tmp_path, k, n) for k, n in enumerate(["consolidate", "hold", "shear"])]
+    assert all(f.exists() for f in files)
+    with h5py.File(files[0]) as f:
+        assert f.attrs["procedure"] == "isotropic_compression" and "reached" in f.attrs["report"]
+        np.testing.assert_allclose(f["state/stress"][()], 5e4, rtol=0.01)
+    with h5py.File(files[2]) as f:
+        first_run = f["record/axial_strain"][()], f["record/q"][()]
+    # the hold stage's end is the shear stage's start: same particles, walls where they were
+    held = stages.read_stage_scene(files[1], scene)
+    assert held.particles.count == scene.particles.count
+    assert np.all(np.ptp(held.particles.position, axis=0) < 0.006)  # compressed
+    stages.run_stages(scene, "cpu", tmp_path, from_stage="shear", progress=False)
+    with h5py.File(files[2]) as f:
+        rerun = f["record/axial_strain"][()], f["record/q"][()]
+        assert f["record/q"][0] > 0.0  # the start state carries the consolidation stress
+    np.testing.assert_allclose(rerun[0], first_run[0], atol=1e-6)
+    # fresh contacts (no tangential history in a scene): the same test, not the same bits
+    np.testing.assert_allclose(rerun[1], first_run[1], rtol=0.3, atol=0.05 * 5e4)
+
+
+@pytest.mark.parametrize("stage, message", [
+    ({"name": "a", "procedure": "bake"}, "procedure = 'bake'"),
+    ({"name": "a", "procedure": "shear", "speed": 1}, "unknown key 'speed'"),
+    ({"name": "a b", "procedure": "run", "steps": 1}, "letters, digits"),
+    ({"name": "a", "procedure": "run"}, "exactly one of duration"),
+])
+def test_stage_errors(stage, message):
+    with pytest.raises(ValueError, match=message):
+        stages.check_stages([stage])
+    with pytest.raises(ValueError, match="used by an earlier stage"):
+        stages.check_stages([{"name": "a", "procedure": "run", "steps": 1}] * 2)
+
+
+def test_from_stage_needs_the_earlier_files(tmp_path):
+    with pytest.raises(ValueError, match="is missing"):
+        stages.run_stages(scene_from_text(SCENE), "cpu", tmp_path, from_stage="shear", progress=False)
+    with pytest.raises(ValueError, match="no such stage"):
+        stages.run_stages(scene_from_text(SCENE), "cpu", tmp_path, from_stage="bake", progress=False)

@@ -1,0 +1,159 @@
+"""Multi-stage element-test workflows from a scene file's ``[[stages]]``.
+
+Each stage names a procedure and its parameters, run in order on one simulation:
+
+    [[stages]]
+    name = "consolidate"
+    procedure = "isotropic_compression"   # run | equilibrium | isotropic_compression |
+    p0 = 5e4                              # radius_expansion | shear
+    friction = 0.1                        # optional: particle friction during this stage only
+
+The parameters are those of the ``element_tests`` function (``run``: duration or steps). At the
+end of each stage ``OUT/stage_NN_NAME.h5`` holds the scene as it stands then (JSON of the scene
+schema: particles, radii, walls at their positions), the stage's report, the specimen state and,
+for ``shear``, its record. ``warpdem run scene.toml --from-stage NAME`` starts from the file of
+the stage before NAME instead of redoing the earlier stages. Contact history (tangential springs)
+is not in a scene, so a rerun starts from the same particles with fresh contacts, not bitwise
+the run it continues.
+"""
+
+from __future__ import annotations
+
+import inspect
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+
+from . import element_tests as et
+
+PROCEDURES = {
+    "equilibrium": et.run_to_equilibrium,
+    "isotropic_compression": et.isotropic_compression,
+    "radius_expansion": et.radius_expansion,
+    "shear": et.shear,
+}
+RUN_PARAMETERS = ("duration", "steps")
+COMMON_KEYS = ("name", "procedure", "friction")
+
+
+def _parameters(procedure: str) -> tuple[str, ...]:
+    if procedure == "run":
+        return RUN_PARAMETERS
+    return tuple(list(inspect.signature(PROCEDURES[procedure]).parameters)[1:])  # after sim
+
+
+def check_stages(stages) -> list[dict]:
+    """Validate ``[[stages]]`` tables: names unique and file-safe, procedures known, parameters
+    those of the procedure. Returns them as plain dicts."""
+    if not isinstance(stages, list):
+        raise ValueError("stages: expected an array of tables [[stages]]")
+    seen, out = set(), []
+    for k, stage in enumerate(stages):
+        where = f"[[stages]] #{k + 1}"
+        if not isinstance(stage, dict):
+            raise ValueError(f"{where}: expected a table")
+        name, procedure = stage.get("name"), stage.get("procedure")
+        if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_-]+", name):
+            raise ValueError(f"{where} name = {name!r}: required, letters, digits, '_' or '-' (it names a file)")
+        if name in seen:
+            raise ValueError(f"{where} name = {name!r}: used by an earlier stage")
+        seen.add(name)
+        if procedure not in ("run", *PROCEDURES):
+            raise ValueError(f"{where} procedure = {procedure!r}: must be one of 'run', "
+                             f"{', '.join(repr(p) for p in PROCEDURES)}")
+        allowed = COMMON_KEYS + _parameters(procedure)
+        unknown = sorted(set(stage) - set(allowed))
+        if unknown:
+            raise ValueError(f"{where} ({procedure}): unknown key {unknown[0]!r}; allowed: {', '.join(allowed)}")
+        if procedure == "run" and ("duration" in stage) == ("steps" in stage):
+            raise ValueError(f"{where} (run): give exactly one of duration [s] and steps")
+        out.append(dict(stage))
+    return out
+
+
+def stage_file(out_dir: Path, index: int, name: str) -> Path:
+    return Path(out_dir) / f"stage_{index:02d}_{name}.h5"
+
+
+def run_stages(scene, device, out_dir: Path, from_stage: str | None = None, progress: bool = True) -> None:
+    """Run the scene's stages in order (from ``from_stage`` on, starting from the file the stage
+    before it wrote), writing each stage's end state into ``out_dir``."""
+    import warpdem as wd
+
+    stages = scene.stages
+    if not stages:
+        raise ValueError("run_stages: the scene has no [[stages]]")
+    start = 0
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if from_stage is not None:
+        names = [s["name"] for s in stages]
+        if from_stage not in names:
+            raise ValueError(f"--from-stage {from_stage!r}: no such stage (stages: {', '.join(names)})")
+        start = names.index(from_stage)
+        if start > 0:
+            previous = stage_file(out_dir, start - 1, names[start - 1])
+            if not previous.exists():
+                raise ValueError(f"--from-stage {from_stage!r}: {previous} is missing; run the earlier stages first")
+            scene = read_stage_scene(previous, scene)
+    settings = {k: v for k, v in scene.run_settings.items() if k not in ("duration", "steps", "device")}
+    sim = wd.Simulation(scene, device=device or scene.run_settings.get("device"), allow_overlap=start > 0,
+                        **{k: v for k, v in settings.items() if k != "allow_overlap"})
+    for index in range(start, len(stages)):
+        stage = dict(stages[index])
+        name, procedure = stage.pop("name"), stage.pop("procedure")
+        friction = stage.pop("friction", None)
+        print(f"stage {index + 1}/{len(stages)} {name!r}: {procedure} {stage}", flush=True)
+        if friction is not None:
+            sim.set_friction(friction)
+        record = None
+        if procedure == "run":
+            report = sim.run(progress=progress, **stage)
+        elif procedure == "shear":
+            record = et.shear(sim, progress=progress, **stage)
+            report = f"sheared to axial strain {record['axial_strain'][-1]:+.4f}"
+        else:
+            report = PROCEDURES[procedure](sim, **stage)
+        if friction is not None:
+            sim.set_friction(None)
+        print(f"  {report}", flush=True)
+        path = stage_file(out_dir, index, name)
+        write_stage(path, sim, name, procedure, str(report), record)
+        print(f"  wrote {path}", flush=True)
+
+
+def write_stage(path: Path, sim, name: str, procedure: str, report: str, record: dict | None) -> None:
+    """One stage's end: the current scene (JSON), its report, the specimen state, the record."""
+    import h5py
+
+    from .scene_toml import scene_to_dict
+
+    with h5py.File(path, "w") as f:
+        f.attrs["stage"] = name
+        f.attrs["procedure"] = procedure
+        f.attrs["report"] = report
+        f.attrs["time"] = sim.time
+        data = scene_to_dict(sim.current_scene())
+        f.attrs["scene_json"] = json.dumps(data)
+        if sim.specimen is not None:
+            state = f.create_group("state")
+            for key, value in et.specimen_state(sim).items():
+                state.create_dataset(key, data=np.asarray(value, dtype=np.float64))
+    if record is not None:
+        et.write_record(path, record, group="record")
+
+
+def read_stage_scene(path: Path, template=None):
+    """The scene a stage file holds (with the template's [run], [output] and [[stages]])."""
+    import h5py
+
+    from .scene_toml import scene_from_dict
+
+    with h5py.File(path, "r") as f:
+        scene = scene_from_dict(json.loads(f.attrs["scene_json"]))
+    if template is not None:
+        scene.run_settings, scene.output_settings = dict(template.run_settings), dict(template.output_settings)
+        scene.stages = list(template.stages)
+    return scene
