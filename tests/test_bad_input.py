@@ -129,7 +129,7 @@ def test_unknown_toml_keys_are_listed(tmp_path):
     with pytest.raises(ValueError, match=r"\[run\]: unknown key\(s\) duraton"):
         wd.Scene.from_toml(path)
     path.write_text('contact = "linear"\n[[spheres]]\nmaterial="x"\n')
-    with pytest.raises(ValueError, match="give exactly one of positions, lattice or file"):
+    with pytest.raises(ValueError, match="give exactly one of positions, lattice, file or random_packing"):
         wd.Scene.from_toml(path)
     path.write_text("contact = \n")
     with pytest.raises(ValueError, match="not valid TOML"):
