@@ -8,6 +8,7 @@ against axial strain, coordination and fabric anisotropy against axial strain).
 
     python examples/triaxial.py                 # ~600 particles, about a minute on one CPU core
     python examples/triaxial.py --scale 8       # 4x the particles (larger box, same grains)
+    python examples/triaxial.py --periodic      # in a deforming periodic cell (no walls)
     python examples/triaxial.py --device cuda:0 --scale 40
 
 Needs matplotlib for the figure (pip install 'warpdem[plots]'); without it, only the HDF5 file.
@@ -27,7 +28,7 @@ SIEVE_SIZES = np.array([0.25, 0.3, 0.355, 0.425, 0.5]) * 3e-3  # [m]
 SIEVE_PASSING = [0.0, 15.0, 50.0, 85.0, 100.0]  # [%]
 
 
-def build(scale: float, seed: int):
+def build(scale: float, seed: int, periodic: bool = False):
     side = 0.0085 * scale ** (1 / 3)  # [m]
     diameters = generate.sieve_curve_diameters(SIEVE_SIZES, SIEVE_PASSING, int(4000 * scale), seed=seed)
     pos, r = generate.random_packing((0, 0, 0), (side,) * 3, diameters, porosity=0.72, seed=seed + 1)
@@ -35,11 +36,14 @@ def build(scale: float, seed: int):
     scene.add_material("sand", density=2650.0, young=3e8, poisson=0.25, friction=0.5, restitution=0.3)
     scene.add_material("platen", young=3e9, poisson=0.25, friction=0.0, restitution=0.3)
     scene.add_spheres(pos, r, "sand")
-    scene.add_box((0, 0, 0), (side,) * 3, "platen", specimen=True)
+    if periodic:  # the element test without wall effects
+        scene.set_domain((0, 0, 0), (side,) * 3, periodic=(True, True, True), deformable=True)
+    else:
+        scene.add_box((0, 0, 0), (side,) * 3, "platen", specimen=True)
     return scene
 
 
-def plot(rec, path):
+def plot(rec, path, where="specimen box"):
     try:
         import matplotlib
 
@@ -64,7 +68,7 @@ def plot(rec, path):
     ax[1, 1].legend()
     for a in ax[1]:
         a.set_xlabel("axial strain [%]")
-    fig.suptitle(f"drained triaxial compression, sigma_3 = {rec['stress'][0, 0] / 1e3:.0f} kPa")
+    fig.suptitle(f"drained triaxial compression, sigma_3 = {rec['stress'][0, 0] / 1e3:.0f} kPa ({where})")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     print(f"wrote {path}")
@@ -78,10 +82,11 @@ def main():
     p.add_argument("--strain", type=float, default=0.25, help="final axial strain (default 0.25)")
     p.add_argument("--rate", type=float, default=1.0, help="axial strain rate [1/s] (default 1)")
     p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--periodic", action="store_true", help="a deformable periodic cell instead of the walled box")
     p.add_argument("--output", default="triaxial", help="file stem of the .h5 and .png (default triaxial)")
     args = p.parse_args()
     t0 = time.perf_counter()
-    sim = wd.Simulation(build(args.scale, args.seed), device=args.device)
+    sim = wd.Simulation(build(args.scale, args.seed, args.periodic), device=args.device)
     print(f"{sim.particle_count} particles, dt = {sim.dt:.3g} s")
     sim.set_friction(0.1)  # preparation friction: a denser specimen
     print("isotropic compression:", et.isotropic_compression(sim, args.p0, max_time=0.5))
@@ -94,7 +99,7 @@ def main():
     peak = int(np.argmax(rec["q"] / rec["p"]))
     print(f"peak q/p = {rec['q'][peak] / rec['p'][peak]:.3f} at {100 * rec['axial_strain'][peak]:.1f} % axial strain; "
           f"wrote {args.output}.h5 ({time.perf_counter() - t0:.0f} s)")
-    plot(rec, f"{args.output}.png")
+    plot(rec, f"{args.output}.png", "periodic cell" if args.periodic else "specimen box")
 
 
 if __name__ == "__main__":

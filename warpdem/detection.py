@@ -78,7 +78,8 @@ class NeighborList:
         self.model = model
         self.skin = float(skin)
         self.grid = CellGrid.build(model, self.skin)
-        self.kernels = detection_kernels(model.config.float_type, model.periodic, model.config.superquadrics)
+        self.kernels = detection_kernels(model.config.float_type, model.periodic, model.config.superquadrics,
+                                         model.config.deforming_cell)
         n, dev, v3 = model.particle_count, model.device, model.vec3
         self.keep_springs = model.config.friction
         self.count = wp.zeros(n, dtype=wp.int32, device=dev)
@@ -155,7 +156,8 @@ class NeighborList:
         v3 = m.vec3
         lo, inv_cell = v3(*g.lo), v3(*(1.0 / g.cell))
         dims = wp.vec3i(*g.dims)
-        wp.launch(keys_k, n, inputs=[state.position, lo, inv_cell, dims], outputs=[self.keys, self.order], device=dev)
+        wp.launch(keys_k, n, inputs=[state.position, lo, inv_cell, dims, m.cell], outputs=[self.keys, self.order],
+                  device=dev)
         wp.utils.radix_sort_pairs(self.keys, self.order, n, end_bit=self.key_bits)
         self.cell_start.zero_()
         self.cell_end.zero_()
@@ -175,7 +177,7 @@ class NeighborList:
             build_k,
             n,
             inputs=[scratch.position, scratch.radius, scratch.particle_id, self.cell_start, self.cell_end, lo, inv_cell,
-                    dims, v3(*m.box_length), m.config.float_type(self.skin), self.order, self.count, self.neighbor,
+                    dims, v3(*m.box_length), m.cell, m.config.float_type(self.skin), self.order, self.count, self.neighbor,
                     self.spring, self.warm_start, state.particle_id, self.keep_springs, block_step, status],
             outputs=[self.new_count, self.new_neighbor, self.new_spring, self.new_warm_start, self.new_contact_mask],
             device=dev,
@@ -183,7 +185,7 @@ class NeighborList:
         wp.launch(
             commit_k,
             n,
-            inputs=[status, rebuild_flag, self.keep_springs, scratch.position, scratch.velocity,
+            inputs=[status, rebuild_flag, self.keep_springs, m.cell, scratch.position, scratch.velocity,
                     scratch.angular_velocity, scratch.orientation, scratch.angular_momentum, scratch.radius,
                     scratch.material, scratch.particle_id, scratch.shape, self.sorted_wall_spring,
                     self.sorted_wall_contact_mask, self.new_count, self.new_neighbor, self.new_spring,

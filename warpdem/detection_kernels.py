@@ -17,9 +17,11 @@ from .contact_masks import mask_bit
 
 
 @functools.cache
-def detection_kernels(ft, periodic: tuple, superquadrics: bool = False):
-    """Kernels for one precision ``ft`` (wp.float32/64), periodicity (three bools) and whether
-    superquadric arrays (orientation, angular momentum, shape, contact warm starts) are carried."""
+def detection_kernels(ft, periodic: tuple, superquadrics: bool = False, deforming: bool = False):
+    """Kernels for one precision ``ft`` (wp.float32/64), periodicity (three bools), whether
+    superquadric arrays (orientation, angular momentum, shape, contact warm starts) are carried,
+    and whether the periodic cell deforms (its lengths then come from ``cell[0]`` on the device;
+    the grid keeps its cell counts, each cell L / dims)."""
     vec3 = wp.types.vector(3, ft)
     quat = wp.types.quaternion(ft)
     minimum_image = make_minimum_image(ft, periodic)
@@ -62,17 +64,26 @@ def detection_kernels(ft, periodic: tuple, superquadrics: bool = False):
             return ((c % dims) + dims) % dims
         return c
 
+    @wp.func
+    def current_inv_cell(grid_inv_cell: vec3, grid_dims: wp.vec3i, periodic_cell: wp.array(dtype=vec3)):
+        if wp.static(deforming):
+            length = periodic_cell[0]
+            return vec3(ft(grid_dims[0]) / length[0], ft(grid_dims[1]) / length[1], ft(grid_dims[2]) / length[2])
+        return grid_inv_cell
+
     @wp.kernel(module="unique", enable_backward=False)
     def compute_cell_keys(
         position: wp.array(dtype=vec3),
         grid_lo: vec3,
         grid_inv_cell: vec3,
         grid_dims: wp.vec3i,
+        periodic_cell: wp.array(dtype=vec3),
         keys: wp.array(dtype=wp.int32),
         values: wp.array(dtype=wp.int32),
     ):
         i = wp.tid()
-        keys[i] = linear_cell(cell_of(position[i], grid_lo, grid_inv_cell, grid_dims), grid_dims)
+        inv_cell = current_inv_cell(grid_inv_cell, grid_dims, periodic_cell)
+        keys[i] = linear_cell(cell_of(position[i], grid_lo, inv_cell, grid_dims), grid_dims)
         values[i] = i
 
     @wp.kernel(module="unique", enable_backward=False)
@@ -145,6 +156,7 @@ def detection_kernels(ft, periodic: tuple, superquadrics: bool = False):
         grid_inv_cell: vec3,
         grid_dims: wp.vec3i,
         box_length: vec3,
+        periodic_cell: wp.array(dtype=vec3),
         skin: ft,
         order: wp.array(dtype=wp.int32),
         old_count: wp.array(dtype=wp.int32),
@@ -168,7 +180,10 @@ def detection_kernels(ft, periodic: tuple, superquadrics: bool = False):
         mask = wp.uint32(0)
         xq = position[q]
         rq = radius[q]
-        c = cell_of(xq, grid_lo, grid_inv_cell, grid_dims)
+        box = box_length
+        if wp.static(deforming):
+            box = periodic_cell[0]
+        c = cell_of(xq, grid_lo, current_inv_cell(grid_inv_cell, grid_dims, periodic_cell), grid_dims)
         x0, x1 = visit_range(c[0], grid_dims[0], wp.static(periodic[0]))
         y0, y1 = visit_range(c[1], grid_dims[1], wp.static(periodic[1]))
         z0, z1 = visit_range(c[2], grid_dims[2], wp.static(periodic[2]))
@@ -187,7 +202,7 @@ def detection_kernels(ft, periodic: tuple, superquadrics: bool = False):
                     for j in range(cell_start[lc], cell_end[lc]):
                         if j == q:
                             continue
-                        d = minimum_image(position[j] - xq, box_length)
+                        d = minimum_image(position[j] - xq, box)
                         reach = rq + radius[j] + skin
                         if wp.dot(d, d) < reach * reach:
                             if count < capacity:
@@ -223,6 +238,7 @@ def detection_kernels(ft, periodic: tuple, superquadrics: bool = False):
         status: wp.array(dtype=wp.int32),
         rebuild_flag: wp.array(dtype=wp.int32),
         keep_springs: wp.bool,
+        periodic_cell: wp.array(dtype=vec3),
         sorted_position: wp.array(dtype=vec3),
         sorted_velocity: wp.array(dtype=vec3),
         sorted_angular_velocity: wp.array(dtype=vec3),
@@ -266,6 +282,9 @@ def detection_kernels(ft, periodic: tuple, superquadrics: bool = False):
         x = sorted_position[q]
         position[q] = x
         reference_position[q] = x
+        if wp.static(deforming):
+            if q == 0:
+                periodic_cell[2] = periodic_cell[0]  # the lengths the reference positions belong to
         velocity[q] = sorted_velocity[q]
         angular_velocity[q] = sorted_angular_velocity[q]
         radius[q] = sorted_radius[q]

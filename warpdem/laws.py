@@ -42,6 +42,7 @@ class KernelConfig:
     local_damping: bool = False  # Cundall local damping compiled in
     superquadrics: bool = False  # superquadric particles present: orientation, angular momentum, narrow phase
     wall_loads: bool = False  # a specimen box: the step sums its walls' loads for the wall servo
+    deforming_cell: bool = False  # a deformable periodic cell: lengths and strain rates read from a device array
 
 
 def make_contact_law(cfg: KernelConfig):

@@ -50,6 +50,7 @@ class Model:
     specimen_walls: tuple  # the specimen box's six wall indices (-x, +x, -y, +y, -z, +z), or ()
     wall_slot: wp.array  # (W,) int32: 0..5 for the specimen box walls (-x, +x, -y, +y, -z, +z), else -1
     load_units: tuple  # (force [N], stiffness [N/m], damping [N s/m]) of one count of the wall-load sums
+    cell: wp.array  # (3,) vec3: periodic lengths L [m], strain rates dL/dt / L [1/s] (tension +), L at the last rebuild
 
     @property
     def wall_count(self) -> int:
@@ -133,6 +134,7 @@ def build_model(scene: Scene, device) -> tuple[Model, State]:
         local_damping=scene.local_damping > 0.0,
         superquadrics=superquadrics,
         wall_loads=scene.specimen_walls is not None,
+        deforming_cell=bool(scene.domain is not None and scene.domain.deformable),
     )
     v3 = wp.types.vector(3, ft)
     params_t = wp.types.vector(PAIR_PARAM_COUNT, ft)
@@ -160,6 +162,7 @@ def build_model(scene: Scene, device) -> tuple[Model, State]:
         specimen_walls=tuple(scene.specimen_walls or ()),
         wall_slot=wp.array(_wall_slots(scene), dtype=wp.int32, device=dev),
         load_units=_load_units(scene),
+        cell=wp.array(np.array([hi - lo, np.zeros(3), hi - lo], dtype=np_ft), dtype=v3, device=dev),
     )
     nq = p.count if superquadrics else 0
     state = State(

@@ -70,6 +70,7 @@ class Domain:
     lo: tuple[float, float, float]
     hi: tuple[float, float, float]
     periodic: tuple[bool, bool, bool] = (False, False, False)
+    deformable: bool = False  # a periodic cell that can be stress- or strain-controlled (element tests)
 
 
 @dataclass(frozen=True)
@@ -355,19 +356,30 @@ class Scene:
             self.specimen_walls = walls
         return walls
 
-    def set_domain(self, lo, hi, periodic=(False, False, False)) -> None:
-        """Set the simulation box [lo, hi] [m]; ``periodic`` axes wrap around."""
+    def set_domain(self, lo, hi, periodic=(False, False, False), deformable: bool = False) -> None:
+        """Set the simulation box [lo, hi] [m]; ``periodic`` axes wrap around.
+
+        ``deformable=True`` (all three axes periodic, spheres, no walls) makes it a periodic cell
+        whose lengths can be stress- or strain-controlled during the run (``Simulation.specimen``):
+        the element test without wall effects."""
         lo_v, hi_v = _check_box("set_domain", lo, hi)
         per = tuple(bool(p) for p in periodic)
         if len(per) != 3:
             raise ValueError(f"set_domain periodic = {periodic!r}: expected three booleans")
-        self.domain = Domain(lo=lo_v, hi=hi_v, periodic=per)
+        if deformable and not all(per):
+            raise ValueError("set_domain deformable=True: the cell must be periodic along all three axes")
+        self.domain = Domain(lo=lo_v, hi=hi_v, periodic=per, deformable=bool(deformable))
 
     # ------------------------------------------------------------------ checks
     def validate(self) -> None:
         """Checks that need the whole scene: materials complete for the law, particles inside."""
         if self.particles.count == 0:
             raise ValueError("scene has no particles: add some with add_spheres")
+        if self.domain is not None and self.domain.deformable:
+            if self.planes:
+                raise ValueError("a deformable periodic cell has no walls: remove the planes (or use a specimen box)")
+            if self.particles.is_superquadric.any():
+                raise ValueError("a deformable periodic cell holds spheres only (superquadrics: use a specimen box)")
         used = set(self.particles.material.tolist()) | {self._material_index(w.material, "") for w in self.planes}
         names = list(self.materials)
         for k in sorted(used):

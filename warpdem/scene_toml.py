@@ -37,7 +37,7 @@ SUPERQUADRIC_KEYS = ("material", "positions", "lattice", "seed", "half_axes", "e
 LATTICE_KEYS = ("lo", "hi", "spacing", "jitter", "count")
 PLANE_KEYS = ("point", "normal", "material", "velocity")
 BOX_KEYS = ("lo", "hi", "material", "specimen")
-DOMAIN_KEYS = ("lo", "hi", "periodic")
+DOMAIN_KEYS = ("lo", "hi", "periodic", "deformable")
 RUN_KEYS = ("duration", "steps", "dt", "dt_factor", "skin", "allow_overlap", "device", "block_steps")
 OUTPUT_KEYS = ("interval", "contacts", "file")
 
@@ -243,7 +243,8 @@ def scene_to_dict(scene: Scene, include_particles: bool = True) -> dict:
     if scene.specimen_walls is not None:
         out["specimen_walls"] = list(scene.specimen_walls)
     if scene.domain is not None:
-        out["domain"] = {"lo": list(scene.domain.lo), "hi": list(scene.domain.hi), "periodic": list(scene.domain.periodic)}
+        out["domain"] = {"lo": list(scene.domain.lo), "hi": list(scene.domain.hi), "periodic": list(scene.domain.periodic),
+                         "deformable": scene.domain.deformable}
     if include_particles:
         p = scene.particles
         if p.is_superquadric.any() and (~p.is_superquadric).any() and \

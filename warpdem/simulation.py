@@ -15,6 +15,7 @@ from .model import build_model, particle_masses, particle_sizes, principal_inert
 from .progress import ProgressBar
 from .scene import Scene
 from .solver import Solver
+from .cell_control import PeriodicCell
 from .wall_control import SpecimenBox
 
 OVERLAP_TOUCH_TOLERANCE = 1e-6  # initial overlaps below this fraction of the smaller radius are ignored
@@ -123,6 +124,8 @@ class Simulation:
         self._contact_buffers = None
         # the element-test controls of a specimen box (None without one)
         self.specimen = SpecimenBox(self) if self.model.config.wall_loads else None
+        if self.model.config.deforming_cell:
+            self.specimen = PeriodicCell(self)
         # host constants of the particles (the monitors need them at every check)
         self._sizes = particle_sizes(scene)
         self._masses = particle_masses(scene)
@@ -179,6 +182,8 @@ class Simulation:
         for w, plane in enumerate(data["planes"]):
             plane["point"] = (origin[w] + velocity[w] * self.time).tolist()
             plane["velocity"] = [0.0, 0.0, 0.0] if w in self.model.specimen_walls else velocity[w].tolist()
+        if self.model.config.deforming_cell:  # the cell as it is now
+            data["domain"]["hi"] = (np.asarray(data["domain"]["lo"]) + self.specimen.spans()).tolist()
         scene = scene_from_dict(data)
         scene.run_settings, scene.output_settings = dict(self.scene.run_settings), dict(self.scene.output_settings)
         scene.stages = list(self.scene.stages)
@@ -363,7 +368,7 @@ class Simulation:
             inputs=[s.position, s.velocity, s.angular_velocity, s.orientation, s.radius, s.material, s.particle_id,
                     s.shape, nl.count, nl.neighbor, nl.spring, nl.warm_start, m.wall_origin, m.wall_normal,
                     m.wall_velocity, m.wall_material, nl.wall_spring, m.pair_params, m.material_density,
-                    m.shape_half_axes, m.shape_exponents, m.shape_volume, m.shape_inertia, v3(*m.box_length),
+                    m.shape_half_axes, m.shape_exponents, m.shape_volume, m.shape_inertia, v3(*m.box_length), m.cell,
                     ft(self.time), ft(self.dt)],
             outputs=list(self._contact_buffers), device=dev,
         )

@@ -17,6 +17,7 @@ from .detection import NeighborList
 from .errors import SimulationError
 from .model import Model, State
 from .step_kernels import step_kernels
+from .cell_control import CellControl
 from .wall_control import WallControl
 
 MAX_CACHED_GRAPHS = 16
@@ -60,6 +61,9 @@ class Solver:
         # the specimen box's servo state (None without one); its kernel runs after every step
         self.wall_control = WallControl(model, model.specimen_walls, 0.0) if model.config.wall_loads else None
         self._no_wall_load = wp.zeros((1, 4), dtype=wp.int64, device=dev)
+        # the deformable periodic cell's control (None without one); its kernels run after every step
+        self.cell_control = CellControl(model) if model.config.deforming_cell else None
+        self._no_cell_load = wp.zeros((3, 1), dtype=model.vec3, device=dev)
         self._graphs = {}  # (parity, length) -> captured graph
         self._launches = None
         # threads per list row of the superquadric pair pass; None: one per entry on a GPU (a warp
@@ -101,7 +105,9 @@ class Solver:
                         m.wall_material, nl.wall_spring, nl.wall_contact_mask, m.wall_slot, wall_load,
                         wp.vec3d(*inverse_units), m.pair_params, m.material_density,
                         m.shape_half_axes, m.shape_exponents, m.shape_volume, m.shape_inertia, v3(*m.gravity),
-                        ft(m.local_damping), v3(*m.domain_lo), v3(*m.box_length), nl.reference_position,
+                        ft(m.local_damping), v3(*m.domain_lo), v3(*m.box_length), m.cell,
+                        self._no_cell_load if self.cell_control is None else self.cell_control.cell_load,
+                        ft(2.0 * m.radius_max + nl.skin), nl.reference_position,
                         ft(self._trigger), self.clock, ft(self.dt), 0, self.status, self.rebuild_flag,
                     ],
                     outputs=[out.position, out.velocity, out.angular_velocity, out.orientation, out.angular_momentum],
@@ -112,8 +118,19 @@ class Solver:
         return launches
 
     def _record_control_launch(self):
-        """The specimen walls' update after each step (None without a specimen box)."""
-        wc, m = self.wall_control, self.model
+        """The specimen's update after each step: the walls of a specimen box, or the reduction and
+        the rates of a deformable cell (None without either)."""
+        wc, cc, m = self.wall_control, self.cell_control, self.model
+        if cc is not None:
+            return [
+                wp.launch(cc.reduce_kernel, cc.chunks,
+                          inputs=[cc.cell_load, wp.vec3d(*(1.0 / u for u in cc.units)), m.particle_count, self.status],
+                          outputs=[cc.sums], device=m.device, record_cmd=True),
+                wp.launch(cc.control_kernel, 1,
+                          inputs=[cc.sums, wp.vec3d(*cc.units), cc.mode, cc.target, cc.settings, cc.length,
+                                  cc.measured, m.cell, wp.float64(self.dt), self.status],
+                          device=m.device, record_cmd=True),
+            ]
         if wc is None:
             return None
         return wp.launch(
@@ -155,7 +172,10 @@ class Solver:
             launch = self._launches[self.parity]
             launch.set_param_by_name("block_step", k)
             launch.launch()
-            if self._control_launch is not None:
+            if isinstance(self._control_launch, list):
+                for control in self._control_launch:
+                    control.launch()
+            elif self._control_launch is not None:
                 self._control_launch.set_param_by_name("block_step", k)
                 self._control_launch.launch()
             self.parity ^= 1
@@ -222,6 +242,8 @@ class Solver:
             if not s[st.FROZEN]:
                 done += block
                 self.steps_done = done
+                if self.cell_control is not None:
+                    self._follow_cell()
                 continue
             completed = int(min(s[st.OVERFLOW_STEP], s[st.BAD_STEP]))
             self.parity = (start_parity + completed) % 2
@@ -235,6 +257,22 @@ class Solver:
                     "particles created overlapping, or a wall moving into a dense packing too fast."
                 )
             self._recover_overflow(s)
+
+    def _follow_cell(self) -> None:
+        """Between blocks of a deforming cell: the host's view of the lengths follows the device's,
+        and the grid is rebuilt when its cells (L / dims) come within 2 % of the interaction range
+        (the host checks once a block, so a block may strain the cell by less than that), or grew
+        to 2.5 times it."""
+        m, nl = self.model, self.neighbors
+        lengths = self.cell_control.length.numpy()[0]
+        m.domain_hi = np.asarray(m.domain_lo, np.float64) + lengths
+        reach = 2.0 * m.radius_max + nl.skin
+        cell = lengths / np.array(nl.grid.dims)
+        if cell.min() < 1.02 * reach or cell.max() > 2.5 * reach:  # a block strains < 1 % (cell_control)
+            # cells for 10 % more than the range: the next few blocks of strain need no new grid
+            nl.regrid(0.5 * (1.1 * reach - nl.skin))
+            self._invalidate()
+            self.rebuild_now()
 
     @property
     def bytes_per_particle(self) -> float:

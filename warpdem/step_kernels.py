@@ -167,18 +167,23 @@ def step_kernels(cfg: KernelConfig):
         return touching, n, delta, fn, f, t, s_new, warm_new, lever, evaluations, converged
 
     @wp.func
-    def add_wall_load(wall_load: wp.array2d(dtype=wp.int64), slot: int, fn: ft, delta: ft, mi: ft, p: params_t,
-                      inverse_units: wp.vec3d):
-        # A specimen wall's load, in fixed point (model.LOAD_FRACTION_BITS): the normal force, the
-        # contact's normal stiffness dF/d(delta) (Hertz 1.5 F/delta, linear F/delta) and its
-        # damping coefficient (what the wall servo's gain needs), and the contact count. Integer
-        # atomics: the same sum in any order.
+    def contact_stiffness_damping(fn: ft, delta: ft, m_eff: ft, p: params_t):
+        # A contact's normal stiffness dF/d(delta) (Hertz 1.5 F/delta, linear F/delta) and damping
+        # coefficient: what the servos' gains need.
         stiffness = ft(0.0)
         if delta > ft(0.0):
             stiffness = wp.max(fn, ft(0.0)) / delta
             if wp.static(cfg.law == "hertz_mindlin"):
                 stiffness = ft(1.5) * stiffness
-        damping = p[PAIR_DAMPING] * wp.sqrt(stiffness * mi)
+        return stiffness, p[PAIR_DAMPING] * wp.sqrt(stiffness * m_eff)
+
+    @wp.func
+    def add_wall_load(wall_load: wp.array2d(dtype=wp.int64), slot: int, fn: ft, delta: ft, mi: ft, p: params_t,
+                      inverse_units: wp.vec3d):
+        # A specimen wall's load, in fixed point (model.LOAD_FRACTION_BITS): the normal force, the
+        # contact stiffness and damping, and the contact count. Integer atomics: the same sum in
+        # any order.
+        stiffness, damping = contact_stiffness_damping(fn, delta, mi, p)
         wp.atomic_add(wall_load, slot, 0, wp.int64(wp.float64(fn) * inverse_units[0]))
         wp.atomic_add(wall_load, slot, 1, wp.int64(wp.float64(stiffness) * inverse_units[1]))
         wp.atomic_add(wall_load, slot, 2, wp.int64(wp.float64(damping) * inverse_units[2]))
@@ -234,6 +239,9 @@ def step_kernels(cfg: KernelConfig):
         alpha_local: ft,
         domain_lo: vec3,
         box_length: vec3,
+        cell: wp.array(dtype=vec3),
+        cell_load: wp.array2d(dtype=vec3),
+        cell_reach: ft,
         reference_position: wp.array(dtype=vec3),
         half_skin_squared: ft,
         clock: wp.array(dtype=wp.float64),
@@ -267,6 +275,14 @@ def step_kernels(cfg: KernelConfig):
                 shape_inertia)
         force = mi * gravity
         torque = vec3(ft(0.0))
+        box = box_length
+        rate = vec3(ft(0.0))
+        load_stress = vec3(ft(0.0))
+        load_stiffness = vec3(ft(0.0))
+        load_damping = vec3(ft(0.0))
+        if wp.static(cfg.deforming_cell):
+            box = cell[0]
+            rate = cell[1]
         # which springs can be non-zero: see contact_masks.py
         was = wp.uint32(0)
         now = wp.uint32(0)
@@ -283,7 +299,7 @@ def step_kernels(cfg: KernelConfig):
                         if wp.length_sq(spring[k, i]) > ft(0.0):
                             now = now | mask_bit(k)
                     continue
-            d = minimum_image(position_in[j] - xi, box_length)
+            d = minimum_image(position_in[j] - xi, box)
             dist2 = wp.dot(d, d)
             rj = radius[j]
             touching = dist2 < (ri + rj) * (ri + rj)
@@ -300,10 +316,21 @@ def step_kernels(cfg: KernelConfig):
                 mat_j = material[j]
                 if wp.static(cfg.friction):
                     s = spring[k, i]
+                mj = sphere_mass(rj, material_density[mat_j])
+                vj = velocity_in[j]
+                if wp.static(cfg.deforming_cell):
+                    # velocities are relative to the affine field rate * (x - lo): seen from i,
+                    # j's image moves with the field by rate * d
+                    vj = vj + wp.cw_mul(rate, d)
                 n, delta, fn, f, t, s_new, lever = pair_contact(
-                    d, dist2, ri, rj, mi, sphere_mass(rj, material_density[mat_j]), vi, velocity_in[j], wi,
-                    angular_velocity_in[j], s, pair_params[mat_i, mat_j], dt,
+                    d, dist2, ri, rj, mi, mj, vi, vj, wi, angular_velocity_in[j], s, pair_params[mat_i, mat_j], dt,
                 )
+                if wp.static(cfg.deforming_cell):
+                    stiffness, damping = contact_stiffness_damping(fn, delta, mi * mj / (mi + mj), pair_params[mat_i, mat_j])
+                    geometry = wp.cw_div(wp.cw_mul(wp.cw_mul(d, d), wp.cw_mul(d, d)), vec3(dist2))
+                    load_stress = load_stress + wp.cw_mul(d, f)
+                    load_stiffness = load_stiffness + stiffness * geometry
+                    load_damping = load_damping + damping * geometry
             if not touching:
                 if wp.static(cfg.friction):
                     if spring_may_be_set(was, k):
@@ -378,7 +405,16 @@ def step_kernels(cfg: KernelConfig):
                 q_new, w_new = sq_rotate(qi, momentum, inertia_i, dt)
             orientation_out[i] = q_new
             angular_momentum_out[i] = momentum
-        x_new = wrap_periodic(xi + dt * v_new, domain_lo, box_length)
+        box_new = box
+        if wp.static(cfg.deforming_cell):
+            box_new = wp.cw_mul(box, vec3(ft(1.0)) + dt * rate)
+            cell_load[0, i] = load_stress
+            cell_load[1, i] = load_stiffness
+            cell_load[2, i] = load_damping
+        drift = v_new
+        if wp.static(cfg.deforming_cell):
+            drift = v_new + wp.cw_mul(rate, xi - domain_lo)
+        x_new = wrap_periodic(xi + dt * drift, domain_lo, box_new)
         if not (wp.isfinite(x_new) and wp.isfinite(v_new) and wp.isfinite(w_new)):
             wp.atomic_min(status, st.BAD_STEP, block_step)
             wp.atomic_min(status, st.BAD_PARTICLE, particle_id[i])
@@ -386,9 +422,18 @@ def step_kernels(cfg: KernelConfig):
         position_out[i] = x_new
         velocity_out[i] = v_new
         angular_velocity_out[i] = w_new
-        moved = minimum_image(x_new - reference_position[i], box_length)
-        if wp.dot(moved, moved) > half_skin_squared:
-            rebuild_flag[0] = 1
+        if wp.static(not cfg.deforming_cell):
+            moved = minimum_image(x_new - reference_position[i], box_length)
+            if wp.dot(moved, moved) > half_skin_squared:
+                rebuild_flag[0] = 1
+        else:
+            # the list stays valid under the homogeneous part of the motion up to the strain's
+            # change of the pair distances (<= strain * reach); the rest is this particle's own
+            scale = wp.cw_div(box_new, cell[2])
+            own = minimum_image(x_new - domain_lo - wp.cw_mul(reference_position[i] - domain_lo, scale), box_new)
+            strain = wp.max(wp.max(wp.abs(scale[0] - ft(1.0)), wp.abs(scale[1] - ft(1.0))), wp.abs(scale[2] - ft(1.0)))
+            if wp.length(own) + strain * cell_reach > wp.sqrt(half_skin_squared):
+                rebuild_flag[0] = 1
 
     @wp.kernel(module="unique", enable_backward=False)
     def superquadric_pairs(
@@ -523,6 +568,7 @@ def step_kernels(cfg: KernelConfig):
         shape_volume: wp.array(dtype=ft),
         shape_inertia: wp.array(dtype=vec3),
         box_length: vec3,
+        cell: wp.array(dtype=vec3),
         time: ft,
         dt: ft,
         contact_overlap: wp.array2d(dtype=ft),
@@ -558,9 +604,14 @@ def step_kernels(cfg: KernelConfig):
                 shape_inertia)
             id_i = particle_id[i]
         zero = vec3(ft(0.0))
+        box = box_length
+        rate = vec3(ft(0.0))
+        if wp.static(cfg.deforming_cell):
+            box = cell[0]
+            rate = cell[1]
         for k in range(neighbor_count[i]):
             j = neighbor[k, i]
-            d = minimum_image(position[j] - xi, box_length)
+            d = minimum_image(position[j] - xi, box)
             dist2 = wp.dot(d, d)
             rj = radius[j]
             contact_overlap[k, i] = ft(0.0)
@@ -583,8 +634,11 @@ def step_kernels(cfg: KernelConfig):
                 s_new = vec3(ft(0.0))
                 lever = vec3(ft(0.0))
                 if wp.static(not sq):
+                    vj = velocity[j]
+                    if wp.static(cfg.deforming_cell):
+                        vj = vj + wp.cw_mul(rate, d)
                     n, delta, fn, f, t, s_new, lever = pair_contact(
-                        d, dist2, ri, rj, mi, sphere_mass(rj, material_density[mat_j]), vi, velocity[j], wi,
+                        d, dist2, ri, rj, mi, sphere_mass(rj, material_density[mat_j]), vi, vj, wi,
                         angular_velocity[j], s, pair_params[mat_i, mat_j], dt,
                     )
                 else:
