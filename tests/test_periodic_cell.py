@@ -59,7 +59,7 @@ def test_a_contact_across_the_boundary_sees_the_image_velocity():
     assert p[0, 2] > 0 > p[1, 2]  # pushed apart across the seam: up from the bottom, down from the top
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def compressed_cell():
     sim = wd.Simulation(_cloud(), device="cpu")
     sim.set_friction(0.1)
@@ -122,4 +122,44 @@ def test_current_scene_of_a_deformed_cell(compressed_cell):
     np.testing.assert_allclose(np.subtract(scene.domain.hi, scene.domain.lo), sim.specimen.spans(), rtol=1e-12)
     assert scene.domain.deformable
     again = wd.Simulation(scene, device="cpu", allow_overlap=True)
-    np.testing.assert_allclose(again.specimen.stress(), sim.specimen.stress(), rtol=0.02)
+    np.testing.assert_allclose(again.positions(), sim.positions(), rtol=0, atol=1e-9)
+    # the same contacts with the same overlaps (tangential springs and the cell's strain rate, which
+    # enters the contact damping, are not part of a scene)
+    ca, cb = sim.contacts(), again.contacts()
+    key = lambda c: np.lexsort((c["j"], c["i"]))  # noqa: E731
+    np.testing.assert_array_equal(ca["i"][key(ca)], cb["i"][key(cb)])
+    np.testing.assert_allclose(ca["overlap"][key(ca)], cb["overlap"][key(cb)], rtol=0, atol=1e-6 * ca["overlap"].max())
+
+
+def test_measuring_boxes_and_sphere_in_a_homogeneous_cell(compressed_cell):
+    """Eight octant boxes tile the cell: each particle is in one, so their volume-weighted mean
+    is the cell's stress exactly. A measuring sphere in the middle (~70 particle centres) reads
+    the mean stress within its sampling scatter (force chains: 25 % for so few particles)."""
+    from warpdem import analysis
+
+    sim, _ = compressed_cell
+    c, x = sim.contacts(), sim.positions()
+    lo, hi = sim.specimen.bounds()
+    half = 0.5 * (hi - lo)
+    total = np.zeros((3, 3))
+    for corner in np.ndindex(2, 2, 2):
+        box_lo = lo + np.array(corner) * half
+        box_hi = box_lo + half + np.where(np.array(corner) == 1, 1e-12, 0.0)  # the far faces belong to the cell
+        inside = analysis.particles_in_box(x, box_lo, box_hi)
+        total += np.prod(half) * analysis.love_weber_stress(c, x, np.prod(half), particles=inside,
+                                                            separation=sim._separation)
+    cell = sim.specimen.stress_tensor()
+    np.testing.assert_allclose(total / sim.specimen.volume(), cell, rtol=0, atol=1e-9 * np.abs(cell).max())
+    centre, side = 0.5 * (lo + hi), sim.specimen.spans()
+    radius = 0.35 * side.min()
+    inside = analysis.particles_in_sphere(x, centre, radius)
+    sphere = analysis.love_weber_stress(c, x, 4 / 3 * np.pi * radius**3, particles=inside, separation=sim._separation)
+    assert inside.sum() > 50
+    assert np.trace(sphere) / 3 == pytest.approx(np.trace(cell) / 3, rel=0.25)
+
+
+def test_constant_volume_shear_in_the_periodic_cell(compressed_cell):
+    sim, _ = compressed_cell
+    rec = et.shear(sim, 5e4, axial_strain_rate=1.0, axial_strain=0.02, constant_volume=True, records=4)
+    assert np.all(np.abs(rec["volumetric_strain"]) < 2e-4)
+    assert rec["q"].max() > 0.2 * 5e4

@@ -41,6 +41,19 @@ def love_weber_stress(contacts: dict, positions: np.ndarray, volume: float, part
     return 0.5 * (sigma + sigma.T)
 
 
+def particles_in_box(positions: np.ndarray, lo, hi) -> np.ndarray:
+    """Mask (N,) of the particles whose centre lies in the measuring box [lo, hi] (for the
+    ``particles`` argument of :func:`love_weber_stress`, with volume prod(hi - lo))."""
+    x = np.asarray(positions, np.float64)
+    return np.all((x >= np.asarray(lo, float)) & (x < np.asarray(hi, float)), axis=1)
+
+
+def particles_in_sphere(positions: np.ndarray, center, radius: float) -> np.ndarray:
+    """Mask (N,) of the particles whose centre lies in the measuring sphere (volume 4/3 pi R^3)."""
+    d = np.asarray(positions, np.float64) - np.asarray(center, float)
+    return (d * d).sum(axis=1) < float(radius) ** 2
+
+
 def stress_invariants(sigma: np.ndarray) -> dict:
     """p, q, stress ratio q/p and principal stresses/directions of a stress tensor (3, 3).
 
