@@ -59,14 +59,14 @@ def _copy(sim):
 
 
 def test_drained_triaxial_compression(compressed):
-    """sigma_3 held by the servo (within 2 %: a proportional servo lags a moving wall by
-    ~ speed (K dt + C) / gain, here ~0.7 %), the axial strain reached, q rising from ~0 to a peak
-    stress ratio a frictional sphere packing can carry (M < 1.2 without rolling resistance),
-    quasi-static."""
+    """sigma_3 held by the servo within 1 % while the lateral walls keep moving out (the integral
+    term; proportional alone lagged by up to 2.6 % here), the axial strain reached, q rising from
+    ~0 to a peak stress ratio a frictional sphere packing can carry (M < 1.2 without rolling
+    resistance), quasi-static."""
     sim = _copy(compressed[0])
-    rec = et.shear(sim, P0, axial_strain_rate=0.5, axial_strain=0.04, records=8)
-    assert 0.04 <= rec["axial_strain"][-1] <= 0.04 + 0.5 * sim.dt * (1 + 1e-9)  # whole steps: at most one over
-    np.testing.assert_allclose(rec["stress"][1:, :2], P0, rtol=0.02)
+    rec = et.shear(sim, P0, axial_strain_rate=2.0, axial_strain=0.06, records=12)
+    assert 0.06 <= rec["axial_strain"][-1] <= 0.06 + 2.0 * sim.dt * (1 + 1e-9)  # whole steps: at most one over
+    np.testing.assert_allclose(rec["stress"][1:, :2], P0, rtol=0.01)
     eta = rec["q"] / rec["p"]
     assert eta[0] < 0.02 and 0.4 < eta.max() < 1.2
     assert np.all(rec["inertial_number"] < et.QUASI_STATIC_INERTIAL_NUMBER)

@@ -135,7 +135,7 @@ class Solver:
             return None
         return wp.launch(
             wc.kernel, 1,
-            inputs=[wc.wall_load, wc.box_walls, wc.mode, wc.target, wc.settings, wc.position, wc.measured,
+            inputs=[wc.wall_load, wc.box_walls, wc.mode, wc.target, wc.settings, wc.drift, wc.position, wc.measured,
                     m.wall_origin, m.wall_normal, m.wall_velocity, self.clock, wp.float64(self.dt), 0, self.status],
             device=m.device, record_cmd=True,
         )

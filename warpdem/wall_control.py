@@ -5,12 +5,17 @@ sums every wall's normal load (force, contact stiffness, contact count; fixed po
 ``model.LOAD_FRACTION_BITS``), then one small kernel moves the walls for the next step. Per axis:
 
 - **stress**: each wall of the pair is servoed on its own load to the target sigma (compression
-  positive) times the current face area A (the product of the other two spans), with the gain of
-  PFC's servo: the inward speed is v = gain (sigma A - F) / (K dt), where K is the summed normal
-  stiffness of the wall's contacts, so that one step closes ``gain`` of the force error if the
-  specimen responded as stiffly as its wall contacts. Limited to ``max_speed``; a wall without
-  contacts approaches at ``max_speed``. gain <= 0.5 is stable (the specimen is softer than its
-  wall contacts, so the closure is slower, never an overshoot of the contact layer).
+  positive) times the current face area A (the product of the other two spans), with PFC's servo
+  gain extended by the contact damping: the inward speed is
+  v = gain (sigma A - F) / (K dt + C) + v_drift, where K and C are the summed normal stiffness
+  and damping coefficient of the wall's contacts (a wall moving at v changes F by about
+  K v dt + C v in a step; without C the damped contacts' immediate response to the wall's speed
+  drives a period-2 oscillation), so that one step closes ``gain`` of the force error if the
+  specimen responded as stiffly as its wall contacts; gain <= 0.5 is stable (the specimen is
+  softer than its wall contacts, so the closure is slower). v_drift, the integral term, adds
+  ``drift_gain`` of the proportional speed each step while the servo is below its limit: it
+  learns the speed a wall must keep (a bulging specimen), which proportional control would lag.
+  Limited to ``max_speed``; a wall without contacts approaches at ``max_speed``.
 - **strain_rate**: both walls approach each other at a constant speed, eps_dot L0 / 2 each, where
   L0 is the strain reference span (``reference_spans``): a constant platen speed, i.e. a constant
   engineering strain rate d(strain)/dt, compression positive.
@@ -34,6 +39,7 @@ from .errors import check_positive, check_range
 
 AXES = "xyz"
 FIXED, STRESS, STRAIN_RATE = 0, 1, 2
+DRIFT_GAIN = 0.02  # integral gain of the wall servo (fraction of the proportional speed learned per step)
 
 
 @functools.cache
@@ -47,7 +53,8 @@ def wall_control_kernel(ft):
         box_walls: wp.array(dtype=wp.int32),  # (6,) scene wall index of each slot
         mode: wp.array(dtype=wp.int32),  # (3,) per axis
         target: wp.array(dtype=wp.float64),  # (3,) stress [Pa]
-        settings: wp.array(dtype=wp.float64),  # (gain, max_speed [m/s], units of force, stiffness, damping)
+        settings: wp.array(dtype=wp.float64),  # (gain, max_speed [m/s], units of force, stiffness, damping, drift gain)
+        drift: wp.array(dtype=wp.float64),  # (6,) each wall's learned steady speed [m/s] (the integral term)
         position: wp.array(dtype=wp.vec3d),  # (6,) plane points now [m], advanced here
         measured: wp.array2d(dtype=wp.float64),  # (6, 4) last step's force [N], stiffness [N/m], damping [N s/m], contacts
         wall_origin: wp.array(dtype=vec3),
@@ -85,7 +92,13 @@ def wall_control_kernel(ft):
                 speed = max_speed
                 response = measured[slot, 1] * dt + measured[slot, 2]  # force change per unit speed over a step
                 if response > wp.float64(0.0):
-                    speed = wp.clamp(gain * error / response, -max_speed, max_speed)
+                    proportional = gain * error / response
+                    # integral action: a wall that must keep moving (a bulging specimen) learns that
+                    # speed instead of lagging behind the target by speed * response / gain
+                    # (learned only while the servo is not at its speed limit: no wind-up)
+                    if wp.abs(proportional + drift[slot]) < max_speed:
+                        drift[slot] = drift[slot] + settings[5] * proportional
+                    speed = wp.clamp(proportional + drift[slot], -max_speed, max_speed)
                 elif error <= wp.float64(0.0):
                     speed = wp.float64(0.0)
                 v = ft(speed) * n
@@ -110,7 +123,8 @@ class WallControl:
         self.wall_load = wp.zeros((6, 4), dtype=wp.int64, device=dev)
         self.mode = wp.zeros(3, dtype=wp.int32, device=dev)
         self.target = wp.zeros(3, dtype=wp.float64, device=dev)
-        self.settings = wp.array(np.array([0.5, 0.0, *model.load_units]), dtype=wp.float64, device=dev)
+        self.settings = wp.array(np.array([0.5, 0.0, *model.load_units, 0.0]), dtype=wp.float64, device=dev)
+        self.drift = wp.zeros(6, dtype=wp.float64, device=dev)
         self.position = wp.array(origin[self.walls] + velocity[self.walls] * time, dtype=wp.vec3d, device=dev)
         self.measured = wp.zeros((6, 4), dtype=wp.float64, device=dev)
         self.kernel = wall_control_kernel(model.config.float_type)
@@ -128,6 +142,7 @@ class SpecimenBox:
         self._modes = {a: ("fixed", 0.0) for a in AXES}
         self.max_speed = 0.01 * sim.model.radius_min / sim.dt_critical  # see set_servo
         self.gain = 0.5
+        self.drift_gain = DRIFT_GAIN
         self._write_settings()
 
     # ------------------------------------------------------------------ control
@@ -167,12 +182,16 @@ class SpecimenBox:
         self._sim.model.wall_velocity.assign(velocity)
         self._control.mode.assign(mode)
         self._control.target.assign(target)
+        self._control.drift.zero_()
         self._reanchor()
 
-    def set_servo(self, gain: float | None = None, max_speed: float | None = None) -> None:
-        """Servo gain (fraction of the force error closed per step, (0, 1]; default 0.5) and the
+    def set_servo(self, gain: float | None = None, max_speed: float | None = None,
+                  drift_gain: float | None = None) -> None:
+        """Servo gain (fraction of the force error closed per step, (0, 1]; default 0.5), the
         largest wall speed [m/s] (default: 1 % of the smallest particle size per critical time
-        step)."""
+        step) and the integral gain ([0, 0.5]; default 0.02; 0: proportional only)."""
+        if drift_gain is not None:
+            self.drift_gain = check_range("servo drift_gain", drift_gain, 0.0, 0.5, "-")
         if gain is not None:
             self.gain = check_range("servo gain", gain, 0.0, 1.0, "-", lo_open=True)
         if max_speed is not None:
@@ -234,7 +253,7 @@ class SpecimenBox:
     # ------------------------------------------------------------------ internals
     def _write_settings(self) -> None:
         s = self._control.settings.numpy()
-        s[0], s[1] = self.gain, self.max_speed
+        s[0], s[1], s[5] = self.gain, self.max_speed, self.drift_gain
         self._control.settings.assign(s)
 
     def _reanchor(self) -> None:
