@@ -153,3 +153,35 @@ def test_radius_expansion_errors():
     scene.add_superquadrics([[0, 0, 0]], (0.002, 0.001, 0.001), exponents=(1.0, 1.0), material="m")
     with pytest.raises(ValueError, match="superquadric"):
         wd.Simulation(scene, device="cpu").scale_radii(1.1)
+
+
+def test_drained_triaxial_extension(compressed):
+    """Axial strain rate < 0: the specimen lengthens axially under constant sigma_3, the axial
+    stress drops below the lateral one (negative deviator) and q/p rises towards the extension
+    limit (below compression's for the same friction)."""
+    sim = _copy(compressed[0])
+    rec = et.shear(sim, P0, axial_strain_rate=-2.0, axial_strain=-0.03, records=6)
+    assert -0.03 - 2.0 * sim.dt * (1 + 1e-9) <= rec["axial_strain"][-1] <= -0.03
+    np.testing.assert_allclose(rec["stress"][1:, :2], P0, rtol=0.01)
+    assert np.all(rec["deviator"][1:] < 0)
+    assert 0.3 < (rec["q"] / rec["p"]).max() < 1.0
+
+
+def test_gravity_deposition_of_a_generated_specimen_to_equilibrium():
+    """Generate a loose cloud in a tall box, let it fall under gravity, stop on the equilibrium
+    criterion: reported reached, the bed at rest on the floor."""
+    pos, r = generate.random_packing((0, 0, 0), (0.005, 0.005, 0.01),
+                                     generate.sieve_curve_diameters([0.7e-3, 0.85e-3, 1.0e-3], [0, 50, 100], 4000,
+                                                                    seed=4), porosity=0.75, seed=5)
+    scene = wd.Scene(gravity=(0, 0, -9.81))
+    scene.add_material("sand", density=2650.0, young=3e8, poisson=0.25, friction=0.5, restitution=0.3)
+    # frictionless walls: the floor carries all the weight (with wall friction the side walls
+    # take a share, the Janssen effect: 1.4 % here with mu = 0.5)
+    scene.add_material("platen", young=3e9, poisson=0.25, friction=0.0, restitution=0.3)
+    scene.add_spheres(pos, r, "sand")
+    scene.add_box((0, 0, 0), (0.005, 0.005, 0.016), "platen")
+    sim = wd.Simulation(scene, device="cpu")
+    report = et.run_to_equilibrium(sim, unbalanced=0.01, kinetic_energy=1e-8, max_time=0.5)
+    assert report.reached and report.unbalanced_force_ratio < 0.01 and report.kinetic_energy < 1e-8
+    floor = sim.wall_forces()[4, 2]  # the -z wall carries the weight
+    assert floor == pytest.approx(-sim.masses().sum() * 9.81, rel=0.01)

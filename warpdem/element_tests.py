@@ -44,17 +44,19 @@ class EquilibriumReport:
 
 def unbalanced_force_ratio(sim) -> float:
     """Mean |net force| / mean |contact force|, net force = contacts + gravity (host, float64)."""
-    contact_force, _ = sim.contact_forces()
+    c = sim.contacts()
+    contact_force, _ = sim.contact_forces(c)
     net = contact_force + sim.masses()[:, None] * np.asarray(sim.scene.gravity)
-    return analysis.unbalanced_force_ratio(net, sim.contacts())
+    return analysis.unbalanced_force_ratio(net, c)
 
 
 def run_to_equilibrium(sim, unbalanced: float = 0.01, kinetic_energy: float | None = None, max_time: float = 1.0,
                        check_every: int | None = None, condition=None) -> EquilibriumReport:
     """Run until the unbalanced force ratio < ``unbalanced`` (and the kinetic energy <
     ``kinetic_energy`` [J] if given, and ``condition(sim)`` if given), checked every
-    ``check_every`` steps (default: a block), for at most ``max_time`` [s] of simulated time."""
-    check_every = int(check_every or sim.solver.block_steps)
+    ``check_every`` steps (default: 4 blocks; each check evaluates the contacts on the host), for
+    at most ``max_time`` [s] of simulated time."""
+    check_every = int(check_every or 4 * sim.solver.block_steps)
     start = sim.step_count
     limit = start + int(np.ceil(check_positive("max_time", max_time, "s") / sim.dt))
     while True:

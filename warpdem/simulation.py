@@ -410,14 +410,14 @@ class Simulation:
             "solver_converged": np.concatenate([evals[k_idx, i_idx] >= 0, np.ones(len(w_idx), dtype=bool)]),
         }
 
-    def contact_forces(self) -> tuple[np.ndarray, np.ndarray]:
+    def contact_forces(self, contacts: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Total contact force [N] and torque [N m] about the centre on each particle, shapes
         (N, 3), scene order.
 
         These are the contact forces the next step applies (gravity excluded), summed on the host
-        in float64 from :meth:`contacts`.
+        in float64 from :meth:`contacts` (or the ``contacts`` dict given, from the same state).
         """
-        c = self.contacts()
+        c = self.contacts() if contacts is None else contacts
         n = self.particle_count
         x = self.positions()
         on_i = _force_on_i(c)
