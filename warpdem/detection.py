@@ -105,6 +105,10 @@ class NeighborList:
         """Rebuild the cell grid for particles up to ``radius_max`` [m] (after radii grew); the
         caller rebuilds the list and recaptures any graph (the grid enters the launches)."""
         self.grid = CellGrid.build(self.model, self.skin, radius_max)
+        self.regrid_arrays()
+
+    def regrid_arrays(self) -> None:
+        """The cell-range arrays and sort width for the current ``grid``."""
         dev = self.model.device
         self.cell_start = wp.zeros(self.grid.cell_count, dtype=wp.int32, device=dev)
         self.cell_end = wp.zeros(self.grid.cell_count, dtype=wp.int32, device=dev)

@@ -127,9 +127,7 @@ class Simulation:
         if self.model.config.deforming_cell:
             self.specimen = PeriodicCell(self)
         # host constants of the particles (the monitors need them at every check)
-        self._sizes = particle_sizes(scene)
-        self._masses = particle_masses(scene)
-        self._inertia = principal_inertia(scene)
+        self._refresh_particle_constants()
         if not allow_overlap:
             self._check_initial_overlaps()
 
@@ -161,6 +159,26 @@ class Simulation:
             for b in index:
                 table[a, b, PAIR_FRICTION] = scene_table[a, b, PAIR_FRICTION] if friction is None else friction
         self.model.pair_params.assign(table)
+
+    def _refresh_particle_constants(self) -> None:
+        """The host copies of sizes, masses and inertias, from the scene's particles."""
+        self._sizes = particle_sizes(self.scene)
+        self._masses = particle_masses(self.scene)
+        self._inertia = principal_inertia(self.scene)
+
+    def save_checkpoint(self, path):
+        """Write the complete state to ``path`` for an exact restart (see warpdem.checkpoint)."""
+        from .checkpoint import save_checkpoint
+
+        return save_checkpoint(self, path)
+
+    @classmethod
+    def from_checkpoint(cls, path, device=None) -> "Simulation":
+        """The simulation a checkpoint holds, ready to continue bitwise as if never stopped (on
+        the device it was written on, or ``device``)."""
+        from .checkpoint import load_checkpoint
+
+        return load_checkpoint(path, device)
 
     def current_scene(self) -> Scene:
         """The scene as it stands now: particles at their current positions, velocities, angular
@@ -205,7 +223,7 @@ class Simulation:
         p.radius = p.radius * factor
         m = self.model
         m.radius_max, m.radius_min = float(grown.max()), float(grown.min())
-        self._sizes, self._masses, self._inertia = particle_sizes(self.scene), particle_masses(self.scene), principal_inertia(self.scene)
+        self._refresh_particle_constants()
         nl = self.solver.neighbors
         if 2.0 * m.radius_max + nl.skin > nl.grid.cell.min() or factor < 1.0:
             nl.regrid(m.radius_max * (1.1 if factor > 1.0 else 1.0))  # headroom: further growth without a new grid
@@ -233,7 +251,8 @@ class Simulation:
             self.step_count += self.solver.steps_done
 
     def run(self, duration: float | None = None, steps: int | None = None, progress: bool = False,
-            output=None, output_interval: float | None = None) -> RunSummary:
+            output=None, output_interval: float | None = None, checkpoint=None,
+            checkpoint_interval: float | None = None) -> RunSummary:
         """Run for ``duration`` [s] (or ``steps``), writing snapshots and monitors.
 
         Args:
@@ -242,6 +261,9 @@ class Simulation:
                 20 per run). Each check computes a :class:`Monitor` (appended to ``monitors``),
                 which warns or raises on large overlaps.
             progress: show a progress bar with ETA on stderr.
+            checkpoint: a path: a checkpoint is written there every ``checkpoint_interval`` [s]
+                of simulated time (default: only at the end), at the end, and on SIGINT/SIGTERM
+                before the run stops with KeyboardInterrupt.
         """
         if (duration is None) == (steps is None):
             raise ValueError("run: give exactly one of duration [s] or steps")
@@ -255,14 +277,24 @@ class Simulation:
         first_check = len(self.monitors)
         t0 = _time.perf_counter()
         done, next_check = 0, interval
+        every = total if checkpoint_interval is None else max(
+            1, int(round(check_positive("checkpoint_interval", checkpoint_interval, "s") / self.dt)))
+        next_checkpoint = every
         if output is not None:
             output.write(self, self.monitor())
+        stop = _StopRequest() if checkpoint is not None else None
         try:
             while done < total:
-                n = min(chunk, total - done, next_check - done)
+                n = min(chunk, total - done, next_check - done, next_checkpoint - done if checkpoint else chunk)
                 self.step(n)
                 done += n
                 bar.update(done, self.time)
+                if checkpoint is not None and (done >= next_checkpoint or done == total or stop.requested):
+                    self.save_checkpoint(checkpoint)
+                    next_checkpoint += every
+                    if stop.requested:
+                        raise KeyboardInterrupt(f"{stop.requested} at step {self.step_count} (t = {self.time:.6g} s): "
+                                                f"checkpoint written to {checkpoint}")
                 if done >= next_check or done == total:
                     mon = self.monitor()  # warns (or raises) on large overlaps
                     self.monitors.append(mon)
@@ -275,6 +307,8 @@ class Simulation:
             raise
         finally:
             bar.close()
+            if stop is not None:
+                stop.release()
         wp.synchronize_device(self.device)
         wall = _time.perf_counter() - t0
         checks = self.monitors[first_check:] or [self.monitor()]
@@ -491,6 +525,32 @@ class Simulation:
                 f"with {other}, overlap {c['overlap'][k]:.4g} m = {ratio[k]:.4g} of the radius. Place particles "
                 "apart (overlap must be 0 m) or pass allow_overlap=True"
             )
+
+
+class _StopRequest:
+    """SIGINT/SIGTERM during a checkpointed run: remember it, so that the run writes a checkpoint
+    at the next chunk boundary and then stops (the handlers are restored afterwards)."""
+
+    def __init__(self):
+        import signal
+        import threading
+
+        self.requested = None
+        self._previous = {}
+        if threading.current_thread() is threading.main_thread():  # signals reach the main thread only
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._previous[sig] = signal.signal(sig, self._handle)
+
+    def _handle(self, signum, frame):
+        import signal
+
+        self.requested = signal.Signals(signum).name
+
+    def release(self):
+        import signal
+
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
 
 
 def _force_on_i(c: dict) -> np.ndarray:

@@ -56,6 +56,8 @@ class Solver:
         self.parity = 0
         self.status = wp.array(st.initial_status(), dtype=wp.int32, device=dev)
         self.rebuild_flag = wp.ones(1, dtype=wp.int32, device=dev)
+        # the step index at the start of the current block (float64, exact to 2^53): kernels take
+        # t = (clock + block_step) dt, the same bits however the run was cut into blocks
         self.clock = wp.zeros(1, dtype=wp.float64, device=dev)
         self.step_kernel, self.evaluate_kernel, self.pairs_kernel = step_kernels(model.config)
         # the specimen box's servo state (None without one); its kernel runs after every step
@@ -236,7 +238,7 @@ class Solver:
         while done < steps:
             block = min(self.block_steps, steps - done)
             start_parity = self.parity
-            self.clock.assign(np.array([start_time + done * self.dt]))
+            self.clock.assign(np.array([float(start_step + done)]))
             self._launch_block(block)
             s = self.status.numpy()
             if not s[st.FROZEN]:

@@ -345,7 +345,7 @@ def step_kernels(cfg: KernelConfig):
         if wp.static(cfg.friction):
             if now != was:
                 contact_mask[i] = now
-        t_now = ft(clock[0] + wp.float64(block_step) * wp.float64(dt))
+        t_now = ft((clock[0] + wp.float64(block_step)) * wp.float64(dt))
         was_wall = wp.uint32(0)
         now_wall = wp.uint32(0)
         if wp.static(cfg.friction):

@@ -60,7 +60,7 @@ def wall_control_kernel(ft):
         wall_origin: wp.array(dtype=vec3),
         wall_normal: wp.array(dtype=vec3),
         wall_velocity: wp.array(dtype=vec3),
-        clock: wp.array(dtype=wp.float64),
+        clock: wp.array(dtype=wp.float64),  # the block's first step index
         dt: wp.float64,
         block_step: int,
         status: wp.array(dtype=wp.int32),
@@ -80,7 +80,7 @@ def wall_control_kernel(ft):
             for c in range(4):
                 wall_load[slot, c] = wp.int64(0)
         span = wp.vec3d(position[1][0] - position[0][0], position[3][1] - position[2][1], position[5][2] - position[4][2])
-        t_next = clock[0] + wp.float64(block_step + 1) * dt
+        t_next = (clock[0] + wp.float64(block_step + 1)) * dt
         for slot in range(6):
             w = box_walls[slot]
             axis = slot // 2

@@ -1,0 +1,176 @@
+"""Checkpoints: the complete state of a simulation in one HDF5 file, for an exact restart.
+
+A checkpoint holds every device array the next step reads, in the solver's (cell-sorted) order
+and as raw bits: particle state and attributes, the neighbour list with its tangential springs,
+superquadric warm starts and distance bounds, contact masks and wall springs, the grid, the
+status word (rebuild count, non-converged solves), the pair table (run-time friction), the wall
+and the periodic-cell control state; plus the step count, the time-step settings, the scene it
+came from (JSON of the scene schema) and the code version. Resuming on the same device therefore
+continues bitwise identically to the run that was not interrupted.
+
+Files are written to a temporary name in the same directory, flushed to disk and renamed over
+the target, so a kill at any moment leaves the previous checkpoint intact. A SHA-256 over the
+stored arrays and settings is checked on reading: a corrupt or truncated file, or one from
+another format version, is a clear error, never a silently wrong state.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import warp as wp
+
+FORMAT = "warpdem-checkpoint"
+FORMAT_VERSION = 1
+
+
+class CheckpointError(ValueError):
+    """A checkpoint that cannot be used (corrupt, truncated, another version or scene)."""
+
+
+def _device_arrays(sim) -> dict:
+    """Name -> the live device array, for everything a restart must restore."""
+    s, nl, m, solver = sim.solver.state, sim.solver.neighbors, sim.model, sim.solver
+    arrays = {f"state/{name}": getattr(s, name) for name in vars(s)}
+    for name in ("count", "neighbor", "spring", "warm_start", "pair_gap", "pair_force", "pair_torque", "contact_mask",
+                 "wall_spring", "wall_contact_mask", "reference_position"):
+        arrays[f"neighbors/{name}"] = getattr(nl, name)
+    arrays.update({"solver/status": solver.status, "solver/rebuild_flag": solver.rebuild_flag,
+                   "model/pair_params": m.pair_params, "model/wall_origin": m.wall_origin,
+                   "model/wall_velocity": m.wall_velocity, "model/cell": m.cell})
+    for prefix, control in (("walls", solver.wall_control), ("cell", solver.cell_control)):
+        if control is not None:
+            for name, value in vars(control).items():
+                if isinstance(value, wp.array):
+                    arrays[f"{prefix}/{name}"] = value
+    return arrays
+
+
+def _host_settings(sim) -> dict:
+    nl, m = sim.solver.neighbors, sim.model
+    settings = {
+        "step_count": sim.step_count, "dt": sim.dt, "skin": sim.skin, "parity": sim.solver.parity,
+        "block_steps": sim.solver.block_steps, "use_graph": sim.solver.use_graph,
+        "rebuild_every_step": sim.solver._trigger < 0, "overlap_warning": sim.overlap_warning,
+        "overlap_action": sim.overlap_action, "pair_threads_per_row": sim.solver.pair_threads_per_row,
+        "capacity": nl.capacity, "grid": {"lo": nl.grid.lo.tolist(), "cell": nl.grid.cell.tolist(),
+                                           "dims": list(nl.grid.dims)},
+        "radius_max": m.radius_max, "radius_min": m.radius_min, "domain_hi": np.asarray(m.domain_hi).tolist(),
+    }
+    box = sim.specimen
+    if box is not None:
+        settings["specimen"] = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in vars(box).items()
+                                if k in ("reference_spans", "_modes", "max_speed", "gain", "drift_gain",
+                                         "max_strain_rate")}
+    return settings
+
+
+def _digest(datasets: dict, text: str) -> str:
+    h = hashlib.sha256(text.encode())
+    for name in sorted(datasets):
+        a = np.ascontiguousarray(datasets[name])
+        h.update(name.encode())
+        h.update(str(a.dtype).encode() + str(a.shape).encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def save_checkpoint(sim, path) -> Path:
+    """Write the simulation's complete state to ``path`` (atomically: temp file, fsync, rename)."""
+    import h5py
+
+    from . import __version__
+    from .scene_toml import scene_to_dict
+
+    wp.synchronize_device(sim.device)
+    path = Path(path)
+    datasets = {name: a.numpy() for name, a in _device_arrays(sim).items()}
+    settings = json.dumps(_host_settings(sim), default=float)
+    scene = json.dumps(scene_to_dict(sim.scene))
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    try:
+        with h5py.File(tmp, "w") as f:
+            f.attrs["format"] = FORMAT
+            f.attrs["format_version"] = FORMAT_VERSION
+            f.attrs["warpdem_version"] = __version__
+            f.attrs["device"] = str(sim.device)
+            f.attrs["settings"] = settings
+            f.attrs["scene"] = scene
+            f.attrs["sha256"] = _digest(datasets, settings + scene)
+            for name, value in datasets.items():
+                f.create_dataset(name, data=value)
+        with open(tmp, "rb+") as f:
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path
+
+
+def load_checkpoint(path, device=None):
+    """A Simulation restored from a checkpoint; on the device it was written on (or ``device``)."""
+    import h5py
+
+    from . import __version__
+    from .detection import CellGrid
+    from .scene_toml import scene_from_dict
+    from .simulation import Simulation
+
+    path = Path(path)
+    try:
+        f = h5py.File(path, "r")
+    except OSError as e:
+        raise CheckpointError(f"checkpoint {path}: cannot be read as HDF5 ({e}); truncated or not a checkpoint") from e
+    with f:
+        if f.attrs.get("format") != FORMAT:
+            raise CheckpointError(f"checkpoint {path}: not a warpdem checkpoint (format {f.attrs.get('format')!r})")
+        if int(f.attrs["format_version"]) != FORMAT_VERSION or f.attrs["warpdem_version"] != __version__:
+            raise CheckpointError(
+                f"checkpoint {path}: written by warpdem {f.attrs['warpdem_version']} (checkpoint format "
+                f"{int(f.attrs['format_version'])}); this is warpdem {__version__} (format {FORMAT_VERSION}). A "
+                "checkpoint restarts only with the version that wrote it; rerun from the scene file instead")
+        settings_text, scene_text = str(f.attrs["settings"]), str(f.attrs["scene"])
+        try:
+            datasets = {}
+            f.visititems(lambda name, obj: datasets.__setitem__(name, obj[()]) if isinstance(obj, h5py.Dataset) else None)
+        except (OSError, KeyError) as e:
+            raise CheckpointError(f"checkpoint {path}: a dataset cannot be read ({e}); the file is damaged") from e
+        if _digest(datasets, settings_text + scene_text) != f.attrs["sha256"]:
+            raise CheckpointError(f"checkpoint {path}: the checksum does not match its contents; the file is damaged")
+        written_on = str(f.attrs["device"])
+    settings = json.loads(settings_text)
+    sim = Simulation(scene_from_dict(json.loads(scene_text)), device=device or written_on, dt=settings["dt"],
+                     skin=settings["skin"], allow_overlap=True, block_steps=settings["block_steps"],
+                     rebuild_every_step=settings["rebuild_every_step"], graph=settings["use_graph"],
+                     overlap_warning=settings["overlap_warning"], overlap_action=settings["overlap_action"],
+                     neighbor_capacity=settings["capacity"])
+    solver, nl, m = sim.solver, sim.solver.neighbors, sim.model
+    if nl.capacity != settings["capacity"]:
+        nl._allocate_lists(settings["capacity"])
+    g = settings["grid"]
+    m.radius_max, m.radius_min = settings["radius_max"], settings["radius_min"]
+    m.domain_hi = np.array(settings["domain_hi"])
+    nl.grid = CellGrid(lo=np.array(g["lo"]), cell=np.array(g["cell"]), dims=tuple(g["dims"]))
+    nl.regrid_arrays()
+    solver.parity = settings["parity"]
+    solver.pair_threads_per_row = settings["pair_threads_per_row"]
+    for name, array in _device_arrays(sim).items():
+        if name not in datasets:
+            raise CheckpointError(f"checkpoint {path}: {name} is missing; the file does not match its scene")
+        value = datasets[name]
+        if tuple(array.shape) != tuple(value.shape[: array.ndim]):
+            raise CheckpointError(f"checkpoint {path}: {name} has shape {value.shape}, the scene needs {array.shape}")
+        array.assign(value)
+    solver._invalidate()
+    sim.step_count = settings["step_count"]
+    if sim.specimen is not None and "specimen" in settings:
+        for key, value in settings["specimen"].items():
+            setattr(sim.specimen, key, np.array(value) if key == "reference_spans" else value)
+        sim.specimen._modes = {k: tuple(v) for k, v in sim.specimen._modes.items()}
+    sim._refresh_particle_constants()
+    return sim
