@@ -160,3 +160,25 @@ def test_import_does_not_load_jax():
     code = "import sys, warpdem, coupling; assert 'jax' not in sys.modules; print('ok')"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.stdout.strip() == "ok", out.stderr
+
+
+def test_cli_resume_from_a_checkpoint(tmp_path):
+    """A short run leaves OUT/checkpoint.h5; --resume continues it to the scene's end, writing
+    the rest of the results to results_from_stepN.h5; the end equals the uninterrupted run."""
+    (tmp_path / "scene.toml").write_text(SCENE_TOML)
+    full = _cli("run", "scene.toml", "--device", "cpu", "--out", "full", "--no-progress", cwd=tmp_path)
+    part = _cli("run", "scene.toml", "--device", "cpu", "--out", "part", "--no-progress", "--duration", "0.004",
+                cwd=tmp_path)
+    assert full.returncode == 0 and part.returncode == 0, part.stderr
+    assert (tmp_path / "part" / "checkpoint.h5").exists()
+    rest = _cli("run", "scene.toml", "--device", "cpu", "--out", "part", "--no-progress", "--resume",
+                "part/checkpoint.h5", cwd=tmp_path)
+    assert rest.returncode == 0, rest.stderr
+    assert "resumed from part/checkpoint.h5" in rest.stdout
+    end = wd.read_results(tmp_path / "full" / "results.h5")
+    step = wd.Simulation.from_checkpoint(tmp_path / "part" / "checkpoint.h5").step_count  # the end, rewritten
+    files = sorted((tmp_path / "part").glob("results_from_step*.h5"))
+    assert len(files) == 1
+    resumed = wd.read_results(files[0])
+    assert resumed["step"][-1] == end["step"][-1] == step
+    np.testing.assert_array_equal(resumed["position"][-1], end["position"][-1])

@@ -19,8 +19,12 @@ def _quiet_warp():
     return wp
 
 
-def run_scene(scene, device, out_dir: Path, progress: bool = True, duration=None) -> int:
-    """Run a scene with its [run] and [output] settings; print the summary. Returns an exit code."""
+def run_scene(scene, device, out_dir: Path, progress: bool = True, duration=None, resume=None) -> int:
+    """Run a scene with its [run] and [output] settings; print the summary. Returns an exit code.
+
+    A checkpoint is written to OUT/checkpoint.h5 (``[output] checkpoint``) at the end, every
+    ``[output] checkpoint_interval`` [s] if set, and on Ctrl-C / SIGTERM. ``resume``: continue from
+    such a checkpoint to the scene's duration (results then go to RESULTS_from_stepN.h5)."""
     import warpdem as wd
 
     run = dict(scene.run_settings)
@@ -36,15 +40,27 @@ def run_scene(scene, device, out_dir: Path, progress: bool = True, duration=None
     out = scene.output_settings
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / out.get("file", "results.h5")
+    checkpoint = out_dir / out.get("checkpoint", "checkpoint.h5")
     print(f"warpdem {wd.__version__}: {scene.summary()}")
-    sim = wd.Simulation(scene, device=device, **run)
+    if resume is None:
+        sim = wd.Simulation(scene, device=device, **run)
+    else:
+        sim = wd.Simulation.from_checkpoint(resume, device=device)
+        print(f"resumed from {resume} at step {sim.step_count} (t = {sim.time:.6g} s)")
+        path = path.with_name(f"{path.stem}_from_step{sim.step_count}{path.suffix}")
+    total = steps if steps is not None else int(round(duration / sim.dt))
+    remaining = total - sim.step_count
+    if remaining <= 0:
+        print(f"nothing to run: the checkpoint is at step {sim.step_count}, the run ends at step {total}")
+        return 0
     print(f"device {sim.device} ({sim.device.name}), dt = {sim.dt:.4e} s ({sim.dt / sim.dt_critical:.3f} x critical), "
           f"skin = {sim.skin:.3e} m, neighbour capacity {sim.solver.neighbors.capacity}")
     with wd.HDF5Writer(path, contacts=bool(out.get("contacts", False)), scene_text=scene.source_text) as writer:
-        summary = sim.run(duration=duration if steps is None else None, steps=steps, progress=progress,
-                          output=writer, output_interval=out.get("interval"))
+        summary = sim.run(steps=remaining, progress=progress, output=writer, output_interval=out.get("interval"),
+                          checkpoint=checkpoint, checkpoint_interval=out.get("checkpoint_interval"))
     print(summary)
     print(f"results               {path}")
+    print(f"checkpoint            {checkpoint}")
     return 0
 
 
@@ -60,7 +76,8 @@ def cmd_run(args) -> int:
         return 0
     if args.from_stage:
         raise ValueError(f"--from-stage {args.from_stage!r}: the scene has no [[stages]]")
-    return run_scene(scene, args.device, Path(args.out), progress=not args.no_progress, duration=args.duration)
+    return run_scene(scene, args.device, Path(args.out), progress=not args.no_progress, duration=args.duration,
+                     resume=args.resume)
 
 
 def cmd_demo(args) -> int:
@@ -136,6 +153,8 @@ def main(argv=None) -> int:
     p.add_argument("scene", help="scene TOML file")
     p.add_argument("--from-stage", default=None, metavar="NAME",
                    help="a scene with [[stages]]: start at stage NAME from the file the stage before it wrote")
+    p.add_argument("--resume", default=None, metavar="CHECKPOINT",
+                   help="continue from a checkpoint (written to OUT/checkpoint.h5) to the scene's duration")
     common(p)
     p.set_defaults(func=cmd_run)
     p = sub.add_parser("demo", help="run the embedded demo (gravity deposition of 5000 spheres)")
@@ -158,8 +177,8 @@ def main(argv=None) -> int:
     except (ValueError, OSError) as exc:
         print(f"warpdem: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("warpdem: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as exc:
+        print(f"warpdem: interrupted{': ' + str(exc) if str(exc) else ''}", file=sys.stderr)
         return 130
 
 

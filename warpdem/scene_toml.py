@@ -39,7 +39,7 @@ PLANE_KEYS = ("point", "normal", "material", "velocity")
 BOX_KEYS = ("lo", "hi", "material", "specimen")
 DOMAIN_KEYS = ("lo", "hi", "periodic", "deformable")
 RUN_KEYS = ("duration", "steps", "dt", "dt_factor", "skin", "allow_overlap", "device", "block_steps")
-OUTPUT_KEYS = ("interval", "contacts", "file")
+OUTPUT_KEYS = ("interval", "contacts", "file", "checkpoint", "checkpoint_interval")
 
 
 def _check_keys(where: str, table: dict, allowed) -> None:
