@@ -62,12 +62,19 @@ def test_stages_run_in_order_and_a_later_stage_reruns_from_its_predecessor(tmp_p
     held = stages.read_stage_scene(files[1], scene)
     assert held.particles.count == scene.particles.count
     assert np.all(np.ptp(held.particles.position, axis=0) < 0.006)  # compressed
+    # from the previous stage's checkpoint: the same bits as the full run
+    stages.run_stages(scene, "cpu", tmp_path, from_stage="shear", progress=False)
+    with h5py.File(files[2]) as f:
+        rerun = f["record/axial_strain"][()], f["record/q"][()]
+    np.testing.assert_array_equal(rerun[0], first_run[0])
+    np.testing.assert_array_equal(rerun[1], first_run[1])
+    # without it, from the stage file's scene: fresh contacts, the same test but not the same bits
+    stages.stage_checkpoint(tmp_path, 1, "hold").unlink()
     stages.run_stages(scene, "cpu", tmp_path, from_stage="shear", progress=False)
     with h5py.File(files[2]) as f:
         rerun = f["record/axial_strain"][()], f["record/q"][()]
         assert f["record/q"][0] > 0.0  # the start state carries the consolidation stress
     np.testing.assert_allclose(rerun[0], first_run[0], atol=1e-6)
-    # fresh contacts (no tangential history in a scene): the same test, not the same bits
     np.testing.assert_allclose(rerun[1], first_run[1], rtol=0.3, atol=0.05 * 5e4)
 
 

@@ -11,10 +11,11 @@ Each stage names a procedure and its parameters, run in order on one simulation:
 The parameters are those of the ``element_tests`` function (``run``: duration or steps). At the
 end of each stage ``OUT/stage_NN_NAME.h5`` holds the scene as it stands then (JSON of the scene
 schema: particles, radii, walls at their positions), the stage's report, the specimen state and,
-for ``shear``, its record. ``warpdem run scene.toml --from-stage NAME`` starts from the file of
-the stage before NAME instead of redoing the earlier stages. Contact history (tangential springs)
-is not in a scene, so a rerun starts from the same particles with fresh contacts, not bitwise
-the run it continues.
+for ``shear``, its record; next to it ``stage_NN_NAME.ckpt`` is a checkpoint of that moment.
+``warpdem run scene.toml --from-stage NAME`` starts from the checkpoint of the stage before NAME
+instead of redoing the earlier stages, and continues bitwise as the full run would (on the same
+device). Without the checkpoint it starts from the stage file's scene: the same particles with
+fresh contacts (no tangential history in a scene), the same test but not the same bits.
 """
 
 from __future__ import annotations
@@ -77,6 +78,10 @@ def stage_file(out_dir: Path, index: int, name: str) -> Path:
     return Path(out_dir) / f"stage_{index:02d}_{name}.h5"
 
 
+def stage_checkpoint(out_dir: Path, index: int, name: str) -> Path:
+    return Path(out_dir) / f"stage_{index:02d}_{name}.ckpt"
+
+
 def run_stages(scene, device, out_dir: Path, from_stage: str | None = None, progress: bool = True) -> None:
     """Run the scene's stages in order (from ``from_stage`` on, starting from the file the stage
     before it wrote), writing each stage's end state into ``out_dir``."""
@@ -88,19 +93,28 @@ def run_stages(scene, device, out_dir: Path, from_stage: str | None = None, prog
     start = 0
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    device = device or scene.run_settings.get("device")
+    sim = None
     if from_stage is not None:
         names = [s["name"] for s in stages]
         if from_stage not in names:
             raise ValueError(f"--from-stage {from_stage!r}: no such stage (stages: {', '.join(names)})")
         start = names.index(from_stage)
         if start > 0:
+            checkpoint = stage_checkpoint(out_dir, start - 1, names[start - 1])
             previous = stage_file(out_dir, start - 1, names[start - 1])
-            if not previous.exists():
+            if checkpoint.exists():
+                sim = wd.Simulation.from_checkpoint(checkpoint, device=device)
+                print(f"resumed from {checkpoint} (bitwise)", flush=True)
+            elif previous.exists():
+                scene = read_stage_scene(previous, scene)
+                print(f"starting from {previous} (no checkpoint: fresh contacts)", flush=True)
+            else:
                 raise ValueError(f"--from-stage {from_stage!r}: {previous} is missing; run the earlier stages first")
-            scene = read_stage_scene(previous, scene)
-    settings = {k: v for k, v in scene.run_settings.items() if k not in ("duration", "steps", "device")}
-    sim = wd.Simulation(scene, device=device or scene.run_settings.get("device"), allow_overlap=start > 0,
-                        **{k: v for k, v in settings.items() if k != "allow_overlap"})
+    if sim is None:
+        settings = {k: v for k, v in scene.run_settings.items() if k not in ("duration", "steps", "device")}
+        sim = wd.Simulation(scene, device=device, allow_overlap=start > 0,
+                            **{k: v for k, v in settings.items() if k != "allow_overlap"})
     for index in range(start, len(stages)):
         stage = dict(stages[index])
         name, procedure = stage.pop("name"), stage.pop("procedure")
@@ -121,7 +135,8 @@ def run_stages(scene, device, out_dir: Path, from_stage: str | None = None, prog
         print(f"  {report}", flush=True)
         path = stage_file(out_dir, index, name)
         write_stage(path, sim, name, procedure, str(report), record)
-        print(f"  wrote {path}", flush=True)
+        sim.save_checkpoint(stage_checkpoint(out_dir, index, name))
+        print(f"  wrote {path} and its checkpoint", flush=True)
 
 
 def write_stage(path: Path, sim, name: str, procedure: str, report: str, record: dict | None) -> None:
