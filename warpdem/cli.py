@@ -1,4 +1,4 @@
-"""Command line: ``warpdem run | demo | info | bench``."""
+"""Command line: ``warpdem run | demo | export | info | bench``."""
 
 from __future__ import annotations
 
@@ -132,6 +132,16 @@ def cmd_info(args) -> int:
     return 0
 
 
+def cmd_export(args) -> int:
+    from .vtu import export_vtu
+
+    written = export_vtu(args.results, args.vtu)
+    for series, paths in written.items():
+        if paths:
+            print(f"{series:<10} {len(paths)} VTU files and {Path(args.vtu) / (series + '.pvd')}")
+    return 0
+
+
 def cmd_bench(args) -> int:
     _quiet_warp()
     from .bench import main as bench_main
@@ -161,6 +171,10 @@ def main(argv=None) -> int:
     common(p)
     p.add_argument("--write-scene", metavar="PATH", help="write the demo scene file and exit")
     p.set_defaults(func=cmd_demo)
+    p = sub.add_parser("export", help="convert a results file for ParaView (VTU snapshots + .pvd)")
+    p.add_argument("results", help="results HDF5 file (warpdem run --out DIR writes DIR/results.h5)")
+    p.add_argument("--vtu", required=True, metavar="DIR", help="output directory")
+    p.set_defaults(func=cmd_export)
     p = sub.add_parser("info", help="versions and devices")
     p.set_defaults(func=cmd_info)
     p = sub.add_parser("bench", help="throughput benchmark (particle-steps/s, contacts/s)")

@@ -15,7 +15,7 @@ import h5py
 import numpy as np
 
 FORMAT = "warpdem-results"
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
 
 _CONTACT_FIELDS = {
     "i": ((), np.int64),
@@ -55,6 +55,7 @@ class HDF5Writer:
             dt_critical=sim.dt_critical, device=str(sim.device), precision=sim.scene.precision,
             contact=sim.scene.contact, particle_count=sim.particle_count, scene=self.scene_text or "",
             material_names=json.dumps(sim.scene.material_names()),
+            periodic=np.array(sim.model.periodic, dtype=bool), box_length=np.asarray(sim.model.box_length, np.float64),
         )
         n, w = sim.particle_count, sim.model.wall_count
         p = f.create_group("particles")
@@ -73,6 +74,7 @@ class HDF5Writer:
             s.create_dataset(name, (0,), maxshape=(None,), dtype=np.float64, chunks=(256,))
         s.create_dataset("step", (0,), maxshape=(None,), dtype=np.int64, chunks=(256,))
         s.create_dataset("wall_force", (0, w, 3), maxshape=(None, w, 3), dtype=np.float64, chunks=True)
+        s.create_dataset("wall_point", (0, w, 3), maxshape=(None, w, 3), dtype=np.float64, chunks=True)
         for name in ("position", "velocity", "angular_velocity"):
             s.create_dataset(name, (0, n, 3), maxshape=(None, n, 3), dtype=np.float64, chunks=(1, n, 3))
         s.create_dataset("orientation", (0, n, 4), maxshape=(None, n, 4), dtype=np.float64, chunks=(1, n, 4))
@@ -96,7 +98,7 @@ class HDF5Writer:
         row = {
             "time": mon.time, "step": mon.step, "kinetic_energy": mon.kinetic_energy,
             "coordination_number": mon.coordination_number, "max_overlap_ratio": mon.max_overlap_ratio,
-            "wall_force": mon.wall_forces, "position": sim.positions(), "velocity": sim.velocities(),
+            "wall_force": mon.wall_forces, "wall_point": sim.wall_points(), "position": sim.positions(), "velocity": sim.velocities(),
             "angular_velocity": sim.angular_velocities(), "orientation": sim.orientations(),
         }
         for name, value in row.items():
@@ -160,5 +162,6 @@ def read_results(path) -> dict:
             out[name] = f[f"particles/{name}"][()]
         out["shape_half_axes"] = f["shapes/half_axes"][()]
         out["shape_exponents"] = f["shapes/exponents"][()]
+        out["wall_normal"] = f["walls/normal"][()]
         out["attrs"] = dict(f.attrs)
     return out

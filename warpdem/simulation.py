@@ -473,6 +473,13 @@ class Simulation:
         periodic = np.asarray(self.model.periodic)
         return np.where(periodic, d - box * np.round(d / box), d)
 
+    def wall_points(self) -> np.ndarray:
+        """A point of each wall plane now, (W, 3) [m] (walls move at their velocity or under a
+        specimen servo; the normals do not change)."""
+        m = self.model
+        return (m.wall_origin.numpy().astype(np.float64) + m.wall_velocity.numpy().astype(np.float64) * self.time
+                ).reshape(-1, 3)
+
     def wall_forces(self) -> np.ndarray:
         """Total contact force on each wall, shape (W, 3) [N]."""
         return self._wall_forces(self.contacts())

@@ -1,0 +1,136 @@
+"""ParaView output: VTU files per snapshot and .pvd time collections (via meshio).
+
+``export_vtu(results.h5, out_dir)`` (``warpdem export RESULTS.h5 --vtu DIR``) writes, for every
+snapshot k of a results file:
+
+- ``particles_K.vtu``: one vertex per particle with ``radius`` [m] (bounding radius for a
+  superquadric), ``velocity`` [m/s], ``angular_velocity`` [rad/s], ``material`` and ``id``, and
+  for superquadrics ``orientation`` (w, x, y, z), ``half_axes`` [m] and ``exponents``
+  (eps1, eps2; 0 for spheres). In ParaView: Glyph by sphere scaled by ``radius``.
+- ``contacts_K.vtu`` (when the file stores contacts): one line cell per contact from the centre
+  of i to the centre of j (for a periodic pair, to j's image next to i; for a wall, to the
+  contact point), with ``normal_force`` [N], ``tangential_force`` [N], ``normal``, ``overlap`` [m]:
+  the force-chain view (Tube filter scaled by ``normal_force``).
+- ``walls_K.vtu``: each plane as a quad clipped to the box around the particles (a margin of
+  two largest radii), at its position at that snapshot.
+
+and ``particles.pvd``, ``contacts.pvd``, ``walls.pvd`` listing the files with their times, which
+ParaView opens as time series.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+
+from .output import read_results
+
+
+def _particle_mesh(res: dict, k: int):
+    import meshio
+
+    x = res["position"][k]
+    n = len(x)
+    shape = res["shape"]
+    half_axes = np.zeros((n, 3))
+    exponents = np.zeros((n, 2))
+    sq = shape >= 0
+    if sq.any():
+        half_axes[sq] = res["shape_half_axes"][shape[sq]]
+        exponents[sq] = res["shape_exponents"][shape[sq]]
+    point_data = {
+        "radius": res["radius"].astype(np.float64), "velocity": res["velocity"][k],
+        "angular_velocity": res["angular_velocity"][k], "material": res["material"].astype(np.int32),
+        "id": np.arange(n, dtype=np.int32),
+    }
+    if sq.any():
+        point_data.update(orientation=res["orientation"][k], half_axes=half_axes, exponents=exponents)
+    return meshio.Mesh(x, [("vertex", np.arange(n).reshape(-1, 1))], point_data=point_data)
+
+
+def _contact_mesh(res: dict, k: int):
+    import meshio
+
+    c = res["contacts"][k]
+    x = res["position"][k]
+    start = x[c["i"]]
+    pair = c["wall"] < 0
+    # the other end: j's centre as seen from i (a periodic pair drawn next to i, not across the
+    # box), or the wall contact point
+    d = x[np.where(pair, c["j"], 0)] - start
+    periodic = np.asarray(res["attrs"].get("periodic", [False] * 3), dtype=bool)
+    box = np.asarray(res["attrs"].get("box_length", [1.0] * 3), dtype=np.float64)
+    d = np.where(periodic, d - box * np.round(d / box), d)
+    end = np.where(pair[:, None], start + d, c["point"])
+    m = len(start)
+    points = np.concatenate([start, end]).reshape(-1, 3)
+    lines = np.stack([np.arange(m), np.arange(m) + m], axis=1).astype(np.int64).reshape(-1, 2)
+    cell_data = {name: [np.asarray(c[name], dtype=np.float64)] for name in ("normal_force", "overlap")}
+    cell_data["tangential_force"] = [np.asarray(c["tangential_force"], np.float64).reshape(-1, 3)]
+    cell_data["normal"] = [np.asarray(c["normal"], np.float64).reshape(-1, 3)]
+    return meshio.Mesh(points, [("line", lines)], cell_data=cell_data)
+
+
+def _wall_mesh(points: np.ndarray, normals: np.ndarray, lo: np.ndarray, hi: np.ndarray):
+    """Each plane as a quad spanning the box [lo, hi] in its two in-plane directions."""
+    import meshio
+
+    centre, size = 0.5 * (lo + hi), float(np.linalg.norm(hi - lo))
+    verts, quads = [], []
+    for p, n in zip(points, normals):
+        n = n / np.linalg.norm(n)
+        t1 = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+        t1 /= np.linalg.norm(t1)
+        t2 = np.cross(n, t1)
+        foot = centre - np.dot(centre - p, n) * n  # the box centre projected on the plane
+        half = 0.5 * size
+        base = len(verts)
+        verts += [foot + half * (a * t1 + b * t2) for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+        quads.append([base, base + 1, base + 2, base + 3])
+    return meshio.Mesh(np.array(verts).reshape(-1, 3), [("quad", np.array(quads, dtype=np.int64).reshape(-1, 4))],
+                       cell_data={"wall": [np.arange(len(quads), dtype=np.int32)]})
+
+
+def write_pvd(path: Path, entries) -> None:
+    """A ParaView collection: ``entries`` of (time [s], file name relative to the pvd)."""
+    lines = ['<?xml version="1.0"?>', '<VTKFile type="Collection" version="0.1">', "  <Collection>"]
+    lines += [f'    <DataSet timestep="{float(t)!r}" part="0" file={quoteattr(name)}/>' for t, name in entries]
+    lines += ["  </Collection>", "</VTKFile>", ""]
+    Path(path).write_text("\n".join(lines))
+
+
+def export_vtu(results_path, out_dir) -> dict:
+    """Convert a results file into VTU snapshots and .pvd collections in ``out_dir``; returns
+    {series: [file paths]}."""
+    res = read_results(results_path)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    times = res["time"]
+    width = max(4, len(str(len(times) - 1)))
+    written = {"particles": [], "contacts": [], "walls": []}
+    x_all = res["position"]
+    r_max = float(np.max(res["radius"])) if len(res["radius"]) else 0.0
+    lo = x_all.reshape(-1, 3).min(axis=0) - 2 * r_max
+    hi = x_all.reshape(-1, 3).max(axis=0) + 2 * r_max
+    for k in range(len(times)):
+        tag = f"{k:0{width}d}"
+        mesh = _particle_mesh(res, k)
+        path = out / f"particles_{tag}.vtu"
+        mesh.write(path)
+        written["particles"].append(path)
+        if "contacts" in res:
+            path = out / f"contacts_{tag}.vtu"
+            _contact_mesh(res, k).write(path)
+            written["contacts"].append(path)
+        if len(res["wall_normal"]):
+            points = res["wall_point"][k] if "wall_point" in res else None
+            if points is not None:
+                path = out / f"walls_{tag}.vtu"
+                _wall_mesh(points, res["wall_normal"], lo, hi).write(path)
+                written["walls"].append(path)
+    for series, paths in written.items():
+        if paths:
+            write_pvd(out / f"{series}.pvd", [(t, p.name) for t, p in zip(times, paths)])
+    return written
