@@ -67,7 +67,8 @@ def test_results_file_round_trip(tmp_path):
     c = sim.contacts()
     assert np.array_equal(res["contacts"][-1]["i"], c["i"])
     assert res["contacts"][-1]["normal_force"] == pytest.approx(c["normal_force"])
-    assert res["attrs"]["format_version"] == 2 and res["attrs"]["contact"] == "hertz_mindlin"
+    assert res["attrs"]["format_version"] == 3 and res["attrs"]["contact"] == "hertz_mindlin"
+    np.testing.assert_allclose(res["wall_point"][-1], sim.wall_points())
 
 
 KILL_SCRIPT = textwrap.dedent(
