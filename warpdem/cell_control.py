@@ -29,6 +29,7 @@ import warp as wp
 
 from . import status as st
 from .errors import check_range
+from .wall_control import parse_axis_control
 
 AXES = "xyz"
 FIXED, STRESS, STRAIN_RATE = 0, 1, 2
@@ -145,23 +146,16 @@ class PeriodicCell:
     def control(self, stress: dict | None = None, strain_rate: dict | None = None) -> None:
         """Per axis: stress {axis: Pa} or strain_rate {axis: 1/s, positive = shortening}; the
         other axes keep their length."""
-        stress, strain_rate = dict(stress or {}), dict(strain_rate or {})
-        for axis in (*stress, *strain_rate):
-            if axis not in AXES:
-                raise ValueError(f"cell control axis {axis!r}: must be one of 'x', 'y', 'z'")
-        both = set(stress) & set(strain_rate)
-        if both:
-            raise ValueError(f"cell control: axis {sorted(both)[0]!r} is given both a stress and a strain rate")
+        stress, strain_rate = parse_axis_control("cell", stress, strain_rate)
         mode, target = np.zeros(3, dtype=np.int32), np.zeros(3)
         for k, axis in enumerate(AXES):
             if axis in stress:
-                mode[k], target[k] = STRESS, check_range(f"cell stress {axis}", stress[axis], 0.0, np.inf, "Pa",
-                                                         lo_open=True)
+                mode[k], target[k] = STRESS, stress[axis]
                 self._modes[axis] = ("stress", target[k])
             elif axis in strain_rate:
-                rate = float(strain_rate[axis])
-                if not np.isfinite(rate) or abs(rate) > self._rate_limit():
-                    raise ValueError(f"cell strain_rate {axis} = {rate!r}: must be finite and at most "
+                rate = strain_rate[axis]
+                if abs(rate) > self._rate_limit():
+                    raise ValueError(f"cell strain_rate {axis} = {rate!r}: must be at most "
                                      f"{self._rate_limit():.4g} /s in size ({MAX_BLOCK_STRAIN:g} strain per block "
                                      "of steps; the grid follows the cell between blocks)")
                 mode[k], target[k] = STRAIN_RATE, rate

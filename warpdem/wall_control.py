@@ -42,6 +42,23 @@ FIXED, STRESS, STRAIN_RATE = 0, 1, 2
 DRIFT_GAIN = 0.02  # integral gain of the wall servo (fraction of the proportional speed learned per step)
 
 
+def parse_axis_control(where: str, stress, strain_rate) -> tuple[dict, dict]:
+    """Check a per-axis control request (shared by the specimen box and the periodic cell):
+    {axis: stress [Pa] > 0} and {axis: finite strain rate [1/s]}, no axis in both."""
+    stress, strain_rate = dict(stress or {}), dict(strain_rate or {})
+    for axis in (*stress, *strain_rate):
+        if axis not in AXES:
+            raise ValueError(f"{where} control axis {axis!r}: must be one of 'x', 'y', 'z'")
+    both = set(stress) & set(strain_rate)
+    if both:
+        raise ValueError(f"{where} control: axis {sorted(both)[0]!r} is given both a stress and a strain rate")
+    stress = {a: check_range(f"{where} stress {a}", v, 0.0, np.inf, "Pa", lo_open=True) for a, v in stress.items()}
+    for axis, rate in strain_rate.items():
+        if not np.isfinite(float(rate)):
+            raise ValueError(f"{where} strain_rate {axis} = {rate!r}: must be finite [1/s]")
+    return stress, {a: float(v) for a, v in strain_rate.items()}
+
+
 @functools.cache
 def wall_control_kernel(ft):
     """The per-step wall update for one float type."""
@@ -153,13 +170,7 @@ class SpecimenBox:
         [1/s], positive = shortening}. Example, drained triaxial compression at sigma_3 = 100 kPa:
         ``control(stress={"x": 1e5, "y": 1e5}, strain_rate={"z": 0.05})``.
         """
-        stress, strain_rate = dict(stress or {}), dict(strain_rate or {})
-        for axis in (*stress, *strain_rate):
-            if axis not in AXES:
-                raise ValueError(f"specimen control axis {axis!r}: must be one of 'x', 'y', 'z'")
-        both = set(stress) & set(strain_rate)
-        if both:
-            raise ValueError(f"specimen control: axis {sorted(both)[0]!r} is given both a stress and a strain rate")
+        stress, strain_rate = parse_axis_control("specimen", stress, strain_rate)
         mode = np.zeros(3, dtype=np.int32)
         target = np.zeros(3)
         velocity = self._sim.model.wall_velocity.numpy()
@@ -167,13 +178,11 @@ class SpecimenBox:
         for k, axis in enumerate(AXES):
             lo_wall, hi_wall = self._control.walls[2 * k], self._control.walls[2 * k + 1]
             if axis in stress:
-                target[k] = check_range(f"specimen stress {axis}", stress[axis], 0.0, np.inf, "Pa", lo_open=True)
+                target[k] = stress[axis]
                 mode[k] = STRESS
                 self._modes[axis] = ("stress", target[k])
                 continue  # the kernel sets the velocity from the load
-            rate = float(strain_rate.get(axis, 0.0))
-            if not np.isfinite(rate):
-                raise ValueError(f"specimen strain_rate {axis} = {rate!r}: must be finite [1/s]")
+            rate = strain_rate.get(axis, 0.0)
             speed = 0.5 * rate * self.reference_spans[k]  # inward, each wall
             for w in (lo_wall, hi_wall):
                 velocity[w] = speed * normal[w]
