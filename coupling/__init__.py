@@ -1,5 +1,7 @@
 """CFD-DEM coupling of warpdem particles with a jax-cfd fluid grid (unresolved, volume averaged).
 
-Not implemented yet: see the coupling issue. Every jax / jax-cfd import of the project lives in this
+So far: ``coupling.porosity``, the cell porosity field from the particles (exact sphere-cell
+intersection volumes, a Warp kernel, deterministic). The fluid model, drag laws and the exchange
+are still to come (the coupling issue). Every jax / jax-cfd import of the project lives in this
 package, so that ``import warpdem`` never imports JAX.
 """

@@ -3,8 +3,9 @@
 A sphere cut by a box [lo, hi] keeps the volume V = integral over z of A(z) dz, where A(z) is the
 area of the disc of radius sqrt(r^2 - z^2) inside the box's rectangle. A(z) has a closed form
 (inclusion-exclusion of disc-quadrant areas, below), smooth between the heights where the disc's
-radius reaches an edge or a corner of the rectangle; Gauss-Legendre on each of those pieces
-integrates it to round-off. So a particle cut by the box boundary counts with exactly its inside
+radius reaches an edge or a corner of the rectangle, except for a (z - z_k)^(3/2) corner at those
+ends; Gauss-Legendre after a cosine change of variable on each piece integrates it to ~1e-11
+relative (24 points against 200). So a particle cut by the box boundary counts with its inside
 part, not by whether its centre is inside.
 """
 
@@ -12,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-GAUSS_POINTS = 24  # per smooth piece: A(z) is analytic there, so this is exact to round-off
+GAUSS_POINTS = 24  # per piece between kinks: ~1e-11 relative with the cosine substitution
 _NODES, _WEIGHTS = np.polynomial.legendre.leggauss(GAUSS_POINTS)
 
 
@@ -78,13 +79,16 @@ def sphere_box_volume(position, radius, lo, hi) -> np.ndarray:
     breaks = np.concatenate([z_lo[:, None], z_hi[:, None], kink, -kink], axis=1)
     breaks = np.sort(np.clip(breaks, z_lo[:, None], z_hi[:, None]), axis=1)
     total = np.zeros(len(cut))
+    # on each piece z = a + (b - a)(1 - cos(pi s))/2: the area has a (z - z_kink)^(3/2) corner at
+    # a piece's ends (a circular segment being born), which this change of variable makes smooth
+    s = 0.5 * (_NODES + 1.0)
+    shape, jacobian = 0.5 * (1.0 - np.cos(np.pi * s)), 0.25 * np.pi * np.sin(np.pi * s) * _WEIGHTS
     for k in range(breaks.shape[1] - 1):
         a, b = breaks[:, k], breaks[:, k + 1]
-        half, mid = 0.5 * (b - a), 0.5 * (b + a)
-        z = mid[:, None] + half[:, None] * _NODES[None, :]
+        z = a[:, None] + (b - a)[:, None] * shape[None, :]
         rho = np.sqrt(np.maximum(rc[:, None] ** 2 - z * z, 0.0))
         area = disc_rectangle_area(rho, x0[:, None], x1[:, None], y0[:, None], y1[:, None])
-        total += half * (area * _WEIGHTS[None, :]).sum(axis=1)
+        total += (b - a) * (area * jacobian[None, :]).sum(axis=1)
     volume[cut] = total
     return volume
 

@@ -1,0 +1,166 @@
+"""Porosity of fluid cells from the particles (Warp kernel, no JAX).
+
+Each sphere adds to every cell it overlaps exactly the volume of their intersection: the same
+construction as ``warpdem.analysis.sphere_box_volume`` (the area of the sphere's slice inside the
+cell's rectangle in closed form, integrated over height by Gauss-Legendre between the heights
+where the slice meets an edge or a corner, after a cosine change of variable), here on the device
+with 8 points per piece (tested against the host's 24-point form to 1e-6 relative per cell). Volumes are summed in int64
+fixed point (one count = 2^-40 of the largest particle volume), so the field is the same bits
+whatever order threads add in. The solid fraction is clipped so that the porosity is never
+below ``POROSITY_FLOOR``.
+"""
+
+import functools
+
+import numpy as np
+import warp as wp
+
+POROSITY_FLOOR = 0.05  # a cell is never treated as more than 95 % solid (overlaps and round-off)
+VOLUME_FRACTION_BITS = 40
+_GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(8)
+
+
+@wp.func
+def _chord_integral(x: wp.float64, rho: wp.float64):
+    # integral from -rho to x of sqrt(rho^2 - t^2) dt
+    if rho <= wp.float64(0.0):
+        return wp.float64(0.0)
+    xc = wp.clamp(x, -rho, rho)
+    s = wp.sqrt(wp.max(rho * rho - xc * xc, wp.float64(0.0)))
+    return wp.float64(0.5) * (xc * s + rho * rho * wp.asin(wp.clamp(xc / rho, wp.float64(-1.0), wp.float64(1.0)))) \
+        + wp.float64(0.25 * np.pi) * rho * rho
+
+
+@wp.func
+def _quadrant_area(a: wp.float64, b: wp.float64, rho: wp.float64):
+    # area of the disc |(x, y)| < rho with x < a and y < b
+    ac = wp.clamp(a, -rho, rho)
+    full = wp.float64(2.0) * _chord_integral(ac, rho)
+    if b >= rho:
+        return full
+    if b <= -rho:
+        return wp.float64(0.0)
+    c = wp.sqrt(wp.max(rho * rho - b * b, wp.float64(0.0)))
+    lo = wp.min(-c, ac)
+    hi = wp.min(c, ac)
+    middle = _chord_integral(hi, rho) - _chord_integral(lo, rho)
+    width = hi - lo
+    if b >= wp.float64(0.0):
+        return full - (middle - b * width)
+    return middle + b * width
+
+
+@wp.func
+def _slice_area(rho: wp.float64, x0: wp.float64, x1: wp.float64, y0: wp.float64, y1: wp.float64):
+    return (_quadrant_area(x1, y1, rho) - _quadrant_area(x0, y1, rho) - _quadrant_area(x1, y0, rho)
+            + _quadrant_area(x0, y0, rho))
+
+
+@functools.cache
+def _kernels():
+    breaks_t = wp.types.vector(18, wp.float64)
+    s = 0.5 * (_GL_NODES + 1.0)
+    shapes = wp.constant(wp.types.vector(8, wp.float64)(*(0.5 * (1.0 - np.cos(np.pi * s)))))
+    jacobians = wp.constant(wp.types.vector(8, wp.float64)(*(0.25 * np.pi * np.sin(np.pi * s) * _GL_WEIGHTS)))
+
+    @wp.func
+    def sphere_box_volume(r: wp.float64, lo: wp.vec3d, hi: wp.vec3d):
+        # the sphere of radius r at the origin inside the box [lo, hi]
+        z_lo = wp.max(lo[2], -r)
+        z_hi = wp.min(hi[2], r)
+        if z_hi <= z_lo:
+            return wp.float64(0.0)
+        b = breaks_t()
+        b[0] = z_lo
+        b[1] = z_hi
+        k = int(2)
+        for e in range(4):
+            edge = lo[0]
+            if e == 1:
+                edge = hi[0]
+            elif e == 2:
+                edge = lo[1]
+            elif e == 3:
+                edge = hi[1]
+            h = wp.sqrt(wp.max(r * r - edge * edge, wp.float64(0.0)))
+            b[k] = wp.clamp(h, z_lo, z_hi)
+            b[k + 1] = wp.clamp(-h, z_lo, z_hi)
+            k += 2
+        for e in range(4):
+            cx = lo[0]
+            if e >= 2:
+                cx = hi[0]
+            cy = lo[1]
+            if e % 2 == 1:
+                cy = hi[1]
+            h = wp.sqrt(wp.max(r * r - cx * cx - cy * cy, wp.float64(0.0)))
+            b[k] = wp.clamp(h, z_lo, z_hi)
+            b[k + 1] = wp.clamp(-h, z_lo, z_hi)
+            k += 2
+        for i in range(1, 18):  # insertion sort of the 18 breakpoints
+            v = b[i]
+            j = i - 1
+            while j >= 0 and b[j] > v:
+                b[j + 1] = b[j]
+                j -= 1
+            b[j + 1] = v
+        total = wp.float64(0.0)
+        for p in range(17):
+            length = b[p + 1] - b[p]
+            if length > wp.float64(0.0):
+                for q in range(8):
+                    # z = b_p + length (1 - cos(pi s)) / 2 smooths the (z - z_k)^(3/2) corners at the ends
+                    z = b[p] + length * shapes[q]
+                    rho = wp.sqrt(wp.max(r * r - z * z, wp.float64(0.0)))
+                    total += length * jacobians[q] * _slice_area(rho, lo[0], hi[0], lo[1], hi[1])
+        return total
+
+    @wp.kernel(enable_backward=False)
+    def deposit_volume(
+        position: wp.array(dtype=wp.vec3d),  # (N,) [m]
+        radius: wp.array(dtype=wp.float64),  # (N,) [m]
+        origin: wp.vec3d,
+        cell: wp.vec3d,  # cell edge [m]
+        dims: wp.vec3i,
+        inverse_unit: wp.float64,  # counts per m^3
+        volume: wp.array3d(dtype=wp.int64),  # (nx, ny, nz) solid volume, fixed point
+    ):
+        i = wp.tid()
+        x = position[i]
+        r = radius[i]
+        lo_c = wp.vec3i(int(wp.floor((x[0] - r - origin[0]) / cell[0])), int(wp.floor((x[1] - r - origin[1]) / cell[1])),
+                        int(wp.floor((x[2] - r - origin[2]) / cell[2])))
+        hi_c = wp.vec3i(int(wp.floor((x[0] + r - origin[0]) / cell[0])), int(wp.floor((x[1] + r - origin[1]) / cell[1])),
+                        int(wp.floor((x[2] + r - origin[2]) / cell[2])))
+        for cx in range(wp.max(lo_c[0], 0), wp.min(hi_c[0], dims[0] - 1) + 1):
+            for cy in range(wp.max(lo_c[1], 0), wp.min(hi_c[1], dims[1] - 1) + 1):
+                for cz in range(wp.max(lo_c[2], 0), wp.min(hi_c[2], dims[2] - 1) + 1):
+                    c_lo = origin + wp.cw_mul(wp.vec3d(wp.float64(cx), wp.float64(cy), wp.float64(cz)), cell)
+                    v = sphere_box_volume(r, c_lo - x, c_lo + cell - x)
+                    if v > wp.float64(0.0):
+                        wp.atomic_add(volume, cx, cy, cz, wp.int64(v * inverse_unit + wp.float64(0.5)))
+
+    return deposit_volume
+
+
+def solid_volume_field(positions, radii, origin, cell, dims, device="cpu") -> np.ndarray:
+    """Solid volume in each cell of the grid [origin, origin + dims * cell] [m^3], shape dims.
+
+    positions (N, 3), radii (N,) [m]; the parts of spheres outside the grid are dropped."""
+    x = np.ascontiguousarray(positions, dtype=np.float64).reshape(-1, 3)
+    r = np.broadcast_to(np.asarray(radii, dtype=np.float64), (len(x),)).copy()
+    dims = tuple(int(d) for d in dims)
+    unit = float(4.0 / 3.0 * np.pi * r.max() ** 3) * 2.0**-VOLUME_FRACTION_BITS if len(r) else 1.0
+    volume = wp.zeros(dims, dtype=wp.int64, device=device)
+    wp.launch(_kernels(), len(x), inputs=[wp.array(x, dtype=wp.vec3d, device=device),
+                                           wp.array(r, dtype=wp.float64, device=device),
+                                           wp.vec3d(*np.asarray(origin, float)), wp.vec3d(*np.asarray(cell, float)),
+                                           wp.vec3i(*dims), 1.0 / unit],
+              outputs=[volume], device=device)
+    return volume.numpy().astype(np.float64) * unit
+
+
+def porosity_field(positions, radii, origin, cell, dims, device="cpu", floor: float = POROSITY_FLOOR) -> np.ndarray:
+    """Porosity (void fraction) of each cell, shape dims, floored at ``floor``."""
+    solid = solid_volume_field(positions, radii, origin, cell, dims, device) / float(np.prod(cell))
+    return np.maximum(1.0 - solid, floor)
