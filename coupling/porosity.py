@@ -18,6 +18,7 @@ import warp as wp
 POROSITY_FLOOR = 0.05  # a cell is never treated as more than 95 % solid (overlaps and round-off)
 VOLUME_FRACTION_BITS = 40
 _GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(8)
+QUARTER_PI = 0.25 * np.pi  # a module constant: an expression like 0.25 * np.pi inside a Warp function is float32
 
 
 @wp.func
@@ -28,7 +29,7 @@ def _chord_integral(x: wp.float64, rho: wp.float64):
     xc = wp.clamp(x, -rho, rho)
     s = wp.sqrt(wp.max(rho * rho - xc * xc, wp.float64(0.0)))
     return wp.float64(0.5) * (xc * s + rho * rho * wp.asin(wp.clamp(xc / rho, wp.float64(-1.0), wp.float64(1.0)))) \
-        + wp.float64(0.25 * np.pi) * rho * rho
+        + wp.float64(QUARTER_PI) * rho * rho
 
 
 @wp.func
