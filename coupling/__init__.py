@@ -2,7 +2,7 @@
 
 So far: ``coupling.porosity``, the cell porosity field from the particles (exact sphere-cell
 intersection volumes, a Warp kernel, deterministic), and ``coupling.drag``, drag laws as Warp
-functions (Ergun/Wen-Yu with Gidaspow's switch, Di Felice). The fluid model, a third drag law, the
-face averaging and the exchange are still to come (the coupling issue). Every jax / jax-cfd import of the project lives in this
+functions (Ergun/Wen-Yu with Gidaspow's switch, Di Felice, Beetstra). The fluid model, the face
+averaging and the exchange are still to come (the coupling issue). Every jax / jax-cfd import of the project lives in this
 package, so that ``import warpdem`` never imports JAX.
 """

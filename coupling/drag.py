@@ -15,8 +15,14 @@ summed over the particles of a unit volume is eps times the bed's pressure gradi
 - ``di_felice`` (Di Felice 1994): F = 1/2 C_d rho (pi d^2 / 4) eps^2 |u-v| (u-v) eps^-chi with
   C_d = (0.63 + 4.8 / sqrt(Re))^2 (Dallavalle), Re = eps rho d |u-v| / mu,
   chi = 3.7 - 0.65 exp(-(1.5 - log10 Re)^2 / 2).
+- ``beetstra`` (Beetstra, van der Hoef & Kuipers 2007, from lattice-Boltzmann simulations of
+  random arrays): k = 3 pi mu d eps F(phi, Re) with phi = 1 - eps and the superficial
+  Re = eps rho d |u-v| / mu, F = F0 + F1,
+  F0 = 10 phi / eps^2 + eps^2 (1 + 1.5 sqrt(phi)),
+  F1 = 0.413 Re / (24 eps^2) (1/eps + 3 phi eps + 8.4 Re^-0.343) / (1 + 10^(3 phi) Re^-(1 + 4 phi)/2):
+  Stokes' drag for a lone sphere at low Re, smooth in eps (no switch).
 
-Still to come: a third law (Beetstra et al. 2007 or Koch-Hill) and the face averaging.
+Still to come: the averaging of the resistance onto the faces of the fluid grid.
 """
 
 import functools
@@ -24,7 +30,7 @@ import functools
 import numpy as np
 import warp as wp
 
-LAWS = ("ergun_wen_yu", "di_felice")
+LAWS = ("ergun_wen_yu", "di_felice", "beetstra")
 GIDASPOW_SWITCH = 0.8
 
 
@@ -37,6 +43,7 @@ def make_drag_laws(ft):
     sixth_pi = ft(np.pi / 6.0)
     quarter_pi = ft(np.pi / 4.0)
     ln10 = ft(np.log(10.0))
+    pi = ft(np.pi)
 
     @wp.func
     def ergun_wen_yu(d: ft, eps: ft, slip: ft, rho: ft, mu: ft):
@@ -62,7 +69,17 @@ def make_drag_laws(ft):
         chi = ft(3.7) - ft(0.65) * wp.exp(-(ft(1.5) - lg) * (ft(1.5) - lg) / ft(2.0))
         return ft(0.5) * cd * rho * quarter_pi * d * d * eps * eps * slip * wp.pow(eps, -chi)
 
-    return {"ergun_wen_yu": ergun_wen_yu, "di_felice": di_felice}
+    @wp.func
+    def beetstra(d: ft, eps: ft, slip: ft, rho: ft, mu: ft):
+        phi = ft(1.0) - eps
+        re = wp.max(eps * rho * d * slip / mu, tiny)
+        f0 = ft(10.0) * phi / (eps * eps) + eps * eps * (ft(1.0) + ft(1.5) * wp.sqrt(phi))
+        f1 = (ft(0.413) * re / (ft(24.0) * eps * eps)
+              * (ft(1.0) / eps + ft(3.0) * phi * eps + ft(8.4) * wp.pow(re, ft(-0.343)))
+              / (ft(1.0) + wp.pow(ft(10.0), ft(3.0) * phi) * wp.pow(re, -(ft(1.0) + ft(4.0) * phi) / ft(2.0))))
+        return ft(3.0) * pi * mu * d * eps * (f0 + f1)
+
+    return {"ergun_wen_yu": ergun_wen_yu, "di_felice": di_felice, "beetstra": beetstra}
 
 
 @functools.cache

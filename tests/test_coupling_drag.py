@@ -1,5 +1,5 @@
 """Drag laws: the Ergun branch reproduces the textbook Ergun pressure drop of a packed bed; the
-single-sphere limits are Schiller-Naumann (Wen-Yu) and Dallavalle (Di Felice)."""
+single-sphere limits are Schiller-Naumann (Wen-Yu), Dallavalle (Di Felice) and Stokes (Beetstra)."""
 
 import numpy as np
 import pytest
@@ -37,9 +37,24 @@ def test_single_sphere_limits():
     assert creeping / (3 * np.pi * MU * D) == pytest.approx(23.04 / 24, rel=1e-3)
 
 
+def test_beetstra_limits():
+    """Beetstra et al. (2007): a lone sphere in creeping flow feels Stokes' drag 3 pi mu d u; in
+    a dense creeping bed its drag is close to the Carman-Kozeny value, 180/150 = 1.2 times Ergun's
+    viscous term (measured 1.21), and it varies smoothly with eps (no switch)."""
+    lone = drag_coefficient("beetstra", D, 1.0 - 1e-12, 1e-9, RHO, MU)
+    assert lone == pytest.approx(3 * np.pi * MU * D, rel=1e-5)
+    for eps in (0.36, 0.45):
+        dense = drag_coefficient("beetstra", D, eps, 1e-9, RHO, MU)
+        ergun = drag_coefficient("ergun_wen_yu", D, eps, 1e-9, RHO, MU)
+        assert 1.1 < dense / ergun < 1.3
+    eps = np.linspace(0.35, 0.99, 200)
+    k = drag_coefficient("beetstra", D, eps, 0.01, RHO, MU)
+    assert np.all(np.diff(k) < 0) and np.max(np.abs(np.diff(np.log(k)))) < 0.05  # smooth, no jump
+
+
 def test_drag_grows_as_the_bed_densifies():
     eps = np.linspace(0.35, 0.95, 13)
-    for law in ("ergun_wen_yu", "di_felice"):
+    for law in ("ergun_wen_yu", "di_felice", "beetstra"):
         k = drag_coefficient(law, D, eps, 0.01, RHO, MU)
         assert np.all(np.diff(k[eps < 0.8]) < 0) and np.all(np.diff(k[eps >= 0.8]) < 0), law
     with pytest.raises(ValueError, match="drag law 'stokes'"):
