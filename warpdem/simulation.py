@@ -195,10 +195,9 @@ class Simulation:
             data = scene_to_dict(self.scene)
         finally:
             p.position, p.velocity, p.angular_velocity, p.orientation = saved
-        origin = self.model.wall_origin.numpy().astype(np.float64)
-        velocity = self.model.wall_velocity.numpy().astype(np.float64)
+        points, velocity = self.wall_points(), self.model.wall_velocity.numpy().astype(np.float64).reshape(-1, 3)
         for w, plane in enumerate(data["planes"]):
-            plane["point"] = (origin[w] + velocity[w] * self.time).tolist()
+            plane["point"] = points[w].tolist()
             plane["velocity"] = [0.0, 0.0, 0.0] if w in self.model.specimen_walls else velocity[w].tolist()
         if self.model.config.deforming_cell:  # the cell as it is now
             data["domain"]["hi"] = (np.asarray(data["domain"]["lo"]) + self.specimen.spans()).tolist()
@@ -246,7 +245,7 @@ class Simulation:
         if count < 0:
             raise ValueError(f"step count = {count}: must be >= 0")
         try:
-            self.solver.advance(count, self.time, self.step_count)
+            self.solver.advance(count, self.step_count)
         finally:
             self.step_count += self.solver.steps_done
 

@@ -119,28 +119,30 @@ class Solver:
             )
         return launches
 
-    def _record_control_launch(self):
-        """The specimen's update after each step: the walls of a specimen box, or the reduction and
-        the rates of a deformable cell (None without either)."""
+    def _record_control_launches(self):
+        """The specimen's update after each step, as (launch, takes block_step): the walls of a
+        specimen box, or the reduction and the rates of a deformable cell (empty without either)."""
         wc, cc, m = self.wall_control, self.cell_control, self.model
         if cc is not None:
             return [
-                wp.launch(cc.reduce_kernel, cc.chunks,
-                          inputs=[cc.cell_load, wp.vec3d(*(1.0 / u for u in cc.units)), m.particle_count, self.status],
-                          outputs=[cc.sums], device=m.device, record_cmd=True),
-                wp.launch(cc.control_kernel, 1,
-                          inputs=[cc.sums, wp.vec3d(*cc.units), cc.mode, cc.target, cc.settings, cc.length,
-                                  cc.measured, m.cell, wp.float64(self.dt), self.status],
-                          device=m.device, record_cmd=True),
+                (wp.launch(cc.reduce_kernel, cc.chunks,
+                           inputs=[cc.cell_load, wp.vec3d(*(1.0 / u for u in cc.units)), m.particle_count,
+                                   self.status],
+                           outputs=[cc.sums], device=m.device, record_cmd=True), False),
+                (wp.launch(cc.control_kernel, 1,
+                           inputs=[cc.sums, wp.vec3d(*cc.units), cc.mode, cc.target, cc.settings, cc.length,
+                                   cc.measured, m.cell, wp.float64(self.dt), self.status],
+                           device=m.device, record_cmd=True), False),
             ]
-        if wc is None:
-            return None
-        return wp.launch(
-            wc.kernel, 1,
-            inputs=[wc.wall_load, wc.box_walls, wc.mode, wc.target, wc.settings, wc.drift, wc.position, wc.measured,
-                    m.wall_origin, m.wall_normal, m.wall_velocity, self.clock, wp.float64(self.dt), 0, self.status],
-            device=m.device, record_cmd=True,
-        )
+        if wc is not None:
+            return [(wp.launch(
+                wc.kernel, 1,
+                inputs=[wc.wall_load, wc.box_walls, wc.mode, wc.target, wc.settings, wc.drift, wc.position,
+                        wc.measured, m.wall_origin, m.wall_normal, m.wall_velocity, self.clock, wp.float64(self.dt),
+                        0, self.status],
+                device=m.device, record_cmd=True,
+            ), True)]
+        return []
 
     def _record_pair_launches(self):
         """The superquadric pair pass for each parity (None without superquadrics)."""
@@ -166,7 +168,7 @@ class Solver:
         if self._launches is None:
             self._launches = self._record_step_launches()
             self._pair_launches = self._record_pair_launches()
-            self._control_launch = self._record_control_launch()
+            self._control_launches = self._record_control_launches()
         for k in range(count):
             wp.capture_if(self.rebuild_flag, on_true=self._rebuild, block_step=k)
             if self._pair_launches[self.parity] is not None:
@@ -174,12 +176,10 @@ class Solver:
             launch = self._launches[self.parity]
             launch.set_param_by_name("block_step", k)
             launch.launch()
-            if isinstance(self._control_launch, list):
-                for control in self._control_launch:
-                    control.launch()
-            elif self._control_launch is not None:
-                self._control_launch.set_param_by_name("block_step", k)
-                self._control_launch.launch()
+            for control, takes_block_step in self._control_launches:
+                if takes_block_step:
+                    control.set_param_by_name("block_step", k)
+                control.launch()
             self.parity ^= 1
 
     def _launch_block(self, length: int) -> None:
@@ -227,8 +227,8 @@ class Solver:
         self.rebuild_flag.fill_(1)
         self._invalidate()
 
-    def advance(self, steps: int, start_time: float, start_step: int) -> None:
-        """Run ``steps`` steps starting at ``start_time`` [s] (step index ``start_step``).
+    def advance(self, steps: int, start_step: int) -> None:
+        """Run ``steps`` steps starting at step index ``start_step`` (time start_step dt).
 
         Raises SimulationError on a non-finite value, with the state left at the last good step
         (``self.state``) and ``self.steps_done`` set to the number of good steps.
@@ -254,7 +254,7 @@ class Solver:
             if s[st.BAD_STEP] != st.NOT_SET and s[st.BAD_STEP] <= s[st.OVERFLOW_STEP]:
                 raise SimulationError(
                     f"non-finite position, velocity or angular velocity at step {start_step + done + 1} "
-                    f"(t = {start_time + (done + 1) * self.dt:.6g} s), particle {int(s[st.BAD_PARTICLE])}. "
+                    f"(t = {(start_step + done + 1) * self.dt:.6g} s), particle {int(s[st.BAD_PARTICLE])}. "
                     "Usual causes: a time step too large for the stiffness (lower dt_factor), "
                     "particles created overlapping, or a wall moving into a dense packing too fast."
                 )

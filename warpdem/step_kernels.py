@@ -98,6 +98,23 @@ def step_kernels(cfg: KernelConfig):
         return wall_origin[w] + t * wall_velocity[w]
 
     @wp.func
+    def cell_now(box_length: vec3, cell: wp.array(dtype=vec3)):
+        # (periodic lengths [m], strain rates dL/dt / L [1/s]) this step: the launch constant and
+        # no rate, or a deforming cell's device values
+        if wp.static(cfg.deforming_cell):
+            return cell[0], cell[1]
+        return box_length, vec3(ft(0.0))
+
+    @wp.func
+    def add_affine(v: vec3, rate: vec3, offset: vec3):
+        # in a deforming cell velocities are relative to the affine field rate * (x - lo): add the
+        # field's velocity at ``offset`` (a partner's image at d from i moves with it by rate * d;
+        # a particle drifts by rate * (x - lo)); nothing otherwise
+        if wp.static(cfg.deforming_cell):
+            return v + wp.cw_mul(rate, offset)
+        return v
+
+    @wp.func
     def wrap_periodic(x: vec3, lo: vec3, box_length: vec3):
         r = x
         if wp.static(px):
@@ -275,14 +292,10 @@ def step_kernels(cfg: KernelConfig):
                 shape_inertia)
         force = mi * gravity
         torque = vec3(ft(0.0))
-        box = box_length
-        rate = vec3(ft(0.0))
+        box, rate = cell_now(box_length, cell)
         load_stress = vec3(ft(0.0))
         load_stiffness = vec3(ft(0.0))
         load_damping = vec3(ft(0.0))
-        if wp.static(cfg.deforming_cell):
-            box = cell[0]
-            rate = cell[1]
         # which springs can be non-zero: see contact_masks.py
         was = wp.uint32(0)
         now = wp.uint32(0)
@@ -317,13 +330,9 @@ def step_kernels(cfg: KernelConfig):
                 if wp.static(cfg.friction):
                     s = spring[k, i]
                 mj = sphere_mass(rj, material_density[mat_j])
-                vj = velocity_in[j]
-                if wp.static(cfg.deforming_cell):
-                    # velocities are relative to the affine field rate * (x - lo): seen from i,
-                    # j's image moves with the field by rate * d
-                    vj = vj + wp.cw_mul(rate, d)
                 n, delta, fn, f, t, s_new, lever = pair_contact(
-                    d, dist2, ri, rj, mi, mj, vi, vj, wi, angular_velocity_in[j], s, pair_params[mat_i, mat_j], dt,
+                    d, dist2, ri, rj, mi, mj, vi, add_affine(velocity_in[j], rate, d), wi, angular_velocity_in[j],
+                    s, pair_params[mat_i, mat_j], dt,
                 )
                 if wp.static(cfg.deforming_cell):
                     stiffness, damping = contact_stiffness_damping(fn, delta, mi * mj / (mi + mj), pair_params[mat_i, mat_j])
@@ -411,10 +420,7 @@ def step_kernels(cfg: KernelConfig):
             cell_load[0, i] = load_stress
             cell_load[1, i] = load_stiffness
             cell_load[2, i] = load_damping
-        drift = v_new
-        if wp.static(cfg.deforming_cell):
-            drift = v_new + wp.cw_mul(rate, xi - domain_lo)
-        x_new = wrap_periodic(xi + dt * drift, domain_lo, box_new)
+        x_new = wrap_periodic(xi + dt * add_affine(v_new, rate, xi - domain_lo), domain_lo, box_new)
         if not (wp.isfinite(x_new) and wp.isfinite(v_new) and wp.isfinite(w_new)):
             wp.atomic_min(status, st.BAD_STEP, block_step)
             wp.atomic_min(status, st.BAD_PARTICLE, particle_id[i])
@@ -465,8 +471,9 @@ def step_kernels(cfg: KernelConfig):
     ):
         # Thread (first, i) takes entries first, first + entry_stride, ... of row i: one entry per
         # thread on a GPU (entry_stride = list capacity), the whole row on a CPU (entry_stride = 1).
-        # Each pair with a superquadric is solved once, by the entry of its lower-id particle, which writes the force, torque, spring and warm start of
-        # both rows (j's entry for i found by a search of j's row); the step kernel then only sums.
+        # Each pair with a superquadric is solved once, by the entry of its lower-id particle,
+        # which writes the force, torque, spring and warm start of both rows (j's entry for i found
+        # by a search of j's row); the step kernel then only sums.
         # Other threads write other entries: no race. One entry per GPU thread keeps a warp's lanes
         # at one solve each instead of the longest row's solves in series.
         # A pair found apart keeps a lower bound of its distance in pair_gap (bounding spheres, or
@@ -604,11 +611,7 @@ def step_kernels(cfg: KernelConfig):
                 shape_inertia)
             id_i = particle_id[i]
         zero = vec3(ft(0.0))
-        box = box_length
-        rate = vec3(ft(0.0))
-        if wp.static(cfg.deforming_cell):
-            box = cell[0]
-            rate = cell[1]
+        box, rate = cell_now(box_length, cell)
         for k in range(neighbor_count[i]):
             j = neighbor[k, i]
             d = minimum_image(position[j] - xi, box)
@@ -634,12 +637,9 @@ def step_kernels(cfg: KernelConfig):
                 s_new = vec3(ft(0.0))
                 lever = vec3(ft(0.0))
                 if wp.static(not sq):
-                    vj = velocity[j]
-                    if wp.static(cfg.deforming_cell):
-                        vj = vj + wp.cw_mul(rate, d)
                     n, delta, fn, f, t, s_new, lever = pair_contact(
-                        d, dist2, ri, rj, mi, sphere_mass(rj, material_density[mat_j]), vi, vj, wi,
-                        angular_velocity[j], s, pair_params[mat_i, mat_j], dt,
+                        d, dist2, ri, rj, mi, sphere_mass(rj, material_density[mat_j]), vi,
+                        add_affine(velocity[j], rate, d), wi, angular_velocity[j], s, pair_params[mat_i, mat_j], dt,
                     )
                 else:
                     warm = vec3(ft(0.0))
