@@ -60,7 +60,7 @@ def _copy(sim):
 
 def test_drained_triaxial_compression(compressed):
     """sigma_3 held by the servo within 1 % while the lateral walls keep moving out (the integral
-    term; proportional alone lagged by up to 2.6 % here), the axial strain reached, q rising from
+    term; proportional alone lagged by up to 3.5 % here), the axial strain reached, q rising from
     ~0 to a peak stress ratio a frictional sphere packing can carry (M < 1.2 without rolling
     resistance), quasi-static."""
     sim = _copy(compressed[0])

@@ -199,16 +199,17 @@ class PeriodicCell:
         lo = np.asarray(self._sim.model.domain_lo, np.float64)
         return lo, lo + self.spans()
 
-    def stress_tensor(self) -> np.ndarray:
-        """Love-Weber stress of the whole cell (3, 3) [Pa], from the contacts now."""
+    def stress_tensor(self, contacts: dict | None = None) -> np.ndarray:
+        """Love-Weber stress of the whole cell (3, 3) [Pa], from the contacts now (or the
+        ``contacts`` dict given)."""
         from .analysis import love_weber_stress
 
-        return love_weber_stress(self._sim.contacts(), self._sim.positions(), self.volume(),
-                                 separation=self._sim._separation)
+        c = self._sim.contacts() if contacts is None else contacts
+        return love_weber_stress(c, self._sim.positions(), self.volume(), separation=self._sim._separation)
 
-    def stress(self) -> np.ndarray:
+    def stress(self, contacts: dict | None = None) -> np.ndarray:
         """Normal stresses (3,) [Pa] (the diagonal of :meth:`stress_tensor`)."""
-        return np.diag(self.stress_tensor()).copy()
+        return np.diag(self.stress_tensor(contacts)).copy()
 
     def cell_loads(self) -> np.ndarray:
         """The servo's view from the last step, (3, 3): per axis stress [Pa], affine modulus E [Pa],

@@ -42,9 +42,10 @@ class EquilibriumReport:
                 f"{self.unbalanced_force_ratio:.3g}, kinetic energy {self.kinetic_energy:.3g} J")
 
 
-def unbalanced_force_ratio(sim) -> float:
-    """Mean |net force| / mean |contact force|, net force = contacts + gravity (host, float64)."""
-    c = sim.contacts()
+def unbalanced_force_ratio(sim, contacts: dict | None = None) -> float:
+    """Mean |net force| / mean |contact force|, net force = contacts + gravity (host, float64),
+    from the contacts now (or the ``contacts`` dict given)."""
+    c = sim.contacts() if contacts is None else contacts
     contact_force, _ = sim.contact_forces(c)
     net = contact_force + sim.masses()[:, None] * np.asarray(sim.scene.gravity)
     return analysis.unbalanced_force_ratio(net, c)
@@ -163,9 +164,9 @@ def specimen_state(sim) -> dict:
     Boundary stresses and strains from the specimen box; void ratio from its volume and the
     particles' solid volume; coordination, fabric and force network from the contacts."""
     box = _specimen(sim)
-    c = sim.contacts()
+    c = sim.contacts()  # evaluated once for every measure below
     n = sim.particle_count
-    stress = box.stress()
+    stress = box.stress(c)
     sigma = np.diag(stress)
     inv = analysis.stress_invariants(sigma)
     solid = float(sim.solid_volume())
@@ -185,7 +186,7 @@ def specimen_state(sim) -> dict:
         "fabric": phi_all, "fabric_anisotropy": analysis.fabric_anisotropy(phi_all),
         "strong_fabric_anisotropy": analysis.fabric_anisotropy(phi_strong),
         "strong_fraction": network["strong_fraction"],
-        "unbalanced_force_ratio": unbalanced_force_ratio(sim),
+        "unbalanced_force_ratio": unbalanced_force_ratio(sim, c),
     }
 
 
@@ -227,7 +228,7 @@ def shear(sim, sigma3: float, axial_strain_rate: float, axial_strain: float, axi
         nonlocal warned
         s = specimen_state(sim)
         s["axial_strain"] = float(s["strain"][k])
-        s["deviator"] = float(s["stress"][k] - 0.5 * (s["stress"][AXES.index(lateral[0])] + s["stress"][AXES.index(lateral[1])]))
+        s["deviator"] = float(s["stress"][k] - 0.5 * sum(s["stress"][AXES.index(a)] for a in lateral))
         s["inertial_number"] = abs(rate) * d50 * np.sqrt(density / max(s["p"], 1e-30))
         if s["inertial_number"] > QUASI_STATIC_INERTIAL_NUMBER and not warned and s["p"] > 0:
             quasi = QUASI_STATIC_INERTIAL_NUMBER / (d50 * np.sqrt(density / s["p"]))
@@ -238,10 +239,7 @@ def shear(sim, sigma3: float, axial_strain_rate: float, axial_strain: float, axi
         for key, value in s.items():
             out.setdefault(key, []).append(value)
 
-    def set_control():
-        if not constant_volume:
-            box.control(stress={a: sigma3 for a in lateral}, strain_rate={axis: rate})
-            return
+    def set_constant_volume_control():
         # both lateral spans scaled by the same factor so that the volume is back at its start value
         # at the end of the next interval, the walls moving at a constant speed over it
         spans = box.spans()
@@ -254,8 +252,11 @@ def shear(sim, sigma3: float, axial_strain_rate: float, axial_strain: float, axi
 
     done = 0
     record()
+    if not constant_volume:  # set once: re-setting it would also restart the servo's integral term
+        box.control(stress={a: sigma3 for a in lateral}, strain_rate={axis: rate})
     while done < steps_total:
-        set_control()
+        if constant_volume:
+            set_constant_volume_control()
         step = min(interval, steps_total - done)
         sim.step(step)
         done += step
@@ -263,7 +264,10 @@ def shear(sim, sigma3: float, axial_strain_rate: float, axial_strain: float, axi
         if progress:
             print(f"shear: axial strain {out['axial_strain'][-1]:+.4f} of {target:+.4f}, q = {out['q'][-1]:.4g} Pa",
                   flush=True)
-    box.control(stress={a: sigma3 for a in lateral}) if not constant_volume else box.control()
+    if constant_volume:
+        box.control()
+    else:
+        box.control(stress={a: sigma3 for a in lateral})
     return {key: np.array(v) for key, v in out.items()}
 
 

@@ -236,11 +236,12 @@ class SpecimenBox:
         and damping coefficient [N s/m], contact count."""
         return self._control.measured.numpy()
 
-    def stress(self) -> np.ndarray:
+    def stress(self, contacts: dict | None = None) -> np.ndarray:
         """Boundary stress per axis (3,) [Pa]: the mean of the two walls' normal contact force
         over the face area, from the contacts as they are now (what the next step applies; the
-        servo's own per-step loads are in :meth:`wall_loads`)."""
-        forces = self._sim.wall_forces()[list(self._control.walls)]
+        servo's own per-step loads are in :meth:`wall_loads`), or the ``contacts`` dict given."""
+        c = self._sim.contacts() if contacts is None else contacts
+        forces = self._sim._wall_forces(c)[list(self._control.walls)]
         normals = self._sim.model.wall_normal.numpy().astype(np.float64)[list(self._control.walls)]
         push = -(forces * normals).sum(axis=1)  # along each wall's outward direction
         s = self.spans()
