@@ -95,7 +95,7 @@ SPHERE_INERTIA_FACTOR = 0.4  # I = 2/5 m r^2
 
 def sphere_mass(radius, density):
     """Mass of spheres [kg] from radius [m] and density [kg/m^3]."""
-    return density * (4.0 / 3.0) * math.pi * np.asarray(radius) ** 3
+    return density * SPHERE_VOLUME_FACTOR * np.asarray(radius) ** 3
 
 
 def critical_time_step(scene: Scene) -> float:
