@@ -58,7 +58,9 @@ def _slice_area(rho: wp.float64, x0: wp.float64, x1: wp.float64, y0: wp.float64,
 
 
 @functools.cache
-def _kernels():
+def volume_kernel(ft=wp.float64):
+    """The deposit kernel for particle positions of float type ``ft`` (the volumes are float64)."""
+    vec3 = wp.types.vector(3, ft)
     breaks_t = wp.types.vector(18, wp.float64)
     s = 0.5 * (_GL_NODES + 1.0)
     shapes = wp.constant(wp.types.vector(8, wp.float64)(*(0.5 * (1.0 - np.cos(np.pi * s)))))
@@ -116,52 +118,62 @@ def _kernels():
                     total += length * jacobians[q] * _slice_area(rho, lo[0], hi[0], lo[1], hi[1])
         return total
 
-    @wp.kernel(enable_backward=False)
+    @wp.kernel(enable_backward=False, module="unique")
     def deposit_volume(
-        position: wp.array(dtype=wp.vec3d),  # (N,) [m]
-        radius: wp.array(dtype=wp.float64),  # (N,) [m]
+        position: wp.array(dtype=vec3),  # (N,) [m]
+        radius: wp.array(dtype=wp.float64),  # (N,) [m] (a superquadric's volume-equivalent radius)
         origin: wp.vec3d,
         cell: wp.vec3d,  # cell edge [m]
         dims: wp.vec3i,
+        periodic: wp.vec3i,  # 1 on axes that wrap (the particle's part beyond the box re-enters)
         inverse_unit: wp.float64,  # counts per m^3
         volume: wp.array3d(dtype=wp.int64),  # (nx, ny, nz) solid volume, fixed point
     ):
         i = wp.tid()
-        x = position[i]
+        x = wp.vec3d(position[i])
         r = radius[i]
-        lo_c = wp.vec3i(int(wp.floor((x[0] - r - origin[0]) / cell[0])), int(wp.floor((x[1] - r - origin[1]) / cell[1])),
-                        int(wp.floor((x[2] - r - origin[2]) / cell[2])))
-        hi_c = wp.vec3i(int(wp.floor((x[0] + r - origin[0]) / cell[0])), int(wp.floor((x[1] + r - origin[1]) / cell[1])),
-                        int(wp.floor((x[2] + r - origin[2]) / cell[2])))
-        for cx in range(wp.max(lo_c[0], 0), wp.min(hi_c[0], dims[0] - 1) + 1):
-            for cy in range(wp.max(lo_c[1], 0), wp.min(hi_c[1], dims[1] - 1) + 1):
-                for cz in range(wp.max(lo_c[2], 0), wp.min(hi_c[2], dims[2] - 1) + 1):
+        lo_c = wp.vec3i(0)
+        hi_c = wp.vec3i(0)
+        for a in range(3):
+            lo_c[a] = int(wp.floor((x[a] - r - origin[a]) / cell[a]))
+            hi_c[a] = int(wp.floor((x[a] + r - origin[a]) / cell[a]))
+            if periodic[a] == 0:
+                lo_c[a] = wp.max(lo_c[a], 0)
+                hi_c[a] = wp.min(hi_c[a], dims[a] - 1)
+        for cx in range(lo_c[0], hi_c[0] + 1):
+            for cy in range(lo_c[1], hi_c[1] + 1):
+                for cz in range(lo_c[2], hi_c[2] + 1):
                     c_lo = origin + wp.cw_mul(wp.vec3d(wp.float64(cx), wp.float64(cy), wp.float64(cz)), cell)
                     v = sphere_box_volume(r, c_lo - x, c_lo + cell - x)
                     if v > wp.float64(0.0):
-                        wp.atomic_add(volume, cx, cy, cz, wp.int64(v * inverse_unit + wp.float64(0.5)))
+                        ix = ((cx % dims[0]) + dims[0]) % dims[0]
+                        iy = ((cy % dims[1]) + dims[1]) % dims[1]
+                        iz = ((cz % dims[2]) + dims[2]) % dims[2]
+                        wp.atomic_add(volume, ix, iy, iz, wp.int64(v * inverse_unit + wp.float64(0.5)))
 
     return deposit_volume
 
 
-def solid_volume_field(positions, radii, origin, cell, dims, device="cpu") -> np.ndarray:
+def solid_volume_field(positions, radii, origin, cell, dims, device="cpu", periodic=(False, False, False)) -> np.ndarray:
     """Solid volume in each cell of the grid [origin, origin + dims * cell] [m^3], shape dims.
 
-    positions (N, 3), radii (N,) [m]; the parts of spheres outside the grid are dropped."""
+    positions (N, 3), radii (N,) [m]; the parts of spheres outside the grid are dropped, except
+    along ``periodic`` axes, where they re-enter on the other side."""
     x = np.ascontiguousarray(positions, dtype=np.float64).reshape(-1, 3)
     r = np.broadcast_to(np.asarray(radii, dtype=np.float64), (len(x),)).copy()
     dims = tuple(int(d) for d in dims)
     unit = float(4.0 / 3.0 * np.pi * r.max() ** 3) * 2.0**-VOLUME_FRACTION_BITS if len(r) else 1.0
     volume = wp.zeros(dims, dtype=wp.int64, device=device)
-    wp.launch(_kernels(), len(x), inputs=[wp.array(x, dtype=wp.vec3d, device=device),
-                                           wp.array(r, dtype=wp.float64, device=device),
-                                           wp.vec3d(*np.asarray(origin, float)), wp.vec3d(*np.asarray(cell, float)),
-                                           wp.vec3i(*dims), 1.0 / unit],
+    wp.launch(volume_kernel(), len(x), inputs=[wp.array(x, dtype=wp.vec3d, device=device),
+                                               wp.array(r, dtype=wp.float64, device=device),
+                                               wp.vec3d(*np.asarray(origin, float)), wp.vec3d(*np.asarray(cell, float)),
+                                               wp.vec3i(*dims), wp.vec3i(*(int(p) for p in periodic)), 1.0 / unit],
               outputs=[volume], device=device)
     return volume.numpy().astype(np.float64) * unit
 
 
-def porosity_field(positions, radii, origin, cell, dims, device="cpu", floor: float = POROSITY_FLOOR) -> np.ndarray:
+def porosity_field(positions, radii, origin, cell, dims, device="cpu", floor: float = POROSITY_FLOOR,
+                   periodic=(False, False, False)) -> np.ndarray:
     """Porosity (void fraction) of each cell, shape dims, floored at ``floor``."""
-    solid = solid_volume_field(positions, radii, origin, cell, dims, device) / float(np.prod(cell))
+    solid = solid_volume_field(positions, radii, origin, cell, dims, device, periodic) / float(np.prod(cell))
     return np.maximum(1.0 - solid, floor)

@@ -43,6 +43,7 @@ class KernelConfig:
     superquadrics: bool = False  # superquadric particles present: orientation, angular momentum, narrow phase
     wall_loads: bool = False  # a specimen box: the step sums its walls' loads for the wall servo
     deforming_cell: bool = False  # a deformable periodic cell: lengths and strain rates read from a device array
+    external_force: bool = False  # a per-particle force held between coupling steps (the fluid's), scene order
 
 
 def make_contact_law(cfg: KernelConfig):

@@ -135,6 +135,7 @@ def build_model(scene: Scene, device) -> tuple[Model, State]:
         superquadrics=superquadrics,
         wall_loads=scene.specimen_walls is not None,
         deforming_cell=bool(scene.domain is not None and scene.domain.deformable),
+        external_force=scene.fluid is not None,
     )
     v3 = wp.types.vector(3, ft)
     params_t = wp.types.vector(PAIR_PARAM_COUNT, ft)

@@ -166,6 +166,7 @@ class Scene:
         self.run_settings: dict = {}  # [run] table of a scene file (used by the CLI)
         self.output_settings: dict = {}  # [output] table of a scene file
         self.stages: list[dict] = []  # [[stages]] of a scene file: an element-test workflow (stages.py)
+        self.fluid = None  # a FluidSpec (add_fluid): the pore fluid of a coupled CFD-DEM run
 
     # ------------------------------------------------------------------ materials
     def add_material(
@@ -370,6 +371,38 @@ class Scene:
             raise ValueError("set_domain deformable=True: the cell must be periodic along all three axes")
         self.domain = Domain(lo=lo_v, hi=hi_v, periodic=per, deformable=bool(deformable))
 
+    def add_fluid(self, density: float = 1000.0, viscosity: float = 1.0e-3, lo=None, hi=None, cells=None,
+                  boundaries=None, drag_law: str = "di_felice", coupling_interval: int = 50, precision=None,
+                  two_way: bool = True, advection: bool = True, tolerance=None) -> None:
+        """Saturate the scene with a pore fluid on a uniform grid (unresolved CFD-DEM, ``coupling``).
+
+        Args:
+            density [kg/m^3], viscosity [Pa s]: the fluid's (defaults: water at 20 C).
+            lo, hi: the fluid box [m] (default: the domain's); cells: cells per axis (3 ints).
+                Cells should span about 3-5 particle diameters (a warning below 2).
+            boundaries: side (``"x-"`` ... ``"z+"``) -> kind, or a dict with ``kind``
+                (``"pressure"`` [Pa] excess pore pressure, ``"velocity"`` [m/s] superficial,
+                along +axis, ``"wall"``, ``"periodic"``), ``value`` and ``rate`` (per second, a
+                ramp). Unnamed sides are walls. A fluid-periodic axis must be periodic in the domain.
+            drag_law: ``"di_felice"``, ``"ergun_wen_yu"`` or ``"beetstra"`` (:mod:`coupling.drag`).
+            coupling_interval: DEM steps per fluid step (the fluid is frozen in between).
+            precision: the fluid's float type (default: the scene's); float64 needs JAX's x64 mode.
+            two_way: the fluid feels the particles (False: a one-way test of the particle side).
+            advection: include the fluid's inertia term rho u.grad u.
+            tolerance: relative residual of the pressure solve (default 1e-10 in float64, 1e-5 in float32).
+        """
+        from .fluid_spec import make_fluid_spec
+
+        if lo is None or hi is None:
+            if self.domain is None:
+                raise ValueError("add_fluid lo/hi = None: give the fluid box, or call set_domain first")
+            lo = self.domain.lo if lo is None else lo
+            hi = self.domain.hi if hi is None else hi
+        if cells is None:
+            raise ValueError("add_fluid cells = None: give the cells per axis (3 integers; cells of 3-5 diameters)")
+        self.fluid = make_fluid_spec(density, viscosity, lo, hi, cells, boundaries, drag_law, coupling_interval,
+                                     precision, two_way, advection, tolerance)
+
     # ------------------------------------------------------------------ checks
     def validate(self) -> None:
         """Checks that need the whole scene: materials complete for the law, particles inside."""
@@ -402,6 +435,8 @@ class Scene:
                     f"(point {plane.point}, normal {plane.normal}): {int((dist <= 0).sum())} particles "
                     "are on the wrong side; walls keep particles on the side their normal points to"
                 )
+        if self.fluid is not None:
+            self._validate_fluid()
         if self.domain is not None:
             lo, hi = np.asarray(self.domain.lo), np.asarray(self.domain.hi)
             out = ((x < lo) | (x > hi)).any(axis=1)
@@ -411,6 +446,29 @@ class Scene:
                     f"particle {k} at {x[k].tolist()} [m] lies outside the domain [{self.domain.lo}, "
                     f"{self.domain.hi}] [m] ({int(out.sum())} particles outside)"
                 )
+
+    def _validate_fluid(self) -> None:
+        f = self.fluid
+        periodic = self.domain.periodic if self.domain is not None else (False, False, False)
+        for axis, name in enumerate("xyz"):
+            fluid_periodic = f.boundaries[f"{name}-"].kind == "periodic"
+            if fluid_periodic != periodic[axis]:
+                raise ValueError(f"add_fluid boundaries {name}-/{name}+: the fluid is "
+                                 f"{'' if fluid_periodic else 'not '}periodic along {name} but the domain is "
+                                 f"{'' if periodic[axis] else 'not'}; make both periodic or neither")
+            if fluid_periodic and (abs(f.lo[axis] - self.domain.lo[axis]) > 1e-12 * abs(f.hi[axis] - f.lo[axis])
+                                   or abs(f.hi[axis] - self.domain.hi[axis]) > 1e-12 * abs(f.hi[axis] - f.lo[axis])):
+                raise ValueError(f"add_fluid lo/hi along {name}: a periodic fluid axis must span the domain "
+                                 f"[{self.domain.lo[axis]}, {self.domain.hi[axis]}] m")
+        if self.domain is not None and self.domain.deformable:
+            raise ValueError("add_fluid: a deformable periodic cell cannot hold a fluid (its grid would deform)")
+        diameter = 2.0 * float(self.particles.radius.max())
+        smallest = float(f.spacing.min())
+        if smallest < 2.0 * diameter:
+            warnings.warn(f"add_fluid cells: the smallest fluid cell ({smallest:.4g} m) spans "
+                          f"{smallest / diameter:.2f} particle diameters (largest d = {diameter:.4g} m); "
+                          "unresolved CFD-DEM needs cells of about 3-5 diameters (porosity and drag are cell "
+                          "averages); use fewer cells", stacklevel=3)
 
     def material_names(self) -> list[str]:
         return list(self.materials)

@@ -126,6 +126,12 @@ class Simulation:
         self.specimen = SpecimenBox(self) if self.model.config.wall_loads else None
         if self.model.config.deforming_cell:
             self.specimen = PeriodicCell(self)
+        # the pore fluid of a coupled scene (None when dry: a dry scene never imports JAX)
+        self.fluid = None
+        if scene.fluid is not None:
+            from coupling.coupled import FluidCoupling
+
+            self.fluid = FluidCoupling(self)
         # host constants of the particles (the monitors need them at every check)
         self._refresh_particle_constants()
         if not allow_overlap:
@@ -240,14 +246,22 @@ class Simulation:
         return self.model.particle_count
 
     def step(self, count: int = 1) -> None:
-        """Advance ``count`` time steps."""
+        """Advance ``count`` time steps (with a fluid: one fluid step at each multiple of the
+        coupling interval, its force held over the interval)."""
         count = int(count)
         if count < 0:
             raise ValueError(f"step count = {count}: must be >= 0")
-        try:
-            self.solver.advance(count, self.step_count)
-        finally:
-            self.step_count += self.solver.steps_done
+        while count > 0:
+            n = count
+            if self.fluid is not None:
+                if self.step_count % self.fluid.interval == 0:
+                    self.fluid.exchange()
+                n = min(count, self.fluid.interval - self.step_count % self.fluid.interval)
+            try:
+                self.solver.advance(n, self.step_count)
+            finally:
+                self.step_count += self.solver.steps_done
+            count -= n
 
     def run(self, duration: float | None = None, steps: int | None = None, progress: bool = False,
             output=None, output_interval: float | None = None, checkpoint=None,

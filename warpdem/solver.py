@@ -66,6 +66,10 @@ class Solver:
         # the deformable periodic cell's control (None without one); its kernels run after every step
         self.cell_control = CellControl(model) if model.config.deforming_cell else None
         self._no_cell_load = wp.zeros((3, 1), dtype=model.vec3, device=dev)
+        # a force per particle [N], scene order, that the step adds to gravity and the contacts
+        # (the pore fluid's; held between coupling steps); one unused entry without one
+        self.external_force = wp.zeros(model.particle_count if model.config.external_force else 1,
+                                       dtype=model.vec3, device=dev)
         self._graphs = {}  # (parity, length) -> captured graph
         self._launches = None
         # threads per list row of the superquadric pair pass; None: one per entry on a GPU (a warp
@@ -107,7 +111,7 @@ class Solver:
                         m.wall_material, nl.wall_spring, nl.wall_contact_mask, m.wall_slot, wall_load,
                         wp.vec3d(*inverse_units), m.pair_params, m.material_density,
                         m.shape_half_axes, m.shape_exponents, m.shape_volume, m.shape_inertia, v3(*m.gravity),
-                        ft(m.local_damping), v3(*m.domain_lo), v3(*m.box_length), m.cell,
+                        self.external_force, ft(m.local_damping), v3(*m.domain_lo), v3(*m.box_length), m.cell,
                         self._no_cell_load if self.cell_control is None else self.cell_control.cell_load,
                         ft(2.0 * m.radius_max + nl.skin), nl.reference_position,
                         ft(self._trigger), self.clock, ft(self.dt), 0, self.status, self.rebuild_flag,

@@ -253,6 +253,7 @@ def step_kernels(cfg: KernelConfig):
         shape_volume: wp.array(dtype=ft),
         shape_inertia: wp.array(dtype=vec3),
         gravity: vec3,
+        external_force: wp.array(dtype=vec3),
         alpha_local: ft,
         domain_lo: vec3,
         box_length: vec3,
@@ -291,6 +292,8 @@ def step_kernels(cfg: KernelConfig):
                 i, ri, material_density[mat_i], shape, orientation_in, shape_half_axes, shape_exponents, shape_volume,
                 shape_inertia)
         force = mi * gravity
+        if wp.static(cfg.external_force):
+            force = force + external_force[particle_id[i]]
         torque = vec3(ft(0.0))
         box, rate = cell_now(box_length, cell)
         load_stress = vec3(ft(0.0))

@@ -1,0 +1,223 @@
+"""The coupled run: a :class:`warpdem.Simulation` whose scene has a fluid owns one FluidCoupling.
+
+Every ``coupling_interval`` DEM steps the simulation calls :meth:`FluidCoupling.exchange`: the
+particles' porosity and drag go to the fluid (Warp kernels, :mod:`coupling.exchange`), the fluid
+takes one step of ``coupling_interval * dt`` (JAX, :mod:`coupling.fluid`), and the fluid's force on
+each particle comes back and is held for the next interval. Arrays pass between Warp and JAX by
+DLPack on the same device (no copy, no host round trip); the two only synchronise their streams.
+
+JAX's float64 needs its x64 mode (``jax.config.update("jax_enable_x64", True)`` or
+``JAX_ENABLE_X64=1``); the library never sets it, nor JAX's GPU memory preallocation (by default
+JAX takes 75 % of the GPU at its first use, which can starve Warp: set
+``XLA_PYTHON_CLIENT_PREALLOCATE=false`` before JAX starts; ``warpdem run`` does for coupled scenes).
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import warp as wp
+
+from warpdem.errors import NumericalSafetyWarning
+from .exchange import exchange_kernels
+from .fluid import FluidConfig, FluidState, initial_state, make_step
+from .porosity import POROSITY_FLOOR, VOLUME_FRACTION_BITS, volume_kernel
+
+DEFAULT_TOLERANCE = {"float32": 1e-5, "float64": 1e-10}
+_WP_FLOAT = {"float32": wp.float32, "float64": wp.float64}
+
+
+def jax_device_for(warp_device):
+    """The JAX device that shares memory with a Warp device."""
+    dev = wp.get_device(warp_device)
+    if dev.is_cpu:
+        return jax.devices("cpu")[0]
+    gpus = [d for d in jax.devices() if d.platform in ("gpu", "cuda")]
+    if not gpus:
+        raise RuntimeError(f"Warp runs on {dev.alias} but JAX sees no GPU: install jax with CUDA support "
+                           "(pip install 'jax[cuda12]'), or run the scene on the CPU")
+    return gpus[dev.ordinal]
+
+
+class FluidCoupling:
+    """The fluid of a coupled Simulation and its exchange with the particles."""
+
+    def __init__(self, sim):
+        spec = sim.scene.fluid
+        self.sim = sim
+        self.spec = spec
+        precision = spec.precision or sim.scene.precision
+        if precision == "float64" and not jax.config.jax_enable_x64:
+            raise ValueError("the fluid's precision is float64 but JAX's x64 mode is off: call "
+                             "jax.config.update('jax_enable_x64', True) before building the Simulation, set "
+                             "JAX_ENABLE_X64=1, or add_fluid(precision='float32')")
+        self.precision = precision
+        self.interval = spec.coupling_interval
+        self.dt = spec.coupling_interval * sim.dt  # the fluid's time step [s]
+        self.config = FluidConfig(
+            dims=tuple(spec.cells), lo=tuple(spec.lo), hi=tuple(spec.hi), kinds=spec.kinds(),
+            density=spec.density, viscosity=spec.viscosity, dtype=precision, advection=spec.advection,
+            tolerance=spec.tolerance or DEFAULT_TOLERANCE[precision])
+        self._check_time_step()
+        self.device = sim.device
+        self.jax_device = jax_device_for(sim.device)
+        self._step = make_step(self.config)
+        m = sim.model
+        fl = _WP_FLOAT[precision]
+        self._fl = fl
+        (self._radius_kernel, self._drag_kernel, self._deposit_kernel, self._faces_kernel, self._porosity_kernel,
+         self._force_kernel) = exchange_kernels(m.config.float_type, fl, spec.drag_law, m.config.superquadrics)
+        self._volume_kernel = volume_kernel(m.config.float_type)
+        cfg, dev, n = self.config, self.device, m.particle_count
+        self._origin = wp.vec3d(*cfg.lo)
+        self._spacing = wp.vec3d(*cfg.spacing)
+        self._dims = wp.vec3i(*cfg.dims)
+        self._periodic = wp.vec3i(*(int(cfg.periodic(a)) for a in range(3)))
+        self._solid = wp.zeros(cfg.dims, dtype=wp.int64, device=dev)
+        self.porosity = wp.zeros(cfg.dims, dtype=fl, device=dev)
+        self._k_sum = [wp.zeros(cfg.face_shape(a), dtype=wp.int64, device=dev) for a in range(3)]
+        self._kv_sum = [wp.zeros(cfg.face_shape(a), dtype=wp.int64, device=dev) for a in range(3)]
+        self.face_drag = [wp.zeros(cfg.face_shape(a), dtype=fl, device=dev) for a in range(3)]
+        self.face_drag_velocity = [wp.zeros(cfg.face_shape(a), dtype=fl, device=dev) for a in range(3)]
+        self._equivalent_radius = wp.zeros(n, dtype=wp.float64, device=dev)
+        self.particle_drag_coefficient = wp.zeros(n, dtype=wp.float64, device=dev)
+        self.particle_drag_force = wp.zeros(n, dtype=wp.vec3d, device=dev)  # sorted order
+        self._largest = wp.zeros(2, dtype=wp.float64, device=dev)
+        self._volume_unit = SPHERE_VOLUME * float(m.radius_max) ** 3 * 2.0**-VOLUME_FRACTION_BITS
+        if not spec.two_way:
+            with jax.default_device(self.jax_device):
+                dt_np = np.dtype(precision)
+                self._one_way = (jnp.ones(cfg.dims, dt_np), [jnp.zeros(cfg.face_shape(a), dt_np) for a in range(3)])
+        self._deposit_porosity()
+        self.state: FluidState = initial_state(cfg, None if not spec.two_way else wp.to_jax(self.porosity),
+                                               self.jax_device)
+        self.pressure_gradient = tuple(jnp.zeros(cfg.face_shape(a), np.dtype(precision)) for a in range(3))
+        self.info: dict = {}
+        self.exchanges = 0
+
+    # ------------------------------------------------------------------ checks
+    def _check_time_step(self) -> None:
+        cfg = self.config
+        h = float(cfg.spacing.min())
+        viscous = cfg.density * h * h / (6.0 * cfg.viscosity)
+        if self.dt > viscous:
+            raise ValueError(
+                f"fluid time step {self.dt:.4g} s (coupling_interval {self.interval} x DEM dt {self.sim.dt:.4g} s) "
+                f"is above the explicit viscous limit rho h^2 / (6 mu) = {viscous:.4g} s of {h:.4g} m cells: "
+                f"lower coupling_interval to <= {max(1, int(viscous / self.sim.dt))} or use larger cells")
+
+    # ------------------------------------------------------------------ exchange
+    def _grid_inputs(self):
+        return [self._origin, self._spacing, self._dims, self._periodic]
+
+    def _deposit_porosity(self) -> None:
+        st, m = self.sim.solver.state, self.sim.model
+        self._solid.zero_()
+        self._equivalent_radii(st)
+        wp.launch(self._volume_kernel, m.particle_count,
+                  inputs=[st.position, self._equivalent_radius, self._origin, self._spacing, self._dims,
+                          self._periodic, 1.0 / self._volume_unit],
+                  outputs=[self._solid], device=self.device)
+        wp.launch(self._porosity_kernel, self.config.dims,
+                  inputs=[self._solid, self._volume_unit, self.config.cell_volume, POROSITY_FLOOR],
+                  outputs=[self.porosity], device=self.device)
+
+    def _equivalent_radii(self, st) -> None:
+        m = self.sim.model
+        wp.launch(self._radius_kernel, m.particle_count, inputs=[st.radius, st.shape, m.shape_volume],
+                  outputs=[self._equivalent_radius], device=self.device)
+
+    def exchange(self) -> None:
+        """One coupling step at the simulation's current time (see the module docstring)."""
+        sim, m, cfg = self.sim, self.sim.model, self.config
+        st = sim.solver.state
+        self._deposit_porosity()
+        self._largest.zero_()
+        wp.launch(self._drag_kernel, m.particle_count,
+                  inputs=[st.position, st.velocity, self._equivalent_radius, self.porosity,
+                          *[wp.from_jax(u) for u in self.state.velocity], *self._grid_inputs(), self.spec.density,
+                          self.spec.viscosity],
+                  outputs=[self.particle_drag_coefficient, self._largest], device=self.device)
+        for a in range(3):
+            self._k_sum[a].zero_()
+            self._kv_sum[a].zero_()
+        wp.launch(self._deposit_kernel, m.particle_count,
+                  inputs=[st.position, st.velocity, self.particle_drag_coefficient, self._largest, *self._grid_inputs()],
+                  outputs=[*self._k_sum, *self._kv_sum], device=self.device)
+        for a in range(3):
+            wp.launch(self._faces_kernel, cfg.face_shape(a),
+                      inputs=[self._k_sum[a], self._kv_sum[a], self._largest, a, cfg.dims[a], int(cfg.periodic(a)),
+                              cfg.cell_volume],
+                      outputs=[self.face_drag[a], self.face_drag_velocity[a]], device=self.device)
+        wp.synchronize_device(self.device)  # Warp's stream done before JAX reads the arrays
+        if self.spec.two_way:
+            porosity = wp.to_jax(self.porosity)
+            drag = [wp.to_jax(k) for k in self.face_drag]
+            drag_velocity = [wp.to_jax(k) for k in self.face_drag_velocity]
+        else:
+            porosity, drag = self._one_way
+            drag_velocity = drag
+        values = jax.device_put(self.spec.boundary_values(sim.time).astype(np.dtype(self.precision)), self.jax_device)
+        self.state, self.pressure_gradient, self.info = self._step(self.state, porosity, drag, drag_velocity,
+                                                                   values, self.dt)
+        jax.block_until_ready(self.state)  # JAX done before Warp reads its results
+        wp.launch(self._force_kernel, m.particle_count,
+                  inputs=[st.position, st.velocity, st.particle_id, self._equivalent_radius,
+                          self.particle_drag_coefficient, *[wp.from_jax(u) for u in self.state.velocity],
+                          *[wp.from_jax(g) for g in self.pressure_gradient], *self._grid_inputs(),
+                          self.spec.density, wp.vec3d(*m.gravity)],
+                  outputs=[sim.solver.external_force, self.particle_drag_force], device=self.device)
+        self.exchanges += 1
+        self._check_solve()
+
+    def _check_solve(self) -> None:
+        iterations = int(self.info["iterations"])
+        if iterations >= self.config.max_iterations:
+            warnings.warn(
+                f"fluid pressure solve at t = {self.sim.time:.6g} s stopped at its cap of {iterations} iterations "
+                f"with relative residual {float(self.info['residual']):.3g} (tolerance {self.config.tolerance:.1g}); "
+                "usual causes: a porosity or drag that changes by orders of magnitude between cells, or a fluid "
+                "time step far above the bed's response time; use a smaller coupling_interval",
+                NumericalSafetyWarning, stacklevel=3)
+
+    # ------------------------------------------------------------------ reports
+    def fields(self) -> dict:
+        """The fluid now, as numpy: porosity (cells), pressure [Pa] (excess over hydrostatic),
+        velocity (cells, 3) [m/s] interstitial at cell centres (the mean of each cell's faces)."""
+        cfg = self.config
+        centre = []
+        for a in range(3):
+            u = np.asarray(self.state.velocity[a], np.float64)
+            centre.append(0.5 * (u + np.roll(u, -1, a)) if cfg.periodic(a)
+                          else 0.5 * (np.take(u, range(cfg.dims[a]), a) + np.take(u, range(1, cfg.dims[a] + 1), a)))
+        return {"porosity": np.asarray(self.state.porosity, np.float64),
+                "pressure": np.asarray(self.state.pressure, np.float64),
+                "velocity": np.stack(centre, axis=-1)}
+
+    def drag_totals(self) -> tuple[np.ndarray, np.ndarray]:
+        """(drag on the particles summed, drag on the fluid summed) [N] of the last exchange: equal
+        and opposite (momentum conservation between the phases)."""
+        on_particles = self.particle_drag_force.numpy().sum(axis=0)
+        cfg = self.config
+        on_fluid = np.zeros(3)
+        for a in range(3):
+            k = self.face_drag[a].numpy().astype(np.float64)
+            kv = self.face_drag_velocity[a].numpy().astype(np.float64)
+            u = np.asarray(self.state.velocity[a], np.float64)
+            volume = np.full(cfg.face_shape(a), cfg.cell_volume)
+            if not cfg.periodic(a):
+                index = [slice(None)] * 3
+                for end in (0, -1):
+                    index[a] = end
+                    volume[tuple(index)] *= 0.5
+            on_fluid[a] = float(((k * u - kv) * volume).sum())
+        return on_particles, -on_fluid
+
+    def courant_number(self) -> float:
+        return float(self.info.get("courant", 0.0))
+
+
+SPHERE_VOLUME = 4.0 / 3.0 * np.pi
