@@ -183,6 +183,19 @@ class FluidCoupling:
                 "time step far above the bed's response time; use a smaller coupling_interval",
                 NumericalSafetyWarning, stacklevel=3)
 
+    # ------------------------------------------------------------------ restart
+    def state_arrays(self) -> dict:
+        """The fluid state a restart needs, name -> numpy (velocities, pressure, last porosity)."""
+        out = {f"fluid/velocity_{'xyz'[a]}": np.asarray(u) for a, u in enumerate(self.state.velocity)}
+        out["fluid/pressure"] = np.asarray(self.state.pressure)
+        out["fluid/porosity"] = np.asarray(self.state.porosity)
+        return out
+
+    def restore_state_arrays(self, arrays: dict) -> None:
+        put = lambda name: jax.device_put(np.asarray(arrays[name], np.dtype(self.precision)), self.jax_device)  # noqa: E731
+        self.state = FluidState(tuple(put(f"fluid/velocity_{c}") for c in "xyz"), put("fluid/pressure"),
+                                put("fluid/porosity"))
+
     # ------------------------------------------------------------------ reports
     def fields(self) -> dict:
         """The fluid now, as numpy: porosity (cells), pressure [Pa] (excess over hydrostatic),
@@ -216,8 +229,14 @@ class FluidCoupling:
             on_fluid[a] = float(((k * u - kv) * volume).sum())
         return on_particles, -on_fluid
 
-    def courant_number(self) -> float:
-        return float(self.info.get("courant", 0.0))
+    def summary(self) -> str:
+        i = self.info
+        if not i:
+            return "fluid                 no fluid step yet"
+        return (f"fluid                 {self.exchanges} steps of {self.dt:.4g} s ({self.interval} DEM steps each), "
+                f"{tuple(self.config.dims)} cells, last pressure solve {int(i['iterations'])} iterations "
+                f"(residual {float(i['residual']):.2g}), Courant number {float(i['courant']):.3g}, continuity error "
+                f"{float(i['continuity']):.2g}")
 
 
 SPHERE_VOLUME = 4.0 / 3.0 * np.pi

@@ -40,6 +40,7 @@ def _device_arrays(sim) -> dict:
                  "wall_spring", "wall_contact_mask", "reference_position"):
         arrays[f"neighbors/{name}"] = getattr(nl, name)
     arrays.update({"solver/status": solver.status, "solver/rebuild_flag": solver.rebuild_flag,
+                   "solver/external_force": solver.external_force,
                    "model/pair_params": m.pair_params, "model/wall_origin": m.wall_origin,
                    "model/wall_velocity": m.wall_velocity, "model/cell": m.cell})
     for prefix, control in (("walls", solver.wall_control), ("cell", solver.cell_control)):
@@ -89,6 +90,8 @@ def save_checkpoint(sim, path) -> Path:
     wp.synchronize_device(sim.device)
     path = Path(path)
     datasets = {name: a.numpy() for name, a in _device_arrays(sim).items()}
+    if sim.fluid is not None:
+        datasets.update(sim.fluid.state_arrays())
     settings = json.dumps(_host_settings(sim), default=float)
     scene = json.dumps(scene_to_dict(sim.scene))
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
@@ -167,6 +170,11 @@ def load_checkpoint(path, device=None):
             raise CheckpointError(f"checkpoint {path}: {name} has shape {value.shape}, the scene needs {array.shape}")
         array.assign(value)
     solver._invalidate()
+    if sim.fluid is not None:
+        missing = [name for name in sim.fluid.state_arrays() if name not in datasets]
+        if missing:
+            raise CheckpointError(f"checkpoint {path}: {missing[0]} is missing; the file does not match its scene")
+        sim.fluid.restore_state_arrays(datasets)
     sim.step_count = settings["step_count"]
     if sim.specimen is not None and "specimen" in settings:
         for key, value in settings["specimen"].items():

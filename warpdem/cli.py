@@ -59,9 +59,24 @@ def run_scene(scene, device, out_dir: Path, progress: bool = True, duration=None
         summary = sim.run(steps=remaining, progress=progress, output=writer, output_interval=out.get("interval"),
                           checkpoint=checkpoint, checkpoint_interval=out.get("checkpoint_interval"))
     print(summary)
+    if sim.fluid is not None:
+        print(sim.fluid.summary())
     print(f"results               {path}")
     print(f"checkpoint            {checkpoint}")
     return 0
+
+
+def _prepare_jax(scene) -> None:
+    """A coupled scene: JAX's settings the CLI (an application) may choose and the library does
+    not. No preallocation of 75 % of the GPU (Warp allocates beside JAX), and x64 for a float64 fluid.
+    Must run before JAX starts; a user's own XLA_PYTHON_CLIENT_PREALLOCATE wins."""
+    import os
+
+    os.environ.setdefault("XLA_PYTHON_CLIENT_PREALLOCATE", "false")
+    if (scene.fluid.precision or scene.precision) == "float64":
+        import jax
+
+        jax.config.update("jax_enable_x64", True)
 
 
 def cmd_run(args) -> int:
@@ -69,6 +84,8 @@ def cmd_run(args) -> int:
     import warpdem as wd
 
     scene = wd.Scene.from_toml(args.scene)
+    if scene.fluid is not None:
+        _prepare_jax(scene)
     if scene.stages:
         from .stages import run_stages
 

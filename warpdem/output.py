@@ -78,6 +78,14 @@ class HDF5Writer:
         for name in ("position", "velocity", "angular_velocity"):
             s.create_dataset(name, (0, n, 3), maxshape=(None, n, 3), dtype=np.float64, chunks=(1, n, 3))
         s.create_dataset("orientation", (0, n, 4), maxshape=(None, n, 4), dtype=np.float64, chunks=(1, n, 4))
+        if sim.fluid is not None:  # the fluid grid's fields, cell-centred (coupling.coupled.fields)
+            grid = f.create_group("fluid")
+            grid.attrs.update(lo=np.asarray(sim.scene.fluid.lo), hi=np.asarray(sim.scene.fluid.hi),
+                              cells=np.asarray(sim.scene.fluid.cells))
+            cells = tuple(sim.scene.fluid.cells)
+            for name, shape in (("porosity", cells), ("pressure", cells), ("velocity", (*cells, 3))):
+                s.create_dataset(f"fluid_{name}", (0, *shape), maxshape=(None, *shape), dtype=np.float64,
+                                 chunks=(1, *shape))
         if self.store_contacts:
             c = f.create_group("contacts")
             c.create_dataset("first", (0,), maxshape=(None,), dtype=np.int64, chunks=(256,))
@@ -101,6 +109,8 @@ class HDF5Writer:
             "wall_force": mon.wall_forces, "wall_point": sim.wall_points(), "position": sim.positions(), "velocity": sim.velocities(),
             "angular_velocity": sim.angular_velocities(), "orientation": sim.orientations(),
         }
+        if sim.fluid is not None:
+            row.update({f"fluid_{name}": value for name, value in sim.fluid.fields().items()})
         for name, value in row.items():
             _append(s[name], k, value)
         if self.store_contacts:
@@ -139,6 +149,8 @@ def read_results(path) -> dict:
     """Read a results file into NumPy arrays: ``{"time", "step", "position", ..., "attrs"}``.
 
     Contacts, when stored, come as ``result["contacts"][k]``: a dict of arrays for snapshot k.
+    A coupled run adds ``fluid_porosity``, ``fluid_pressure`` [Pa] (excess pore pressure),
+    ``fluid_velocity`` [m/s] (cell-centred, (S, nx, ny, nz, 3)) and ``fluid_grid`` (lo, hi, cells).
     A file from a killed run is cut to the snapshots that were completely written.
     """
     with h5py.File(path, "r", libver="latest", swmr=True) as f:
@@ -163,5 +175,7 @@ def read_results(path) -> dict:
         out["shape_half_axes"] = f["shapes/half_axes"][()]
         out["shape_exponents"] = f["shapes/exponents"][()]
         out["wall_normal"] = f["walls/normal"][()]
+        if "fluid" in f:
+            out["fluid_grid"] = {key: np.asarray(value) for key, value in f["fluid"].attrs.items()}
         out["attrs"] = dict(f.attrs)
     return out

@@ -24,7 +24,7 @@ else:  # pragma: no cover
 
 SCENE_KEYS = ("gravity", "contact", "precision", "rolling", "local_damping", "clip_normal_force")
 TOP_KEYS = SCENE_KEYS + ("materials", "pairs", "spheres", "superquadrics", "planes", "boxes", "domain", "run",
-                         "output", "specimen_walls", "stages")
+                         "output", "specimen_walls", "stages", "fluid")
 MATERIAL_KEYS = ("density", "young", "poisson", "friction", "restitution", "rolling_friction", "normal_stiffness",
                  "stiffness_ratio")
 PAIR_KEYS = ("materials", "friction", "restitution", "rolling_friction", "normal_stiffness")
@@ -40,6 +40,8 @@ BOX_KEYS = ("lo", "hi", "material", "specimen")
 DOMAIN_KEYS = ("lo", "hi", "periodic", "deformable")
 RUN_KEYS = ("duration", "steps", "dt", "dt_factor", "skin", "allow_overlap", "device", "block_steps")
 OUTPUT_KEYS = ("interval", "contacts", "file", "checkpoint", "checkpoint_interval")
+FLUID_KEYS = ("density", "viscosity", "lo", "hi", "cells", "boundaries", "drag_law", "coupling_interval", "precision",
+              "two_way", "advection", "tolerance")
 
 
 def _check_keys(where: str, table: dict, allowed) -> None:
@@ -105,6 +107,9 @@ def scene_from_dict(data: dict, base_dir=Path(".")) -> Scene:
     if "domain" in data:
         _check_keys("[domain]", data["domain"], DOMAIN_KEYS)
         scene.set_domain(**data["domain"])
+    if "fluid" in data:
+        _check_keys("[fluid]", data["fluid"], FLUID_KEYS)
+        scene.add_fluid(**data["fluid"])
     run = data.get("run", {})
     _check_keys("[run]", run, RUN_KEYS)
     output = data.get("output", {})
@@ -245,6 +250,12 @@ def scene_to_dict(scene: Scene, include_particles: bool = True) -> dict:
     if scene.domain is not None:
         out["domain"] = {"lo": list(scene.domain.lo), "hi": list(scene.domain.hi), "periodic": list(scene.domain.periodic),
                          "deformable": scene.domain.deformable}
+    if scene.fluid is not None:
+        f = scene.fluid
+        out["fluid"] = {key: getattr(f, key) for key in FLUID_KEYS if key != "boundaries" and getattr(f, key) is not None}
+        out["fluid"].update(lo=list(f.lo), hi=list(f.hi), cells=list(f.cells))
+        out["fluid"]["boundaries"] = {side: {"kind": b.kind, "value": b.value, "rate": b.rate}
+                                      for side, b in f.boundaries.items()}
     if include_particles:
         p = scene.particles
         if p.is_superquadric.any() and (~p.is_superquadric).any() and \

@@ -14,7 +14,10 @@ snapshot k of a results file:
 - ``walls_K.vtu``: each plane as a quad clipped to the box around the particles (a margin of
   two largest radii), at its position at that snapshot.
 
-and ``particles.pvd``, ``contacts.pvd``, ``walls.pvd`` listing the files with their times, which
+- ``fluid_K.vtu`` (coupled runs): the fluid grid as hexahedral cells with ``porosity``,
+  ``pressure`` [Pa] (excess pore pressure) and ``velocity`` [m/s] (interstitial, cell-centred).
+
+and ``particles.pvd``, ``contacts.pvd``, ``walls.pvd``, ``fluid.pvd`` listing the files with their times, which
 ParaView opens as time series.
 """
 
@@ -93,6 +96,24 @@ def _wall_mesh(points: np.ndarray, normals: np.ndarray, lo: np.ndarray, hi: np.n
                        cell_data={"wall": [np.arange(len(quads), dtype=np.int32)]})
 
 
+def _fluid_mesh(res: dict, k: int):
+    """The fluid grid as hexahedra (meshio writes no structured grids) with its cell fields."""
+    import meshio
+
+    grid = res["fluid_grid"]
+    cells = np.asarray(grid["cells"], dtype=np.int64)
+    axes = [np.linspace(grid["lo"][a], grid["hi"][a], cells[a] + 1) for a in range(3)]
+    points = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    node = np.arange(len(points)).reshape(*(cells + 1))
+    i, j, m = (g.ravel() for g in np.meshgrid(*(np.arange(c) for c in cells), indexing="ij"))
+    hexes = np.stack([node[i, j, m], node[i + 1, j, m], node[i + 1, j + 1, m], node[i, j + 1, m],
+                      node[i, j, m + 1], node[i + 1, j, m + 1], node[i + 1, j + 1, m + 1], node[i, j + 1, m + 1]],
+                     axis=1)
+    cell_data = {name: [res[f"fluid_{name}"][k].reshape(-1)] for name in ("porosity", "pressure")}
+    cell_data["velocity"] = [res["fluid_velocity"][k].reshape(-1, 3)]
+    return meshio.Mesh(points, [("hexahedron", hexes)], cell_data=cell_data)
+
+
 def write_pvd(path: Path, entries) -> None:
     """A ParaView collection: ``entries`` of (time [s], file name relative to the pvd)."""
     lines = ['<?xml version="1.0"?>', '<VTKFile type="Collection" version="0.1">', "  <Collection>"]
@@ -109,7 +130,7 @@ def export_vtu(results_path, out_dir) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     times = res["time"]
     width = max(4, len(str(len(times) - 1)))
-    written = {"particles": [], "contacts": [], "walls": []}
+    written = {"particles": [], "contacts": [], "walls": [], "fluid": []}
     x_all = res["position"]
     r_max = float(np.max(res["radius"])) if len(res["radius"]) else 0.0
     lo = x_all.reshape(-1, 3).min(axis=0) - 2 * r_max
@@ -130,6 +151,10 @@ def export_vtu(results_path, out_dir) -> dict:
                 path = out / f"walls_{tag}.vtu"
                 _wall_mesh(points, res["wall_normal"], lo, hi).write(path)
                 written["walls"].append(path)
+        if "fluid_grid" in res:
+            path = out / f"fluid_{tag}.vtu"
+            _fluid_mesh(res, k).write(path)
+            written["fluid"].append(path)
     for series, paths in written.items():
         if paths:
             write_pvd(out / f"{series}.pvd", [(t, p.name) for t, p in zip(times, paths)])
