@@ -1,10 +1,15 @@
 """Porosity of fluid cells from the particles (Warp kernel, no JAX).
 
-Each sphere adds to every cell it overlaps exactly the volume of their intersection: the same
-construction as ``warpdem.analysis.sphere_box_volume`` (the area of the sphere's slice inside the
-cell's rectangle in closed form, integrated over height by Gauss-Legendre between the heights
-where the slice meets an edge or a corner, after a cosine change of variable), here on the device
-with 8 points per piece (tested against the host's 24-point form to 1e-6 relative per cell). Volumes are summed in int64
+Each sphere adds to every cell it overlaps exactly the volume of their intersection. Where the
+cells are wider than the sphere (the usual 3-5 diameters), each axis is cut by at most one face,
+the sphere meets at most 2 x 2 x 2 cells, and their volumes follow by inclusion-exclusion from the
+volumes below the cutting faces: the sphere and its caps in closed form, and one "orthant"
+quadrature per pair of cutting axes (the area of a disc inside a quadrant in closed form,
+integrated by 16-point Gauss-Legendre between the heights where the slice meets an edge or the
+corner, after a cosine change of variable). Most spheres (those cut by at most one face) need no
+quadrature. Where a cell is narrower than the sphere, every overlapped cell is integrated as in
+``warpdem.analysis.sphere_box_volume`` (8 points per piece). Tested against the host's 24-point
+form to 1e-6 relative per cell. Volumes are summed in int64
 fixed point (one count = 2^-40 of the largest particle volume), so the field is the same bits
 whatever order threads add in. The solid fraction is clipped so that the porosity is never
 below ``POROSITY_FLOOR``.
@@ -18,6 +23,10 @@ import warp as wp
 POROSITY_FLOOR = 0.05  # a cell is never treated as more than 95 % solid (overlaps and round-off)
 VOLUME_FRACTION_BITS = 40
 _GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(8)
+# the orthant's integrand (along an axis whose faces do not cut the sphere) converges more slowly:
+# 16 points per piece give 3e-9 of the sphere's volume where 8 give 2e-6
+_GL16_NODES, _GL16_WEIGHTS = np.polynomial.legendre.leggauss(16)
+THIRD_PI = np.pi / 3.0
 QUARTER_PI = 0.25 * np.pi  # a module constant: an expression like 0.25 * np.pi inside a Warp function is float32
 
 
@@ -62,6 +71,10 @@ def volume_kernel(ft=wp.float64):
     """The deposit kernel for particle positions of float type ``ft`` (the volumes are float64)."""
     vec3 = wp.types.vector(3, ft)
     breaks_t = wp.types.vector(18, wp.float64)
+    orthant_breaks_t = wp.types.vector(8, wp.float64)
+    s16 = 0.5 * (_GL16_NODES + 1.0)
+    shapes16 = wp.constant(wp.types.vector(16, wp.float64)(*(0.5 * (1.0 - np.cos(np.pi * s16)))))
+    jacobians16 = wp.constant(wp.types.vector(16, wp.float64)(*(0.25 * np.pi * np.sin(np.pi * s16) * _GL16_WEIGHTS)))
     s = 0.5 * (_GL_NODES + 1.0)
     shapes = wp.constant(wp.types.vector(8, wp.float64)(*(0.5 * (1.0 - np.cos(np.pi * s)))))
     jacobians = wp.constant(wp.types.vector(8, wp.float64)(*(0.25 * np.pi * np.sin(np.pi * s) * _GL_WEIGHTS)))
@@ -118,6 +131,73 @@ def volume_kernel(ft=wp.float64):
                     total += length * jacobians[q] * _slice_area(rho, lo[0], hi[0], lo[1], hi[1])
         return total
 
+    @wp.func
+    def volume_below(r: wp.float64, t: wp.float64):
+        # the part of the sphere of radius r at the origin below the plane x_a = t
+        tc = wp.clamp(t, -r, r)
+        return wp.float64(THIRD_PI) * (r + tc) * (r + tc) * (wp.float64(2.0) * r - tc)
+
+    @wp.func
+    def orthant_volume(r: wp.float64, a: wp.float64, b: wp.float64, c: wp.float64):
+        # the sphere of radius r at the origin inside {x < a, y < b, z < c} (a, b, c in [-r, r]):
+        # slices are discs cut by one quadrant; breakpoints where a disc reaches an edge or the corner
+        z_hi = c
+        z_lo = -r
+        if z_hi <= z_lo:
+            return wp.float64(0.0)
+        b8 = orthant_breaks_t()
+        b8[0] = z_lo
+        b8[1] = z_hi
+        ha = wp.sqrt(wp.max(r * r - a * a, wp.float64(0.0)))
+        hb = wp.sqrt(wp.max(r * r - b * b, wp.float64(0.0)))
+        hab = wp.sqrt(wp.max(r * r - a * a - b * b, wp.float64(0.0)))
+        b8[2] = wp.clamp(ha, z_lo, z_hi)
+        b8[3] = wp.clamp(-ha, z_lo, z_hi)
+        b8[4] = wp.clamp(hb, z_lo, z_hi)
+        b8[5] = wp.clamp(-hb, z_lo, z_hi)
+        b8[6] = wp.clamp(hab, z_lo, z_hi)
+        b8[7] = wp.clamp(-hab, z_lo, z_hi)
+        for i in range(1, 8):
+            v = b8[i]
+            j = i - 1
+            while j >= 0 and b8[j] > v:
+                b8[j + 1] = b8[j]
+                j -= 1
+            b8[j + 1] = v
+        total = wp.float64(0.0)
+        for p in range(7):
+            length = b8[p + 1] - b8[p]
+            if length > wp.float64(0.0):
+                for q in range(16):
+                    z = b8[p] + length * shapes16[q]
+                    rho = wp.sqrt(wp.max(r * r - z * z, wp.float64(0.0)))
+                    total += length * jacobians16[q] * _quadrant_area(a, b, rho)
+        return total
+
+    @wp.func
+    def volume_below(r: wp.float64, t: wp.float64):
+        # the part of the sphere of radius r at the origin below the plane x_a = t
+        tc = wp.clamp(t, -r, r)
+        return wp.float64(THIRD_PI) * (r + tc) * (r + tc) * (wp.float64(2.0) * r - tc)
+
+    @wp.func
+    def add_volume(volume: wp.array3d(dtype=wp.int64), cx: int, cy: int, cz: int, v: wp.float64, dims: wp.vec3i,
+                   periodic: wp.vec3i, inverse_unit: wp.float64):
+        inside = True
+        for a in range(3):
+            c = cx
+            if a == 1:
+                c = cy
+            elif a == 2:
+                c = cz
+            if periodic[a] == 0 and (c < 0 or c >= dims[a]):
+                inside = False
+        if inside and v > wp.float64(0.0):
+            ix = ((cx % dims[0]) + dims[0]) % dims[0]
+            iy = ((cy % dims[1]) + dims[1]) % dims[1]
+            iz = ((cz % dims[2]) + dims[2]) % dims[2]
+            wp.atomic_add(volume, ix, iy, iz, wp.int64(v * inverse_unit + wp.float64(0.5)))
+
     @wp.kernel(enable_backward=False, module="unique")
     def deposit_volume(
         position: wp.array(dtype=vec3),  # (N,) [m]
@@ -132,24 +212,73 @@ def volume_kernel(ft=wp.float64):
         i = wp.tid()
         x = wp.vec3d(position[i])
         r = radius[i]
+        home = wp.vec3i(0)
         lo_c = wp.vec3i(0)
         hi_c = wp.vec3i(0)
+        narrow = False  # a cell narrower than the sphere along some axis
+        cut_at = wp.vec3d(r, r, r)  # per axis: the face through the sphere, relative to its centre
+        below = wp.vec3i(0)  # per cut axis: the cell below that face (home or home - 1)
+        mask = int(0)
         for a in range(3):
+            home[a] = int(wp.floor((x[a] - origin[a]) / cell[a]))
             lo_c[a] = int(wp.floor((x[a] - r - origin[a]) / cell[a]))
             hi_c[a] = int(wp.floor((x[a] + r - origin[a]) / cell[a]))
-            if periodic[a] == 0:
-                lo_c[a] = wp.max(lo_c[a], 0)
-                hi_c[a] = wp.min(hi_c[a], dims[a] - 1)
-        for cx in range(lo_c[0], hi_c[0] + 1):
-            for cy in range(lo_c[1], hi_c[1] + 1):
-                for cz in range(lo_c[2], hi_c[2] + 1):
-                    c_lo = origin + wp.cw_mul(wp.vec3d(wp.float64(cx), wp.float64(cy), wp.float64(cz)), cell)
-                    v = sphere_box_volume(r, c_lo - x, c_lo + cell - x)
-                    if v > wp.float64(0.0):
-                        ix = ((cx % dims[0]) + dims[0]) % dims[0]
-                        iy = ((cy % dims[1]) + dims[1]) % dims[1]
-                        iz = ((cz % dims[2]) + dims[2]) % dims[2]
-                        wp.atomic_add(volume, ix, iy, iz, wp.int64(v * inverse_unit + wp.float64(0.5)))
+            if hi_c[a] - lo_c[a] > 1 or wp.float64(2.0) * r >= cell[a]:
+                narrow = True
+            face_lo = origin[a] + wp.float64(home[a]) * cell[a] - x[a]
+            below[a] = home[a]
+            if face_lo > -r:
+                cut_at[a] = face_lo
+                below[a] = home[a] - 1
+                mask = mask | (1 << a)
+            elif face_lo + cell[a] < r:
+                cut_at[a] = face_lo + cell[a]
+                mask = mask | (1 << a)
+        if narrow:
+            # the general case: every overlapped cell by quadrature
+            for a in range(3):
+                if periodic[a] == 0:
+                    lo_c[a] = wp.max(lo_c[a], 0)
+                    hi_c[a] = wp.min(hi_c[a], dims[a] - 1)
+            for cx in range(lo_c[0], hi_c[0] + 1):
+                for cy in range(lo_c[1], hi_c[1] + 1):
+                    for cz in range(lo_c[2], hi_c[2] + 1):
+                        c_lo = origin + wp.cw_mul(wp.vec3d(wp.float64(cx), wp.float64(cy), wp.float64(cz)), cell)
+                        add_volume(volume, cx, cy, cz, sphere_box_volume(r, c_lo - x, c_lo + cell - x), dims,
+                                   periodic, inverse_unit)
+            return
+        # Each axis is cut by at most one face, so the sphere meets at most 2 x 2 x 2 cells. With
+        # L(S) the volume below the faces of the axes in S (the sphere, caps, two-face orthants by
+        # quadrature, the three-face orthant), a cell above the faces U and below the others
+        # holds sum over T in U of (-1)^|T| L(below | T): one quadrature per pair of cut axes.
+        lower = orthant_breaks_t()
+        lower[0] = volume_below(r, r)
+        for a in range(3):
+            lower[1 << a] = volume_below(r, cut_at[a])
+        if mask & 3 == 3:
+            lower[3] = orthant_volume(r, cut_at[0], cut_at[1], r)
+        if mask & 5 == 5:
+            lower[5] = orthant_volume(r, cut_at[0], cut_at[2], r)
+        if mask & 6 == 6:
+            lower[6] = orthant_volume(r, cut_at[1], cut_at[2], r)
+        if mask == 7:
+            lower[7] = orthant_volume(r, cut_at[0], cut_at[1], cut_at[2])
+        for upper in range(8):
+            if upper & mask == upper:
+                v = wp.float64(0.0)
+                for t in range(8):
+                    if t & upper == t:
+                        sign = wp.float64(1.0)
+                        if ((t & 1) + ((t >> 1) & 1) + ((t >> 2) & 1)) % 2 == 1:
+                            sign = wp.float64(-1.0)
+                        v += sign * lower[(mask & ~upper) | t]
+                c = wp.vec3i(home[0], home[1], home[2])
+                for a in range(3):
+                    if mask & (1 << a) != 0:
+                        c[a] = below[a]
+                        if upper & (1 << a) != 0:
+                            c[a] = below[a] + 1
+                add_volume(volume, c[0], c[1], c[2], v, dims, periodic, inverse_unit)
 
     return deposit_volume
 

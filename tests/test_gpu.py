@@ -43,10 +43,14 @@ def test_overflow_inside_a_graph_block_regrows(cuda):
     assert np.array_equal(a.positions(), b.positions())
 
 
-def test_cuda_agrees_with_cpu_in_float64(cuda):
-    """Same kernels; only the compilers' floating-point contraction differs: round-off only."""
+def _needs_cpu_compiler():
     if getattr(wp._src.context.runtime, "llvm", None) is None:  # a Warp build without its CPU compiler
         pytest.skip("this Warp installation cannot compile CPU kernels")
+
+
+def test_cuda_agrees_with_cpu_in_float64(cuda):
+    """Same kernels; only the compilers' floating-point contraction differs: round-off only."""
+    _needs_cpu_compiler()
     a, b = _run(cuda, steps=300, precision="float64"), _run("cpu", steps=300, precision="float64")
     assert np.abs(a.positions() - b.positions()).max() < 1e-12
     assert np.abs(a.velocities() - b.velocities()).max() < 1e-8
@@ -97,5 +101,28 @@ def test_cuda_specimen_servo_is_reproducible_and_matches_the_cpu(cuda):
     np.testing.assert_array_equal(a.positions(), b.positions())
     np.testing.assert_array_equal(a.specimen.wall_positions(), b.specimen.wall_positions())
     np.testing.assert_allclose(a.specimen.stress(), 5e4, rtol=0.05)  # still converging at 3000 steps
+    _needs_cpu_compiler()
     g, c = run(cuda, "float64"), run("cpu", "float64")
     np.testing.assert_allclose(g.specimen.wall_positions(), c.specimen.wall_positions(), rtol=0, atol=1e-9)
+
+
+def test_cuda_coupled_run_is_reproducible_and_matches_the_cpu(cuda):
+    # the settling cloud of test_coupling_io on the GPU (Warp and JAX sharing device memory):
+    # two CUDA runs are bitwise equal, and the CPU run agrees to round-off (float64 everywhere)
+    jax = pytest.importorskip("jax")
+    jax.config.update("jax_enable_x64", True)
+    from test_coupling_io import cloud_scene
+
+    def run(device):
+        sim = wd.Simulation(cloud_scene(), device=device)
+        sim.step(300)
+        return sim.positions(), sim.fluid.fields()["pressure"], sim.fluid.drag_totals()
+
+    a, b = run(cuda), run(cuda)
+    on_particles, on_fluid = a[2]
+    assert np.abs(on_particles + on_fluid).max() < 1e-9 * np.abs(on_particles).max()
+    assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+    _needs_cpu_compiler()
+    c = run("cpu")
+    assert np.allclose(a[0], c[0], rtol=0, atol=1e-9)
+    assert np.allclose(a[1], c[1], rtol=1e-6, atol=1e-9)

@@ -27,11 +27,12 @@ SHAPES = {
 
 
 def bench_scene(n: int, precision: str = "float32", law: str = "hertz_mindlin", friction: float = 0.5,
-                rolling: str = "none", radius_ratio: float = 1.0, shape: str = "sphere"):
+                rolling: str = "none", radius_ratio: float = 1.0, shape: str = "sphere", fluid_interval: int = 0):
     """The benchmark scene for ``n`` particles and the settling time it needs [s].
 
     ``radius_ratio`` > 1: radii uniform in [r/ratio, r] (r = 1 mm) on the same lattice.
-    ``shape``: "sphere" or a key of ``SHAPES`` (monodisperse, random orientations)."""
+    ``shape``: "sphere" or a key of ``SHAPES`` (monodisperse, random orientations).
+    ``fluid_interval``: see :func:`add_bench_fluid` (added to the scene here: it settles in water)."""
     import warpdem as wd
     from . import superquadric as sq
     from .packing import lattice_positions, random_orientations, uniform_radii
@@ -58,15 +59,30 @@ def bench_scene(n: int, precision: str = "float32", law: str = "hertz_mindlin", 
                                 orientations=random_orientations(len(pos), seed=3))
         radii = scene.particles.radius
     pad = 0.1 * RADIUS
-    scene.add_box((-pad, -pad, -pad), (width + pad, width + pad, layers * spacing + 5 * RADIUS), "steel")
+    top = layers * spacing + 5 * RADIUS
+    scene.add_box((-pad, -pad, -pad), (width + pad, width + pad, top), "steel")
+    if fluid_interval:
+        add_bench_fluid(scene, fluid_interval)
     # the top layer falls from the lattice height to the bed height (solid fraction ~0.6)
     bed = float(np.sum(4.0 / 3.0 * np.pi * np.broadcast_to(radii, (n,)) ** 3)) / (0.6 * width**2)  # upper bound
     drop = max(layers * spacing - bed, spacing)
     return scene, 1.5 * math.sqrt(2 * drop / 9.81)
 
 
+def add_bench_fluid(scene, interval: int) -> None:
+    """Fill the scene's walled box with water: cells of 4 diameters, impermeable walls, zero
+    excess pressure on top, Di Felice drag, one fluid step every ``interval`` DEM steps."""
+    walls = scene.planes
+    lo = np.array([walls[0].point[0], walls[2].point[1], walls[4].point[2]])
+    hi = np.array([walls[1].point[0], walls[3].point[1], walls[5].point[2]])
+    cells = np.maximum(1, np.round((hi - lo) / (8 * RADIUS))).astype(int)
+    scene.add_fluid(lo=lo, hi=hi, cells=cells, coupling_interval=interval,
+                    boundaries={"z+": {"kind": "pressure", "value": 0.0}})
+
+
 def measure(n: int, device, steps: int, settle_time=None, precision: str = "float32", law: str = "hertz_mindlin",
-            friction: float = 0.5, rolling: str = "none", radius_ratio: float = 1.0, shape: str = "sphere") -> dict:
+            friction: float = 0.5, rolling: str = "none", radius_ratio: float = 1.0, shape: str = "sphere",
+            fluid_interval: int = 0) -> dict:
     """Settle, then time ``steps`` steps; returns the figures as a dict."""
     import warp as wp
 
@@ -77,6 +93,13 @@ def measure(n: int, device, steps: int, settle_time=None, precision: str = "floa
     sim = wd.Simulation(scene, device=device, dt_factor=0.2)
     settle = auto_settle if settle_time is None else settle_time
     sim.step(max(int(settle / sim.dt), 2 * sim.solver.block_steps))  # also compiles and captures the graph
+    if fluid_interval:
+        # the same settled bed, now in water: the dry and the coupled figures time the same packing
+        wet = sim.current_scene()
+        add_bench_fluid(wet, fluid_interval)
+        dt = sim.dt
+        sim = wd.Simulation(wet, device=device, dt=dt, allow_overlap=True)
+        sim.step(2 * fluid_interval * max(1, -(-sim.solver.block_steps // fluid_interval)))  # compile, capture
     wp.synchronize_device(sim.device)
     t_settled = time.perf_counter()
     steps = -(-steps // sim.solver.block_steps) * sim.solver.block_steps  # whole blocks: no graph capture timed
@@ -92,7 +115,8 @@ def measure(n: int, device, steps: int, settle_time=None, precision: str = "floa
     return {
         "device": f"{sim.device.alias} ({sim.device.name})",
         "n": n,
-        "shape": shape if radius_ratio == 1.0 else f"sphere 1:{radius_ratio:g}",
+        "shape": (shape if radius_ratio == 1.0 else f"sphere 1:{radius_ratio:g}")
+        + (f"+fluid/{fluid_interval}" if fluid_interval else ""),
         "solver_evaluations": evaluations,
         "nonconverged": sim.solver.nonconverged_count,
         "law": law + ("" if rolling == "none" else "+rolling") + ("" if friction > 0 else " mu=0"),
@@ -134,6 +158,10 @@ def add_arguments(p) -> None:
                    help="largest/smallest radius (radii uniform in between; default 1: monodisperse)")
     p.add_argument("--shape", nargs="+", default=["sphere"], choices=["sphere", *SHAPES],
                    help="particle shape (superquadrics: random orientations, bounding radius 1 mm)")
+    p.add_argument("--fluid-interval", nargs="+", type=int, default=[0],
+                   help="couple a water-filled box every K DEM steps (0: dry; e.g. 0 50 for both)")
+    p.add_argument("--fluid-grid", nargs="+", type=int, default=[],
+                   help="instead: time the fluid step alone on cubes of these many cells per axis")
 
 
 def format_row(r: dict) -> str:
@@ -148,12 +176,26 @@ def format_row(r: dict) -> str:
 
 
 def main(args) -> int:
-    print("warpdem bench: dense deposited packing in a walled box, neighbour rebuilds included")
     import itertools
+    import os
 
-    for n, precision, law, friction, rolling, ratio, shape in itertools.product(
-        args.n, args.precision, args.law, args.friction, args.rolling, args.radius_ratio, args.shape
+    if args.fluid_grid or any(args.fluid_interval):
+        # an application's choice (the library never sets it): JAX must not take 75 % of the GPU
+        os.environ.setdefault("XLA_PYTHON_CLIENT_PREALLOCATE", "false")
+        if "float64" in args.precision:
+            import jax
+
+            jax.config.update("jax_enable_x64", True)
+    if args.fluid_grid:
+        from coupling.fluid_bench import main as fluid_main
+
+        return fluid_main(args)
+    print("warpdem bench: dense deposited packing in a walled box, neighbour rebuilds included")
+    for n, precision, law, friction, rolling, ratio, shape, interval in itertools.product(
+        args.n, args.precision, args.law, args.friction, args.rolling, args.radius_ratio, args.shape,
+        args.fluid_interval,
     ):
-        r = measure(n, args.device, args.steps, args.settle_time, precision, law, friction, rolling, ratio, shape)
+        r = measure(n, args.device, args.steps, args.settle_time, precision, law, friction, rolling, ratio, shape,
+                    interval)
         print(format_row(r), flush=True)
     return 0

@@ -1,0 +1,48 @@
+"""Where a coupling step's time goes (GPU or CPU): porosity, the whole exchange, and the DEM
+steps of one interval, on the settled `warpdem bench` bed in water.
+
+    python examples/benchmarks/coupling_profile.py [N] [device]
+"""
+
+import os
+import sys
+import time
+
+os.environ.setdefault("XLA_PYTHON_CLIENT_PREALLOCATE", "false")
+import warp as wp  # noqa: E402
+
+wp.config.quiet = True
+import warpdem as wd  # noqa: E402
+from warpdem.bench import add_bench_fluid, bench_scene  # noqa: E402
+
+n = int(sys.argv[1]) if len(sys.argv) > 1 else 20000
+device = sys.argv[2] if len(sys.argv) > 2 else None
+scene, settle = bench_scene(n)
+dry = wd.Simulation(scene, device=device)
+dry.step(int(settle / dry.dt))
+wet = dry.current_scene()
+add_bench_fluid(wet, 50)
+sim = wd.Simulation(wet, device=device, dt=dry.dt, allow_overlap=True)
+f = sim.fluid
+sim.step(100)
+
+
+def timed(name, fn, repeats=5):
+    fn()
+    wp.synchronize_device(sim.device)
+    t = time.perf_counter()
+    for _ in range(repeats):
+        fn()
+    wp.synchronize_device(sim.device)
+    ms = 1e3 * (time.perf_counter() - t) / repeats
+    print(f"{name:<28} {ms:9.3f} ms", flush=True)
+    return ms
+
+
+print(f"{sim.device.alias} ({sim.device.name}), N = {n}, fluid cells {f.config.dims}")
+st, m = sim.solver.state, sim.model
+timed("equivalent radii", lambda: f._equivalent_radii(st))
+timed("porosity (radii + volumes)", f._deposit_porosity)
+exchange = timed("exchange (all)", f.exchange)
+dem = timed("50 DEM steps", lambda: sim.solver.advance(50, sim.step_count))
+print(f"coupling cost at 1 fluid step per 50 DEM steps: {exchange / dem:.1%} of the DEM time")
