@@ -183,6 +183,35 @@ class FluidCoupling:
                 "time step far above the bed's response time; use a smaller coupling_interval",
                 NumericalSafetyWarning, stacklevel=3)
 
+    def response_time(self) -> float:
+        """The shortest particle response time to drag m_i / k_i [s] at the last exchange (inf
+        before one, or without drag)."""
+        k = self.particle_drag_coefficient.numpy()
+        if not self.exchanges or not (k > 0).any():
+            return float("inf")
+        st, m = self.sim.solver.state, self.sim.model
+        density = m.material_density.numpy().astype(np.float64)[st.material.numpy()]
+        mass = density * SPHERE_VOLUME * self._equivalent_radius.numpy() ** 3
+        return float((mass[k > 0] / k[k > 0]).min())
+
+    def check_stability(self) -> None:
+        """Warn (NumericalSafetyWarning) where the fluid step outruns what its explicit parts allow:
+        the drag force is held for a fluid step, so the step must stay below the particles'
+        response time m/k (CFDEMcoupling's coupling-interval check); and the Courant number."""
+        tau = self.response_time()
+        if self.dt > 0.5 * tau:
+            limit = max(1, int(0.5 * tau / self.sim.dt))
+            warnings.warn(
+                f"t = {self.sim.time:.6g} s: the fluid step {self.dt:.3g} s exceeds half the shortest particle "
+                f"response time to drag m/k = {tau:.3g} s; the drag force held over a fluid step then over-"
+                f"corrects the slip (oscillation, then blow-up). Use coupling_interval <= {limit}",
+                NumericalSafetyWarning, stacklevel=3)
+        courant = float(self.info.get("courant", 0.0))
+        if courant > 0.5:
+            warnings.warn(
+                f"t = {self.sim.time:.6g} s: fluid Courant number {courant:.2f} > 0.5 (explicit advection); "
+                "use a smaller coupling_interval or larger cells", NumericalSafetyWarning, stacklevel=3)
+
     # ------------------------------------------------------------------ restart
     def state_arrays(self) -> dict:
         """The fluid state a restart needs, name -> numpy (velocities, pressure, last porosity)."""

@@ -53,21 +53,21 @@ def make_drag_laws(ft):
         if eps < ft(GIDASPOW_SWITCH):
             beta = ft(150.0) * solid * solid * mu / (eps * d * d) + ft(1.75) * solid * rho * slip / d
         else:
-            re = wp.max(eps * rho * d * slip / mu, tiny)
-            cd = ft(0.44)
+            re = eps * rho * d * slip / mu
+            cd_slip = ft(0.44) * slip  # C_d |u - v|, written to stay finite as the slip goes to 0
             if re < ft(1000.0):
-                cd = ft(24.0) / re * (ft(1.0) + ft(0.15) * wp.pow(re, ft(0.687)))
-            beta = ft(0.75) * cd * eps * solid * rho * slip / d * wp.pow(eps, ft(-2.65))
+                cd_slip = ft(24.0) * mu / (eps * rho * d) * (ft(1.0) + ft(0.15) * wp.pow(re, ft(0.687)))
+            beta = ft(0.75) * cd_slip * eps * solid * rho / d * wp.pow(eps, ft(-2.65))
         return beta * volume / wp.max(solid, tiny)
 
     @wp.func
     def di_felice(d: ft, eps: ft, slip: ft, rho: ft, mu: ft):
         re = wp.max(eps * rho * d * slip / mu, tiny)
-        root = ft(0.63) + ft(4.8) / wp.sqrt(re)
-        cd = root * root
+        # C_d |u - v| = (0.63 sqrt|u - v| + 4.8 sqrt(mu / (eps rho d)))^2: finite (Stokes-like) at zero slip
+        root = ft(0.63) * wp.sqrt(slip) + ft(4.8) * wp.sqrt(mu / (eps * rho * d))
         lg = wp.log(re) / ln10
         chi = ft(3.7) - ft(0.65) * wp.exp(-(ft(1.5) - lg) * (ft(1.5) - lg) / ft(2.0))
-        return ft(0.5) * cd * rho * quarter_pi * d * d * eps * eps * slip * wp.pow(eps, -chi)
+        return ft(0.5) * root * root * rho * quarter_pi * d * d * eps * eps * wp.pow(eps, -chi)
 
     @wp.func
     def beetstra(d: ft, eps: ft, slip: ft, rho: ft, mu: ft):

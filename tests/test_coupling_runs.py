@@ -195,3 +195,18 @@ def test_fluid_scene_errors():
     scene.add_fluid(cells=(4, 4, 4), boundaries={**LATERAL}, coupling_interval=10**8, precision="float32")
     with pytest.raises(ValueError, match="viscous limit"):
         wd.Simulation(scene, device="cpu", dt=1e-6)
+
+
+def test_coupling_interval_above_the_response_time_warns():
+    # the bead's response time m/k is 1.4 ms; fluid steps of 5 ms hold the drag too long
+    scene = wd.Scene(precision="float64")
+    scene.add_material("glass", density=2500.0, young=1e5, poisson=0.3)
+    scene.set_domain((0, 0, 0), (0.01, 0.01, 0.02), periodic=(True, True, False))
+    scene.add_spheres([[0.005, 0.005, 0.015]], [5e-5], "glass")
+    scene.add_fluid(cells=(10, 10, 20), coupling_interval=250, boundaries={**LATERAL})
+    sim = wd.Simulation(scene, device="cpu", dt=2e-5)
+    sim.step(250)
+    tau = sim.fluid.response_time()
+    assert tau == pytest.approx(2500 * 1e-4**2 / (18 * MU), rel=0.05)  # Stokes: rho d^2 / (18 mu)
+    with pytest.warns(wd.NumericalSafetyWarning, match=f"coupling_interval <= {int(0.5 * tau / 2e-5)}"):
+        sim.monitor()

@@ -524,6 +524,8 @@ class Simulation:
             if self.overlap_action == "error":
                 raise SimulationError(message)
             warnings.warn(message, NumericalSafetyWarning, stacklevel=2)
+        if warn and self.fluid is not None:
+            self.fluid.check_stability()
         return mon
 
     def _overlap_ratios(self, c: dict) -> np.ndarray:
