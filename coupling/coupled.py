@@ -24,7 +24,7 @@ import warp as wp
 from warpdem.errors import NumericalSafetyWarning
 from .exchange import exchange_kernels
 from .fluid import FluidConfig, FluidState, initial_state, make_step
-from .porosity import POROSITY_FLOOR, VOLUME_FRACTION_BITS, volume_kernel
+from .porosity import POROSITY_FLOOR, VOLUME_FRACTION_BITS, deposit_solid_volume
 
 DEFAULT_TOLERANCE = {"float32": 1e-5, "float64": 1e-10}
 _WP_FLOAT = {"float32": wp.float32, "float64": wp.float64}
@@ -70,13 +70,14 @@ class FluidCoupling:
         self._fl = fl
         (self._radius_kernel, self._drag_kernel, self._deposit_kernel, self._faces_kernel, self._porosity_kernel,
          self._force_kernel) = exchange_kernels(m.config.float_type, fl, spec.drag_law, m.config.superquadrics)
-        self._volume_kernel = volume_kernel(m.config.float_type)
         cfg, dev, n = self.config, self.device, m.particle_count
         self._origin = wp.vec3d(*cfg.lo)
         self._spacing = wp.vec3d(*cfg.spacing)
         self._dims = wp.vec3i(*cfg.dims)
         self._periodic = wp.vec3i(*(int(cfg.periodic(a)) for a in range(3)))
         self._solid = wp.zeros(cfg.dims, dtype=wp.int64, device=dev)
+        self._work_count = wp.zeros(1, dtype=wp.int32, device=dev)
+        self._work = wp.zeros(n, dtype=wp.int32, device=dev)
         self.porosity = wp.zeros(cfg.dims, dtype=fl, device=dev)
         self._k_sum = [wp.zeros(cfg.face_shape(a), dtype=wp.int64, device=dev) for a in range(3)]
         self._kv_sum = [wp.zeros(cfg.face_shape(a), dtype=wp.int64, device=dev) for a in range(3)]
@@ -117,10 +118,10 @@ class FluidCoupling:
         st, m = self.sim.solver.state, self.sim.model
         self._solid.zero_()
         self._equivalent_radii(st)
-        wp.launch(self._volume_kernel, m.particle_count,
-                  inputs=[st.position, self._equivalent_radius, self._origin, self._spacing, self._dims,
-                          self._periodic, 1.0 / self._volume_unit],
-                  outputs=[self._solid], device=self.device)
+        cfg = self.config
+        deposit_solid_volume(st.position, self._equivalent_radius, cfg.lo, cfg.spacing, cfg.dims,
+                             [cfg.periodic(a) for a in range(3)], self._volume_unit, self._solid, self._work_count,
+                             self._work, self.device)
         wp.launch(self._porosity_kernel, self.config.dims,
                   inputs=[self._solid, self._volume_unit, self.config.cell_volume, POROSITY_FLOOR],
                   outputs=[self.porosity], device=self.device)

@@ -67,8 +67,8 @@ def _slice_area(rho: wp.float64, x0: wp.float64, x1: wp.float64, y0: wp.float64,
 
 
 @functools.cache
-def volume_kernel(ft=wp.float64):
-    """The deposit kernel for particle positions of float type ``ft`` (the volumes are float64)."""
+def volume_kernels(ft=wp.float64):
+    """The two deposit passes for particle positions of float type ``ft`` (volumes in float64)."""
     vec3 = wp.types.vector(3, ft)
     breaks_t = wp.types.vector(18, wp.float64)
     orthant_breaks_t = wp.types.vector(8, wp.float64)
@@ -198,33 +198,21 @@ def volume_kernel(ft=wp.float64):
             iz = ((cz % dims[2]) + dims[2]) % dims[2]
             wp.atomic_add(volume, ix, iy, iz, wp.int64(v * inverse_unit + wp.float64(0.5)))
 
-    @wp.kernel(enable_backward=False, module="unique")
-    def deposit_volume(
-        position: wp.array(dtype=vec3),  # (N,) [m]
-        radius: wp.array(dtype=wp.float64),  # (N,) [m] (a superquadric's volume-equivalent radius)
-        origin: wp.vec3d,
-        cell: wp.vec3d,  # cell edge [m]
-        dims: wp.vec3i,
-        periodic: wp.vec3i,  # 1 on axes that wrap (the particle's part beyond the box re-enters)
-        inverse_unit: wp.float64,  # counts per m^3
-        volume: wp.array3d(dtype=wp.int64),  # (nx, ny, nz) solid volume, fixed point
-    ):
-        i = wp.tid()
-        x = wp.vec3d(position[i])
-        r = radius[i]
+    @wp.func
+    def classify(x: wp.vec3d, r: wp.float64, origin: wp.vec3d, cell: wp.vec3d):
+        # the home cell, the face cutting the sphere per axis (relative to its centre; r: none),
+        # the cell below each cut, the bit mask of cut axes, and whether a cell is narrower than it
         home = wp.vec3i(0)
-        lo_c = wp.vec3i(0)
-        hi_c = wp.vec3i(0)
-        narrow = False  # a cell narrower than the sphere along some axis
-        cut_at = wp.vec3d(r, r, r)  # per axis: the face through the sphere, relative to its centre
-        below = wp.vec3i(0)  # per cut axis: the cell below that face (home or home - 1)
+        cut_at = wp.vec3d(r, r, r)
+        below = wp.vec3i(0)
         mask = int(0)
+        narrow = int(0)
         for a in range(3):
             home[a] = int(wp.floor((x[a] - origin[a]) / cell[a]))
-            lo_c[a] = int(wp.floor((x[a] - r - origin[a]) / cell[a]))
-            hi_c[a] = int(wp.floor((x[a] + r - origin[a]) / cell[a]))
-            if hi_c[a] - lo_c[a] > 1 or wp.float64(2.0) * r >= cell[a]:
-                narrow = True
+            lo_c = int(wp.floor((x[a] - r - origin[a]) / cell[a]))
+            hi_c = int(wp.floor((x[a] + r - origin[a]) / cell[a]))
+            if hi_c - lo_c > 1 or wp.float64(2.0) * r >= cell[a]:
+                narrow = 1
             face_lo = origin[a] + wp.float64(home[a]) * cell[a] - x[a]
             below[a] = home[a]
             if face_lo > -r:
@@ -234,35 +222,15 @@ def volume_kernel(ft=wp.float64):
             elif face_lo + cell[a] < r:
                 cut_at[a] = face_lo + cell[a]
                 mask = mask | (1 << a)
-        if narrow:
-            # the general case: every overlapped cell by quadrature
-            for a in range(3):
-                if periodic[a] == 0:
-                    lo_c[a] = wp.max(lo_c[a], 0)
-                    hi_c[a] = wp.min(hi_c[a], dims[a] - 1)
-            for cx in range(lo_c[0], hi_c[0] + 1):
-                for cy in range(lo_c[1], hi_c[1] + 1):
-                    for cz in range(lo_c[2], hi_c[2] + 1):
-                        c_lo = origin + wp.cw_mul(wp.vec3d(wp.float64(cx), wp.float64(cy), wp.float64(cz)), cell)
-                        add_volume(volume, cx, cy, cz, sphere_box_volume(r, c_lo - x, c_lo + cell - x), dims,
-                                   periodic, inverse_unit)
-            return
-        # Each axis is cut by at most one face, so the sphere meets at most 2 x 2 x 2 cells. With
-        # L(S) the volume below the faces of the axes in S (the sphere, caps, two-face orthants by
-        # quadrature, the three-face orthant), a cell above the faces U and below the others
-        # holds sum over T in U of (-1)^|T| L(below | T): one quadrature per pair of cut axes.
-        lower = orthant_breaks_t()
-        lower[0] = volume_below(r, r)
-        for a in range(3):
-            lower[1 << a] = volume_below(r, cut_at[a])
-        if mask & 3 == 3:
-            lower[3] = orthant_volume(r, cut_at[0], cut_at[1], r)
-        if mask & 5 == 5:
-            lower[5] = orthant_volume(r, cut_at[0], cut_at[2], r)
-        if mask & 6 == 6:
-            lower[6] = orthant_volume(r, cut_at[1], cut_at[2], r)
-        if mask == 7:
-            lower[7] = orthant_volume(r, cut_at[0], cut_at[1], cut_at[2])
+        return home, cut_at, below, mask, narrow
+
+    @wp.func
+    def deposit_cells(volume: wp.array3d(dtype=wp.int64), r: wp.float64, home: wp.vec3i, cut_at: wp.vec3d,
+                      below: wp.vec3i, mask: int, lower: orthant_breaks_t, dims: wp.vec3i, periodic: wp.vec3i,
+                      inverse_unit: wp.float64):
+        # With L(S) the volume below the cutting faces of the axes in S (``lower``, indexed by the
+        # bit mask S), a cell above the faces U and below the others holds
+        # sum over T in U of (-1)^|T| L((mask - U) | T).
         for upper in range(8):
             if upper & mask == upper:
                 v = wp.float64(0.0)
@@ -280,7 +248,95 @@ def volume_kernel(ft=wp.float64):
                             c[a] = below[a] + 1
                 add_volume(volume, c[0], c[1], c[2], v, dims, periodic, inverse_unit)
 
-    return deposit_volume
+    @wp.kernel(enable_backward=False, module="unique")
+    def deposit_volume(
+        position: wp.array(dtype=vec3),  # (N,) [m]
+        radius: wp.array(dtype=wp.float64),  # (N,) [m] (a superquadric's volume-equivalent radius)
+        origin: wp.vec3d,
+        cell: wp.vec3d,  # cell edge [m]
+        dims: wp.vec3i,
+        periodic: wp.vec3i,  # 1 on axes that wrap (the particle's part beyond the box re-enters)
+        inverse_unit: wp.float64,  # counts per m^3
+        volume: wp.array3d(dtype=wp.int64),  # (nx, ny, nz) solid volume, fixed point
+        work_count: wp.array(dtype=wp.int32),  # (1,) spheres left for the quadrature pass
+        work: wp.array(dtype=wp.int32),  # (N,) their indices (in any order: the sums are exact)
+    ):
+        # The closed-form pass: spheres cut by the faces of at most one axis (the sphere, a cap,
+        # a slab: most of them in cells of several diameters). The others are listed for
+        # ``deposit_volume_quadrature``, so that its warps are full of quadrature work.
+        i = wp.tid()
+        x = wp.vec3d(position[i])
+        r = radius[i]
+        home, cut_at, below, mask, narrow = classify(x, r, origin, cell)
+        if narrow != 0 or (mask != 0 and mask != 1 and mask != 2 and mask != 4):
+            work[wp.atomic_add(work_count, 0, 1)] = i
+            return
+        lower = orthant_breaks_t()
+        lower[0] = volume_below(r, r)
+        for a in range(3):
+            lower[1 << a] = volume_below(r, cut_at[a])
+        deposit_cells(volume, r, home, cut_at, below, mask, lower, dims, periodic, inverse_unit)
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def deposit_volume_quadrature(
+        position: wp.array(dtype=vec3), radius: wp.array(dtype=wp.float64), origin: wp.vec3d, cell: wp.vec3d,
+        dims: wp.vec3i, periodic: wp.vec3i, inverse_unit: wp.float64, volume: wp.array3d(dtype=wp.int64),
+        work_count: wp.array(dtype=wp.int32), work: wp.array(dtype=wp.int32),
+    ):
+        # The spheres the closed-form pass listed (launched over all N; the rest return at once)
+        k = wp.tid()
+        if k >= work_count[0]:
+            return
+        i = work[k]
+        x = wp.vec3d(position[i])
+        r = radius[i]
+        home, cut_at, below, mask, narrow = classify(x, r, origin, cell)
+        if narrow != 0:
+            # a cell narrower than the sphere: every overlapped cell by the general quadrature
+            lo_c = wp.vec3i(0)
+            hi_c = wp.vec3i(0)
+            for a in range(3):
+                lo_c[a] = int(wp.floor((x[a] - r - origin[a]) / cell[a]))
+                hi_c[a] = int(wp.floor((x[a] + r - origin[a]) / cell[a]))
+                if periodic[a] == 0:
+                    lo_c[a] = wp.max(lo_c[a], 0)
+                    hi_c[a] = wp.min(hi_c[a], dims[a] - 1)
+            for cx in range(lo_c[0], hi_c[0] + 1):
+                for cy in range(lo_c[1], hi_c[1] + 1):
+                    for cz in range(lo_c[2], hi_c[2] + 1):
+                        c_lo = origin + wp.cw_mul(wp.vec3d(wp.float64(cx), wp.float64(cy), wp.float64(cz)), cell)
+                        add_volume(volume, cx, cy, cz, sphere_box_volume(r, c_lo - x, c_lo + cell - x), dims,
+                                   periodic, inverse_unit)
+            return
+        # each axis cut by at most one face: at most 2 x 2 x 2 cells, one quadrature per pair of cut axes
+        lower = orthant_breaks_t()
+        lower[0] = volume_below(r, r)
+        for a in range(3):
+            lower[1 << a] = volume_below(r, cut_at[a])
+        if mask & 3 == 3:
+            lower[3] = orthant_volume(r, cut_at[0], cut_at[1], r)
+        if mask & 5 == 5:
+            lower[5] = orthant_volume(r, cut_at[0], cut_at[2], r)
+        if mask & 6 == 6:
+            lower[6] = orthant_volume(r, cut_at[1], cut_at[2], r)
+        if mask == 7:
+            lower[7] = orthant_volume(r, cut_at[0], cut_at[1], cut_at[2])
+        deposit_cells(volume, r, home, cut_at, below, mask, lower, dims, periodic, inverse_unit)
+
+    return deposit_volume, deposit_volume_quadrature
+
+
+def deposit_solid_volume(position, radius, origin, cell, dims, periodic, unit, volume, work_count, work,
+                         device) -> None:
+    """Add each sphere's volume to the cells it overlaps, into ``volume`` (int64 fixed point of
+    ``unit`` m^3 per count). position: the particles' positions (any float type), radius: float64
+    (volume-equivalent radii); work_count (1,) and work (N,) int32 scratch. No host synchronisation."""
+    closed_form, quadrature = volume_kernels(position.dtype._wp_scalar_type_)
+    work_count.zero_()
+    args = [position, radius, wp.vec3d(*np.asarray(origin, float)), wp.vec3d(*np.asarray(cell, float)),
+            wp.vec3i(*(int(d) for d in dims)), wp.vec3i(*(int(p) for p in periodic)), 1.0 / unit]
+    for kernel in (closed_form, quadrature):
+        wp.launch(kernel, len(position), inputs=args, outputs=[volume, work_count, work], device=device)
 
 
 def solid_volume_field(positions, radii, origin, cell, dims, device="cpu", periodic=(False, False, False)) -> np.ndarray:
@@ -293,11 +349,9 @@ def solid_volume_field(positions, radii, origin, cell, dims, device="cpu", perio
     dims = tuple(int(d) for d in dims)
     unit = float(4.0 / 3.0 * np.pi * r.max() ** 3) * 2.0**-VOLUME_FRACTION_BITS if len(r) else 1.0
     volume = wp.zeros(dims, dtype=wp.int64, device=device)
-    wp.launch(volume_kernel(), len(x), inputs=[wp.array(x, dtype=wp.vec3d, device=device),
-                                               wp.array(r, dtype=wp.float64, device=device),
-                                               wp.vec3d(*np.asarray(origin, float)), wp.vec3d(*np.asarray(cell, float)),
-                                               wp.vec3i(*dims), wp.vec3i(*(int(p) for p in periodic)), 1.0 / unit],
-              outputs=[volume], device=device)
+    deposit_solid_volume(wp.array(x, dtype=wp.vec3d, device=device), wp.array(r, dtype=wp.float64, device=device),
+                         origin, cell, dims, periodic, unit, volume, wp.zeros(1, dtype=wp.int32, device=device),
+                         wp.zeros(len(x), dtype=wp.int32, device=device), device)
     return volume.numpy().astype(np.float64) * unit
 
 
