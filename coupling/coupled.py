@@ -115,7 +115,7 @@ class FluidCoupling:
         return [self._origin, self._spacing, self._dims, self._periodic]
 
     def _deposit_porosity(self) -> None:
-        st, m = self.sim.solver.state, self.sim.model
+        st = self.sim.solver.state
         self._solid.zero_()
         self._equivalent_radii(st)
         cfg = self.config

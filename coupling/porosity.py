@@ -175,12 +175,6 @@ def volume_kernels(ft=wp.float64):
         return total
 
     @wp.func
-    def volume_below(r: wp.float64, t: wp.float64):
-        # the part of the sphere of radius r at the origin below the plane x_a = t
-        tc = wp.clamp(t, -r, r)
-        return wp.float64(THIRD_PI) * (r + tc) * (r + tc) * (wp.float64(2.0) * r - tc)
-
-    @wp.func
     def add_volume(volume: wp.array3d(dtype=wp.int64), cx: int, cy: int, cz: int, v: wp.float64, dims: wp.vec3i,
                    periodic: wp.vec3i, inverse_unit: wp.float64):
         inside = True

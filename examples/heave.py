@@ -18,7 +18,7 @@ import time
 import numpy as np
 
 import warpdem as wd
-from seepage_beds import DENSITY, WATER, bed_height, deposit_bed, saturated_bed
+from seepage_beds import float64_fluid, pyplot, DENSITY, WATER, bed_height, deposit_bed, saturated_bed
 
 G = 9.81
 
@@ -29,9 +29,7 @@ def main():
     parser.add_argument("--ramp", type=float, default=0.2, help="time to ramp from 0.5 to 1.5 i_c [s]")
     parser.add_argument("--device", default=None)
     args = parser.parse_args()
-    import jax
-
-    jax.config.update("jax_enable_x64", True)  # an application's choice: the fluid in float64
+    float64_fluid()
     bed = deposit_bed(width=args.width, device=args.device)
     positions, radii, side, _ = bed
     height = bed_height(positions, radii)
@@ -67,13 +65,8 @@ def main():
     print(f"heave (base load < 1 % of the buoyant weight) at i = {heave:.4f}: {heave / critical:.3f} x Terzaghi's "
           f"i_c = {critical:.4f}  ({time.perf_counter() - t0:.0f} s wall)")
     print(sim.fluid.summary())
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        print("matplotlib not installed: no figure (pip install 'warpdem[plots]')")
+    plt = pyplot()
+    if plt is None:
         return
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
     a.plot(rows[:, 1], rows[:, 2], label="base load / buoyant weight")

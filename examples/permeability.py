@@ -15,7 +15,7 @@ import argparse
 
 import numpy as np
 
-from seepage_beds import DIAMETER, WATER, bed_height, deposit_bed, periodic_images, saturated_bed
+from seepage_beds import float64_fluid, pyplot, DIAMETER, WATER, bed_height, deposit_bed, periodic_images, saturated_bed
 from warpdem.analysis.volume import porosity as box_porosity
 
 LAWS = ("ergun_wen_yu", "beetstra", "di_felice")
@@ -38,9 +38,7 @@ def main():
     parser.add_argument("--width", type=float, default=12.0, help="bed width in diameters (a multiple of 4)")
     parser.add_argument("--device", default=None)
     args = parser.parse_args()
-    import jax
-
-    jax.config.update("jax_enable_x64", True)  # an application's choice: the fluid in float64
+    float64_fluid()
     bed = deposit_bed(width=args.width, device=args.device)
     positions, radii, side, _ = bed
     d32 = 2 * np.sum(radii**3) / np.sum(radii**2)
@@ -60,13 +58,8 @@ def main():
         print(f"{law:<14} " + " ".join(f"{results[law, u]:.4e} ({results[law, u] / kozeny_carman:.3f})".rjust(18)
                                         for u in velocities))
     print("(k [m^2], in brackets k / Kozeny-Carman; Reynolds number rho U d / mu = 0.2 to 2)")
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        print("matplotlib not installed: no figure (pip install 'warpdem[plots]')")
+    plt = pyplot()
+    if plt is None:
         return
     fig, ax = plt.subplots(figsize=(6, 4))
     for law in LAWS:

@@ -70,3 +70,23 @@ def periodic_images(positions, radii, side):
 def bed_height(positions, radii) -> float:
     """The height below which 95 % of the particle tops lie [m] (a surface robust to a few loose grains)."""
     return float(np.percentile(positions[:, 2] + radii, 95))
+
+
+def float64_fluid() -> None:
+    """JAX's x64 mode, for a float64 fluid: an application's choice (the library never sets it)."""
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+
+
+def pyplot():
+    """matplotlib.pyplot on a file backend, or None (with a note) when matplotlib is missing."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        print("matplotlib not installed: no figure (pip install 'warpdem[plots]')")
+        return None
+    return plt

@@ -17,6 +17,7 @@ import time
 import numpy as np
 
 import warpdem as wd
+from seepage_beds import float64_fluid, pyplot
 
 D, RHO_P, RHO_F, MU, G = 1e-4, 2500.0, 1000.0, 1e-3, 9.81
 
@@ -40,9 +41,7 @@ def main():
     parser.add_argument("--duration", type=float, default=0.12, help="simulated time [s]")
     parser.add_argument("--device", default=None)
     args = parser.parse_args()
-    import jax
-
-    jax.config.update("jax_enable_x64", True)  # an application's choice: the fluid in float64
+    float64_fluid()
     side, height, cell = 2e-3, 6e-3, 4e-4  # box [m]; fluid cells of 4 diameters
     count = int(args.phi * side * side * height / (np.pi / 6 * D**3))
     rng = np.random.default_rng(1)
@@ -84,13 +83,8 @@ def main():
     print(f"hindered settling: mean bead velocity {np.nanmean(steady[:, 1]) * 1e3:.3f} mm/s, front speed "
           f"{front_speed * 1e3:.3f} mm/s; Richardson-Zaki {hindered * 1e3:.3f} mm/s "
           f"({time.perf_counter() - t0:.0f} s wall)")
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        print("matplotlib not installed: no figure (pip install 'warpdem[plots]')")
+    plt = pyplot()
+    if plt is None:
         return
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
     a.plot(rows[:, 0], 1e3 * rows[:, 1], label="mean bead velocity (suspension)")
