@@ -133,9 +133,16 @@ class FluidCoupling:
 
     def exchange(self) -> None:
         """One coupling step at the simulation's current time (see the module docstring)."""
-        sim, m, cfg = self.sim, self.sim.model, self.config
-        st = sim.solver.state
         self._deposit_porosity()
+        self._deposit_drag()
+        self._fluid_step()
+        self._forces()
+        self.exchanges += 1
+        self._check_solve()
+
+    def _deposit_drag(self) -> None:
+        """Each particle's drag coefficient, then K and Kv on the faces."""
+        m, cfg, st = self.sim.model, self.config, self.sim.solver.state
         self._largest.zero_()
         wp.launch(self._drag_kernel, m.particle_count,
                   inputs=[st.position, st.velocity, self._equivalent_radius, self.porosity,
@@ -153,6 +160,9 @@ class FluidCoupling:
                       inputs=[self._k_sum[a], self._kv_sum[a], self._largest, a, cfg.dims[a], int(cfg.periodic(a)),
                               cfg.cell_volume],
                       outputs=[self.face_drag[a], self.face_drag_velocity[a]], device=self.device)
+
+    def _fluid_step(self) -> None:
+        """The JAX step on the Warp fields (DLPack views; the streams synchronised both ways)."""
         wp.synchronize_device(self.device)  # Warp's stream done before JAX reads the arrays
         if self.spec.two_way:
             porosity = wp.to_jax(self.porosity)
@@ -161,18 +171,21 @@ class FluidCoupling:
         else:
             porosity, drag = self._one_way
             drag_velocity = drag
-        values = jax.device_put(self.spec.boundary_values(sim.time).astype(np.dtype(self.precision)), self.jax_device)
+        values = jax.device_put(self.spec.boundary_values(self.sim.time).astype(np.dtype(self.precision)),
+                                self.jax_device)
         self.state, self.pressure_gradient, self.info = self._step(self.state, porosity, drag, drag_velocity,
                                                                    values, self.dt)
         jax.block_until_ready(self.state)  # JAX done before Warp reads its results
+
+    def _forces(self) -> None:
+        """The fluid's force on each particle, held for the coupling interval."""
+        m, st = self.sim.model, self.sim.solver.state
         wp.launch(self._force_kernel, m.particle_count,
                   inputs=[st.position, st.velocity, st.particle_id, self._equivalent_radius,
                           self.particle_drag_coefficient, *[wp.from_jax(u) for u in self.state.velocity],
                           *[wp.from_jax(g) for g in self.pressure_gradient], *self._grid_inputs(),
                           self.spec.density, wp.vec3d(*m.gravity)],
-                  outputs=[sim.solver.external_force, self.particle_drag_force], device=self.device)
-        self.exchanges += 1
-        self._check_solve()
+                  outputs=[self.sim.solver.external_force, self.particle_drag_force], device=self.device)
 
     def _check_solve(self) -> None:
         iterations = int(self.info["iterations"])

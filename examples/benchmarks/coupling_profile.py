@@ -43,6 +43,9 @@ print(f"{sim.device.alias} ({sim.device.name}), N = {n}, fluid cells {f.config.d
 st, m = sim.solver.state, sim.model
 timed("equivalent radii", lambda: f._equivalent_radii(st))
 timed("porosity (radii + volumes)", f._deposit_porosity)
+timed("drag coefficients + faces", f._deposit_drag)
+timed("fluid step (JAX, synced)", f._fluid_step)
+timed("forces back", f._forces)
 exchange = timed("exchange (all)", f.exchange)
 dem = timed("50 DEM steps", lambda: sim.solver.advance(50, sim.step_count))
 print(f"coupling cost at 1 fluid step per 50 DEM steps: {exchange / dem:.1%} of the DEM time")
