@@ -24,7 +24,7 @@ POROSITY_FLOOR = 0.05  # a cell is never treated as more than 95 % solid (overla
 VOLUME_FRACTION_BITS = 40
 _GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(8)
 # the orthant's integrand (along an axis whose faces do not cut the sphere) converges more slowly:
-# 16 points per piece give 3e-9 of the sphere's volume where 8 give 2e-6
+# 16 points per piece give 4e-10 of the sphere's volume (200 random spheres) where 8 gave 2e-6
 _GL16_NODES, _GL16_WEIGHTS = np.polynomial.legendre.leggauss(16)
 THIRD_PI = np.pi / 3.0
 QUARTER_PI = 0.25 * np.pi  # a module constant: an expression like 0.25 * np.pi inside a Warp function is float32
@@ -138,41 +138,43 @@ def volume_kernels(ft=wp.float64):
         return wp.float64(THIRD_PI) * (r + tc) * (r + tc) * (wp.float64(2.0) * r - tc)
 
     @wp.func
-    def orthant_volume(r: wp.float64, a: wp.float64, b: wp.float64, c: wp.float64):
-        # the sphere of radius r at the origin inside {x < a, y < b, z < c} (a, b, c in [-r, r]):
-        # slices are discs cut by one quadrant; breakpoints where a disc reaches an edge or the corner
-        z_hi = c
-        z_lo = -r
-        if z_hi <= z_lo:
-            return wp.float64(0.0)
-        b8 = orthant_breaks_t()
-        b8[0] = z_lo
-        b8[1] = z_hi
-        ha = wp.sqrt(wp.max(r * r - a * a, wp.float64(0.0)))
-        hb = wp.sqrt(wp.max(r * r - b * b, wp.float64(0.0)))
-        hab = wp.sqrt(wp.max(r * r - a * a - b * b, wp.float64(0.0)))
-        b8[2] = wp.clamp(ha, z_lo, z_hi)
-        b8[3] = wp.clamp(-ha, z_lo, z_hi)
-        b8[4] = wp.clamp(hb, z_lo, z_hi)
-        b8[5] = wp.clamp(-hb, z_lo, z_hi)
-        b8[6] = wp.clamp(hab, z_lo, z_hi)
-        b8[7] = wp.clamp(-hab, z_lo, z_hi)
-        for i in range(1, 8):
-            v = b8[i]
+    def half_orthant(r: wp.float64, a: wp.float64, b: wp.float64, t: wp.float64):
+        # integral over z in [0, t] (t in [0, r]) of the area of the slice disc inside {x < a, y < b}
+        brk = orthant_breaks_t()
+        brk[0] = wp.float64(0.0)
+        brk[1] = t
+        brk[2] = wp.clamp(wp.sqrt(wp.max(r * r - a * a, wp.float64(0.0))), wp.float64(0.0), t)
+        brk[3] = wp.clamp(wp.sqrt(wp.max(r * r - b * b, wp.float64(0.0))), wp.float64(0.0), t)
+        brk[4] = wp.clamp(wp.sqrt(wp.max(r * r - a * a - b * b, wp.float64(0.0))), wp.float64(0.0), t)
+        for i in range(1, 5):
+            v = brk[i]
             j = i - 1
-            while j >= 0 and b8[j] > v:
-                b8[j + 1] = b8[j]
+            while j >= 0 and brk[j] > v:
+                brk[j + 1] = brk[j]
                 j -= 1
-            b8[j + 1] = v
+            brk[j + 1] = v
         total = wp.float64(0.0)
-        for p in range(7):
-            length = b8[p + 1] - b8[p]
+        for p in range(4):
+            length = brk[p + 1] - brk[p]
             if length > wp.float64(0.0):
                 for q in range(16):
-                    z = b8[p] + length * shapes16[q]
+                    z = brk[p] + length * shapes16[q]
                     rho = wp.sqrt(wp.max(r * r - z * z, wp.float64(0.0)))
                     total += length * jacobians16[q] * _quadrant_area(a, b, rho)
         return total
+
+    @wp.func
+    def orthant_volume(r: wp.float64, a: wp.float64, b: wp.float64, c: wp.float64):
+        # the sphere of radius r at the origin inside {x < a, y < b, z < c} (a, b, c in [-r, r]).
+        # Slices are discs cut by one quadrant, their area even in z: the integral from -r to c is
+        # the half from 0 to r plus (c > 0) or minus (c < 0) the one from 0 to |c|
+        whole = half_orthant(r, a, b, r)
+        if c >= r:
+            return wp.float64(2.0) * whole
+        part = half_orthant(r, a, b, wp.abs(c))
+        if c >= wp.float64(0.0):
+            return whole + part
+        return whole - part
 
     @wp.func
     def add_volume(volume: wp.array3d(dtype=wp.int64), cx: int, cy: int, cz: int, v: wp.float64, dims: wp.vec3i,
