@@ -98,6 +98,7 @@ class FluidCoupling:
         self.pressure_gradient = tuple(jnp.zeros(cfg.face_shape(a), np.dtype(precision)) for a in range(3))
         self.info: dict = {}
         self.exchanges = 0
+        self._jax_views = None
 
     # ------------------------------------------------------------------ checks
     def _check_time_step(self) -> None:
@@ -165,9 +166,10 @@ class FluidCoupling:
         """The JAX step on the Warp fields (DLPack views; the streams synchronised both ways)."""
         wp.synchronize_device(self.device)  # Warp's stream done before JAX reads the arrays
         if self.spec.two_way:
-            porosity = wp.to_jax(self.porosity)
-            drag = [wp.to_jax(k) for k in self.face_drag]
-            drag_velocity = [wp.to_jax(k) for k in self.face_drag_velocity]
+            if self._jax_views is None:  # JAX views of the Warp fields: made once, read at every step
+                self._jax_views = (wp.to_jax(self.porosity), [wp.to_jax(k) for k in self.face_drag],
+                                   [wp.to_jax(k) for k in self.face_drag_velocity])
+            porosity, drag, drag_velocity = self._jax_views
         else:
             porosity, drag = self._one_way
             drag_velocity = drag
