@@ -92,3 +92,33 @@ def test_cli_export(tmp_path):
                          capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert "particles" in out.stdout and (tmp_path / "v" / "particles.pvd").exists()
+
+
+def test_vtu_written_during_the_run_equals_the_export(tmp_path):
+    # HDF5Writer(vtu=DIR) writes each snapshot as it is taken; the files hold what the export
+    # of the finished results file writes
+    scene = wd.Scene(gravity=(0, 0, -9.81))
+    scene.add_material("glass", density=2500.0, young=5e7, poisson=0.25, friction=0.5, restitution=0.4)
+    scene.add_spheres(lattice_positions((0, 0, 0), (0.01, 0.01, 0.006), 0.0025, jitter=0.0002, seed=1), 0.001, "glass")
+    scene.add_box((-0.001, -0.001, -0.001), (0.011, 0.011, 0.02), "glass")
+    sim = wd.Simulation(scene, device="cpu")
+    with wd.HDF5Writer(tmp_path / "r.h5", contacts=True, vtu=tmp_path / "live") as out:
+        sim.run(duration=0.06, output=out, output_interval=0.02)
+    exported = export_vtu(tmp_path / "r.h5", tmp_path / "after")
+    counts = [len(c["i"]) for c in wd.read_results(tmp_path / "r.h5")["contacts"]]
+    assert counts[-1] > 0
+    for series in ("particles", "contacts"):
+        live = sorted((tmp_path / "live").glob(f"{series}_*.vtu"))
+        assert len(live) == len(exported[series]) == 4
+        # (meshio cannot read back an empty compressed file: snapshots before the first contact)
+        for a, b, n in zip(live, exported[series], counts):
+            if series == "contacts" and n == 0:
+                continue
+            ma, mb = meshio.read(a), meshio.read(b)
+            np.testing.assert_array_equal(ma.points, mb.points)
+            for name in ma.point_data:
+                np.testing.assert_array_equal(ma.point_data[name], mb.point_data[name])
+            for name in ma.cell_data:
+                np.testing.assert_array_equal(ma.cell_data[name][0], mb.cell_data[name][0])
+    sets = ET.parse(tmp_path / "live" / "particles.pvd").getroot().findall("./Collection/DataSet")
+    assert [float(s.get("timestep")) for s in sets] == list(wd.read_results(tmp_path / "r.h5")["time"])

@@ -55,7 +55,9 @@ def run_scene(scene, device, out_dir: Path, progress: bool = True, duration=None
         return 0
     print(f"device {sim.device} ({sim.device.name}), dt = {sim.dt:.4e} s ({sim.dt / sim.dt_critical:.3f} x critical), "
           f"skin = {sim.skin:.3e} m, neighbour capacity {sim.solver.neighbors.capacity}")
-    with wd.HDF5Writer(path, contacts=bool(out.get("contacts", False)), scene_text=scene.source_text) as writer:
+    vtu = out_dir / out["vtu"] if out.get("vtu") else None
+    with wd.HDF5Writer(path, contacts=bool(out.get("contacts", False)), scene_text=scene.source_text,
+                       vtu=vtu) as writer:
         summary = sim.run(steps=remaining, progress=progress, output=writer, output_interval=out.get("interval"),
                           checkpoint=checkpoint, checkpoint_interval=out.get("checkpoint_interval"))
     print(summary)
@@ -63,6 +65,8 @@ def run_scene(scene, device, out_dir: Path, progress: bool = True, duration=None
         print(sim.fluid.summary())
     print(f"results               {path}")
     print(f"checkpoint            {checkpoint}")
+    if vtu is not None:
+        print(f"ParaView              {vtu}/particles.pvd")
     return 0
 
 

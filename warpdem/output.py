@@ -36,14 +36,21 @@ class HDF5Writer:
         path: file to create (overwritten).
         contacts: also store every contact at each snapshot.
         scene_text: the scene as TOML text, stored for provenance (optional).
+        vtu: a directory: each snapshot is also written for ParaView as it is taken
+            (:class:`warpdem.vtu.VTUWriter`: the same files as ``warpdem export``).
     """
 
-    def __init__(self, path, contacts: bool = False, scene_text: str | None = None):
+    def __init__(self, path, contacts: bool = False, scene_text: str | None = None, vtu=None):
         self.path = Path(path)
         self.store_contacts = contacts
         self.scene_text = scene_text
         self.file = None
         self.snapshots = 0
+        self.vtu = None
+        if vtu is not None:
+            from .vtu import VTUWriter
+
+            self.vtu = VTUWriter(vtu)
 
     def _open(self, sim) -> None:
         from . import __version__
@@ -113,9 +120,11 @@ class HDF5Writer:
             row.update({f"fluid_{name}": value for name, value in sim.fluid.fields().items()})
         for name, value in row.items():
             _append(s[name], k, value)
+        contacts = sim.contacts() if self.store_contacts else None
+        if self.vtu is not None:
+            self.vtu.write(f, row, contacts)
         if self.store_contacts:
             c = f["contacts"]
-            contacts = sim.contacts()
             first = c["i"].shape[0]
             m = len(contacts["i"])
             for name in _CONTACT_FIELDS:

@@ -39,7 +39,7 @@ PLANE_KEYS = ("point", "normal", "material", "velocity")
 BOX_KEYS = ("lo", "hi", "material", "specimen")
 DOMAIN_KEYS = ("lo", "hi", "periodic", "deformable")
 RUN_KEYS = ("duration", "steps", "dt", "dt_factor", "skin", "allow_overlap", "device", "block_steps")
-OUTPUT_KEYS = ("interval", "contacts", "file", "checkpoint", "checkpoint_interval")
+OUTPUT_KEYS = ("interval", "contacts", "file", "checkpoint", "checkpoint_interval", "vtu")
 FLUID_KEYS = ("density", "viscosity", "lo", "hi", "cells", "boundaries", "drag_law", "coupling_interval", "precision",
               "two_way", "advection", "tolerance")
 

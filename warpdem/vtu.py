@@ -18,7 +18,8 @@ snapshot k of a results file:
   ``pressure`` [Pa] (excess pore pressure) and ``velocity`` [m/s] (interstitial, cell-centred).
 
 and ``particles.pvd``, ``contacts.pvd``, ``walls.pvd``, ``fluid.pvd`` listing the files with their times, which
-ParaView opens as time series.
+ParaView opens as time series. ``HDF5Writer(path, vtu=DIR)`` (``[output] vtu = "DIR"``) writes the
+same files while the run goes on (:class:`VTUWriter`; walls clipped to each snapshot's particles).
 """
 
 from __future__ import annotations
@@ -120,6 +121,50 @@ def write_pvd(path: Path, entries) -> None:
     lines += [f'    <DataSet timestep="{float(t)!r}" part="0" file={quoteattr(name)}/>' for t, name in entries]
     lines += ["  </Collection>", "</VTKFile>", ""]
     Path(path).write_text("\n".join(lines))
+
+
+def _static_part(f) -> dict:
+    """What ``read_results`` gives besides the snapshots, from an open results file."""
+    res = {name: f[f"particles/{name}"][()] for name in ("radius", "material", "shape")}
+    res.update(shape_half_axes=f["shapes/half_axes"][()], shape_exponents=f["shapes/exponents"][()],
+               wall_normal=f["walls/normal"][()], attrs=dict(f.attrs))
+    if "fluid" in f:
+        res["fluid_grid"] = {key: np.asarray(value) for key, value in f["fluid"].attrs.items()}
+    return res
+
+
+class VTUWriter:
+    """Write each snapshot's VTU files as a run takes it (``HDF5Writer(..., vtu=DIR)``), keeping
+    the .pvd collections current: ParaView can open a run while it goes on."""
+
+    def __init__(self, out_dir):
+        self.out = Path(out_dir)
+        self.out.mkdir(parents=True, exist_ok=True)
+        self.entries = {"particles": [], "contacts": [], "walls": [], "fluid": []}
+
+    def write(self, results_file, row: dict, contacts=None) -> None:
+        """One snapshot: ``row`` as the results writer appends it, ``contacts`` from sim.contacts()."""
+        res = _static_part(results_file)
+        res.update({name: np.asarray(value)[None] for name, value in row.items()})
+        if contacts is not None:
+            res["contacts"] = [contacts]
+        k = len(self.entries["particles"])
+        tag = f"{k:05d}"
+        r_max = float(np.max(res["radius"])) if len(res["radius"]) else 0.0
+        lo = res["position"][0].min(axis=0) - 2 * r_max
+        hi = res["position"][0].max(axis=0) + 2 * r_max
+        meshes = {"particles": _particle_mesh(res, 0)}
+        if contacts is not None:
+            meshes["contacts"] = _contact_mesh(res, 0)
+        if len(res["wall_normal"]):
+            meshes["walls"] = _wall_mesh(res["wall_point"][0], res["wall_normal"], lo, hi)
+        if "fluid_grid" in res:
+            meshes["fluid"] = _fluid_mesh(res, 0)
+        for series, mesh in meshes.items():
+            name = f"{series}_{tag}.vtu"
+            mesh.write(self.out / name)
+            self.entries[series].append((float(row["time"]), name))
+            write_pvd(self.out / f"{series}.pvd", self.entries[series])
 
 
 def export_vtu(results_path, out_dir) -> dict:
