@@ -1,8 +1,13 @@
-"""CFD-DEM coupling of warpdem particles with a jax-cfd fluid grid (unresolved, volume averaged).
+"""CFD-DEM coupling of warpdem particles with a fluid on jax-cfd's grid (unresolved, volume averaged).
 
-So far: ``coupling.porosity``, the cell porosity field from the particles (exact sphere-cell
-intersection volumes, a Warp kernel, deterministic), and ``coupling.drag``, drag laws as Warp
-functions (Ergun/Wen-Yu with Gidaspow's switch, Di Felice, Beetstra). The fluid model, the face
-averaging and the exchange are still to come (the coupling issue). Every jax / jax-cfd import of the project lives in this
-package, so that ``import warpdem`` never imports JAX.
+- ``coupling.fluid``: the fluid step in JAX (volume-averaged flow, model A, staggered grid,
+  implicit drag, a preconditioned pressure solve; ``coupling.jaxcfd_compat`` holds the only
+  jax-cfd import);
+- ``coupling.porosity``, ``coupling.drag``, ``coupling.exchange``: Warp kernels for the cell
+  porosity, the drag laws and the exchange between particles and faces;
+- ``coupling.coupled``: ``FluidCoupling``, which a ``warpdem.Simulation`` of a scene with
+  ``add_fluid`` owns and calls every coupling interval.
+
+Every jax / jax-cfd import of the project lives in this package, so ``import warpdem`` and dry
+scenes never import JAX. See docs/coupling.md.
 """

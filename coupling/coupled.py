@@ -67,7 +67,6 @@ class FluidCoupling:
         self._step = make_step(self.config)
         m = sim.model
         fl = _WP_FLOAT[precision]
-        self._fl = fl
         (self._radius_kernel, self._drag_kernel, self._deposit_kernel, self._faces_kernel, self._porosity_kernel,
          self._force_kernel) = exchange_kernels(m.config.float_type, fl, spec.drag_law, m.config.superquadrics)
         cfg, dev, n = self.config, self.device, m.particle_count
