@@ -65,3 +65,42 @@ def test_fluid_fields_in_results_and_paraview(tmp_path):
     mesh = meshio.read(written["fluid"][-1])
     assert mesh.cells[0].type == "hexahedron" and len(mesh.cells[0].data) == 54
     assert np.allclose(mesh.cell_data["porosity"][0], res["fluid_porosity"][-1].reshape(-1))
+
+
+def test_warpdem_run_of_a_coupled_scene_file(tmp_path):
+    from warpdem.cli import main
+
+    text = """
+precision = "float64"
+[materials.glass]
+density = 2500.0
+young = 1e7
+poisson = 0.3
+[[spheres]]
+material = "glass"
+positions = [[0.006, 0.006, 0.012], [0.0062, 0.0058, 0.016]]
+radius = 5e-4
+[[boxes]]
+lo = [0.0, 0.0, 0.0]
+hi = [0.012, 0.012, 0.024]
+material = "glass"
+[domain]
+lo = [0.0, 0.0, 0.0]
+hi = [0.012, 0.012, 0.024]
+[fluid]
+cells = [3, 3, 6]
+coupling_interval = 5
+[fluid.boundaries]
+"z+" = {kind = "pressure", value = 0.0}
+[run]
+steps = 200
+[output]
+interval = 1e-3
+vtu = "vtu"
+"""
+    (tmp_path / "scene.toml").write_text(text)
+    assert main(["run", str(tmp_path / "scene.toml"), "--out", str(tmp_path / "out"), "--no-progress"]) == 0
+    res = wd.read_results(tmp_path / "out" / "results.h5")
+    assert res["fluid_pressure"].shape[1:] == (3, 3, 6)
+    assert res["velocity"][-1][:, 2].max() < 0  # both beads sink
+    assert (tmp_path / "out" / "vtu" / "fluid.pvd").exists()
