@@ -41,3 +41,18 @@ def test_porosity_floor():
     x = np.tile([[0.5e-3, 0.5e-3, 0.5e-3]], (10, 1))
     eps = porosity_field(x, 0.5e-3, (0, 0, 0), np.full(3, 1e-3), (1, 1, 1))
     assert eps[0, 0, 0] == POROSITY_FLOOR
+
+
+def test_periodic_axes_take_back_what_crosses_the_seam():
+    """A sphere across a periodic face deposits its part beyond it in the cells on the other
+    side: its whole volume is in the grid, split as the exact volumes of its two halves say."""
+    from warpdem.analysis.volume import sphere_box_volume
+
+    cell, dims, r = np.full(3, 2e-3), (3, 3, 3), 0.8e-3
+    x = np.array([[0.3e-3, 3e-3, 3e-3]])  # 0.5 mm of it sticks out below x = 0
+    field = solid_volume_field(x, [r], (0, 0, 0), cell, dims, periodic=(True, False, False))
+    assert field.sum() == pytest.approx(4 / 3 * np.pi * r**3, rel=1e-9)
+    beyond = sphere_box_volume(x, np.array([r]), np.array([-1.0, -1, -1]), np.array([0.0, 1, 1])).sum()
+    assert field[2].sum() == pytest.approx(beyond, rel=1e-9)  # in the last cells along x
+    clipped = solid_volume_field(x, [r], (0, 0, 0), cell, dims)  # not periodic: that part is dropped
+    assert clipped.sum() == pytest.approx(4 / 3 * np.pi * r**3 - beyond, rel=1e-9)

@@ -210,3 +210,32 @@ def test_coupling_interval_above_the_response_time_warns():
     assert tau == pytest.approx(2500 * 1e-4**2 / (18 * MU), rel=0.05)  # Stokes: rho d^2 / (18 mu)
     with pytest.warns(wd.NumericalSafetyWarning, match=f"coupling_interval <= {int(0.5 * tau / 2e-5)}"):
         sim.monitor()
+
+
+def test_superquadrics_enter_as_spheres_of_equal_volume():
+    from coupling.drag import drag_coefficient
+    from warpdem.superquadric import volume as superquadric_volume
+
+    scene = wd.Scene(precision="float64", gravity=(0, 0, 0))
+    scene.add_material("sand", density=2650.0, young=1e7, poisson=0.3)
+    scene.set_domain((0, 0, 0), (0.03, 0.03, 0.03), periodic=(True, True, True))
+    axes, exponents = (2e-3, 1.5e-3, 1e-3), (0.6, 0.8)
+    scene.add_superquadrics([[0.015, 0.015, 0.015], [0.0095, 0.0212, 0.0201]], axes, exponents=exponents,
+                            material="sand", velocities=[[0, 0, -0.01], [0.005, 0, 0]])
+    scene.add_fluid(cells=(3, 3, 3), drag_law="beetstra", boundaries={side: "periodic" for side in
+                                                                       ("x-", "x+", "y-", "y+", "z-", "z+")})
+    sim = wd.Simulation(scene, device="cpu")
+    f = sim.fluid
+    f.exchange()  # at the initial state (no DEM step)
+    v = superquadric_volume(*axes, *exponents)
+    porosity = f.fields()["porosity"]
+    assert (1 - porosity).sum() * 1e-2**3 == pytest.approx(2 * v, rel=1e-9)
+    d = (6 * v / np.pi) ** (1 / 3)
+    velocities = sim.solver.state.velocity.numpy()  # sorted order, as the exchange saw them
+    k = f.particle_drag_coefficient.numpy()
+    ids = sim.solver.state.particle_id.numpy()
+    cells = (sim.solver.state.position.numpy() // 1e-2).astype(int)
+    for p in range(2):
+        eps = porosity[tuple(cells[p])]
+        slip = np.linalg.norm(velocities[p])  # the fluid was at rest at the first exchange
+        assert k[p] == pytest.approx(float(drag_coefficient("beetstra", d, eps, slip, RHO_F, MU)), rel=1e-9), ids[p]
