@@ -40,12 +40,23 @@ def timed(name, fn, repeats=5):
 
 
 print(f"{sim.device.alias} ({sim.device.name}), N = {n}, fluid cells {f.config.dims}")
-st, m = sim.solver.state, sim.model
-timed("equivalent radii", lambda: f._equivalent_radii(st))
-timed("porosity (radii + volumes)", f._deposit_porosity)
-timed("drag coefficients + faces", f._deposit_drag)
-timed("fluid step (JAX, synced)", f._fluid_step)
-timed("forces back", f._forces)
+# the parts of real exchanges, in order (each part's inputs as in a run), each timed to its end
+parts = {"porosity (radii + volumes)": f._deposit_porosity, "drag coefficients + faces": f._deposit_drag,
+         "fluid step (JAX, synced)": f._fluid_step, "forces back": f._forces, "solve check": f._check_solve}
+totals = dict.fromkeys(parts, 0.0)
+repeats = 5
+for k in range(repeats + 1):
+    sim.solver.advance(50, sim.step_count)  # the particles move between exchanges, as in a run
+    sim.step_count += 50
+    for name, part in parts.items():
+        wp.synchronize_device(sim.device)
+        t = time.perf_counter()
+        part()
+        wp.synchronize_device(sim.device)
+        if k:  # the first round warms up
+            totals[name] += time.perf_counter() - t
+for name, total in totals.items():
+    print(f"{name:<28} {1e3 * total / repeats:9.3f} ms", flush=True)
 exchange = timed("exchange (all)", f.exchange)
 dem = timed("50 DEM steps", lambda: sim.solver.advance(50, sim.step_count))
 print(f"coupling cost at 1 fluid step per 50 DEM steps: {exchange / dem:.1%} of the DEM time")
