@@ -21,6 +21,7 @@ import jax.numpy as jnp
 import numpy as np
 import warp as wp
 
+from warpdem.contact_params import SPHERE_VOLUME_FACTOR
 from warpdem.errors import NumericalSafetyWarning
 from .exchange import exchange_kernels
 from .fluid import FluidConfig, FluidState, initial_state, make_step
@@ -86,7 +87,7 @@ class FluidCoupling:
         self.particle_drag_coefficient = wp.zeros(n, dtype=wp.float64, device=dev)
         self.particle_drag_force = wp.zeros(n, dtype=wp.vec3d, device=dev)  # sorted order
         self._largest = wp.zeros(2, dtype=wp.float64, device=dev)
-        self._volume_unit = SPHERE_VOLUME * float(m.radius_max) ** 3 * 2.0**-VOLUME_FRACTION_BITS
+        self._volume_unit = SPHERE_VOLUME_FACTOR * float(m.radius_max) ** 3 * 2.0**-VOLUME_FRACTION_BITS
         if not spec.two_way:
             with jax.default_device(self.jax_device):
                 dt_np = np.dtype(precision)
@@ -206,7 +207,7 @@ class FluidCoupling:
             return float("inf")
         st, m = self.sim.solver.state, self.sim.model
         density = m.material_density.numpy().astype(np.float64)[st.material.numpy()]
-        mass = density * SPHERE_VOLUME * self._equivalent_radius.numpy() ** 3
+        mass = density * SPHERE_VOLUME_FACTOR * self._equivalent_radius.numpy() ** 3
         return float((mass[k > 0] / k[k > 0]).min())
 
     def check_stability(self) -> None:
@@ -282,5 +283,3 @@ class FluidCoupling:
                 f"(residual {float(i['residual']):.2g}), Courant number {float(i['courant']):.3g}, continuity error "
                 f"{float(i['continuity']):.2g}")
 
-
-SPHERE_VOLUME = 4.0 / 3.0 * np.pi

@@ -26,10 +26,11 @@ import functools
 import numpy as np
 import warp as wp
 
+from warpdem.contact_params import SPHERE_VOLUME_FACTOR
+
 from .drag import make_drag_laws
 
 FIXED_POINT_BITS = 40
-SPHERE_VOLUME = 4.0 / 3.0 * np.pi  # module constants: an expression inside a Warp function is float32
 CUBE_ROOT_OF_3_OVER_4PI = (3.0 / (4.0 * np.pi)) ** (1.0 / 3.0)
 ONE_THIRD = 1.0 / 3.0
 
@@ -204,7 +205,7 @@ def exchange_kernels(ft, fl, law: str, superquadrics: bool):
         total = wp.vec3d(wp.float64(0.0))
         if inside != 0:
             r = equivalent_radius[i]
-            volume = wp.float64(SPHERE_VOLUME) * r * r * r
+            volume = wp.float64(SPHERE_VOLUME_FACTOR) * r * r * r
             drag = coefficient[i] * (interpolate(ux, uy, uz, s, dims, periodic) - wp.vec3d(velocity[i]))
             # -V grad p_total, with p_total = p + rho g.(x - lo): the excess pressure's gradient and buoyancy
             total = drag - volume * interpolate(gx, gy, gz, s, dims, periodic) - (rho * volume) * gravity

@@ -49,9 +49,6 @@ from jax import lax
 
 from .jaxcfd_compat import laplacian_inverse, make_grid
 
-KINDS = ("periodic", "pressure", "velocity", "wall")
-
-
 @dataclass(frozen=True)
 class FluidConfig:
     """What a compiled fluid step depends on (hashable: the step is cached per config).
@@ -193,13 +190,8 @@ def _velocity_at_faces(cfg: FluidConfig, u, component: int, axis: int):
     """Velocity component ``axis`` at the faces of ``component`` (mean of the four around)."""
     if axis == component:
         return u[component]
-    v = u[axis]
-    if cfg.periodic(axis):
-        v = 0.5 * (v + jnp.roll(v, -1, axis))
-    else:
-        n = v.shape[axis]
-        v = 0.5 * (lax.slice_in_dim(v, 0, n - 1, axis=axis) + lax.slice_in_dim(v, 1, n, axis=axis))
-    return face_average(v, component, cfg.periodic(component))
+    cells = face_average_back(u[axis], axis, cfg.periodic(axis))
+    return face_average(cells, component, cfg.periodic(component))
 
 
 def explicit_terms(cfg: FluidConfig, u):

@@ -16,9 +16,12 @@ below ``POROSITY_FLOOR``.
 """
 
 import functools
+from typing import Any
 
 import numpy as np
 import warp as wp
+
+from warpdem.contact_params import SPHERE_VOLUME_FACTOR
 
 POROSITY_FLOOR = 0.05  # a cell is never treated as more than 95 % solid (overlaps and round-off)
 VOLUME_FRACTION_BITS = 40
@@ -58,6 +61,20 @@ def _quadrant_area(a: wp.float64, b: wp.float64, rho: wp.float64):
     if b >= wp.float64(0.0):
         return full - (middle - b * width)
     return middle + b * width
+
+
+@wp.func
+def _sorted(b: Any, count: int):
+    # the first ``count`` entries of the vector b in ascending order (insertion sort: a few breakpoints)
+    out = b
+    for i in range(1, count):
+        v = out[i]
+        j = i - 1
+        while j >= 0 and out[j] > v:
+            out[j + 1] = out[j]
+            j -= 1
+        out[j + 1] = v
+    return out
 
 
 @wp.func
@@ -113,13 +130,7 @@ def volume_kernels(ft=wp.float64):
             b[k] = wp.clamp(h, z_lo, z_hi)
             b[k + 1] = wp.clamp(-h, z_lo, z_hi)
             k += 2
-        for i in range(1, 18):  # insertion sort of the 18 breakpoints
-            v = b[i]
-            j = i - 1
-            while j >= 0 and b[j] > v:
-                b[j + 1] = b[j]
-                j -= 1
-            b[j + 1] = v
+        b = _sorted(b, 18)
         total = wp.float64(0.0)
         for p in range(17):
             length = b[p + 1] - b[p]
@@ -146,13 +157,7 @@ def volume_kernels(ft=wp.float64):
         brk[2] = wp.clamp(wp.sqrt(wp.max(r * r - a * a, wp.float64(0.0))), wp.float64(0.0), t)
         brk[3] = wp.clamp(wp.sqrt(wp.max(r * r - b * b, wp.float64(0.0))), wp.float64(0.0), t)
         brk[4] = wp.clamp(wp.sqrt(wp.max(r * r - a * a - b * b, wp.float64(0.0))), wp.float64(0.0), t)
-        for i in range(1, 5):
-            v = brk[i]
-            j = i - 1
-            while j >= 0 and brk[j] > v:
-                brk[j + 1] = brk[j]
-                j -= 1
-            brk[j + 1] = v
+        brk = _sorted(brk, 5)
         total = wp.float64(0.0)
         for p in range(4):
             length = brk[p + 1] - brk[p]
@@ -343,7 +348,7 @@ def solid_volume_field(positions, radii, origin, cell, dims, device="cpu", perio
     x = np.ascontiguousarray(positions, dtype=np.float64).reshape(-1, 3)
     r = np.broadcast_to(np.asarray(radii, dtype=np.float64), (len(x),)).copy()
     dims = tuple(int(d) for d in dims)
-    unit = float(4.0 / 3.0 * np.pi * r.max() ** 3) * 2.0**-VOLUME_FRACTION_BITS if len(r) else 1.0
+    unit = float(SPHERE_VOLUME_FACTOR * r.max() ** 3) * 2.0**-VOLUME_FRACTION_BITS if len(r) else 1.0
     volume = wp.zeros(dims, dtype=wp.int64, device=device)
     deposit_solid_volume(wp.array(x, dtype=wp.vec3d, device=device), wp.array(r, dtype=wp.float64, device=device),
                          origin, cell, dims, periodic, unit, volume, wp.zeros(1, dtype=wp.int32, device=device),

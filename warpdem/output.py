@@ -179,12 +179,17 @@ def read_results(path) -> dict:
                 {name: a[first:first + count] for name, a in fields.items()}
                 for first, count in zip(firsts[:complete], counts[:complete])
             ]
-        for name in ("radius", "material", "shape"):
-            out[name] = f[f"particles/{name}"][()]
-        out["shape_half_axes"] = f["shapes/half_axes"][()]
-        out["shape_exponents"] = f["shapes/exponents"][()]
-        out["wall_normal"] = f["walls/normal"][()]
-        if "fluid" in f:
-            out["fluid_grid"] = {key: np.asarray(value) for key, value in f["fluid"].attrs.items()}
-        out["attrs"] = dict(f.attrs)
+        out.update(read_fixed_part(f))
+    return out
+
+
+def read_fixed_part(f) -> dict:
+    """What does not change between snapshots, from an open results file: radius, material,
+    shape, shape_half_axes, shape_exponents, wall_normal, fluid_grid (coupled runs), attrs."""
+    out = {name: f[f"particles/{name}"][()] for name in ("radius", "material", "shape")}
+    out.update(shape_half_axes=f["shapes/half_axes"][()], shape_exponents=f["shapes/exponents"][()],
+               wall_normal=f["walls/normal"][()])
+    if "fluid" in f:
+        out["fluid_grid"] = {key: np.asarray(value) for key, value in f["fluid"].attrs.items()}
+    out["attrs"] = dict(f.attrs)
     return out

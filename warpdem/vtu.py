@@ -29,7 +29,7 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from .output import read_results
+from .output import read_fixed_part, read_results
 
 
 def _particle_mesh(res: dict, k: int):
@@ -123,14 +123,24 @@ def write_pvd(path: Path, entries) -> None:
     Path(path).write_text("\n".join(lines))
 
 
-def _static_part(f) -> dict:
-    """What ``read_results`` gives besides the snapshots, from an open results file."""
-    res = {name: f[f"particles/{name}"][()] for name in ("radius", "material", "shape")}
-    res.update(shape_half_axes=f["shapes/half_axes"][()], shape_exponents=f["shapes/exponents"][()],
-               wall_normal=f["walls/normal"][()], attrs=dict(f.attrs))
-    if "fluid" in f:
-        res["fluid_grid"] = {key: np.asarray(value) for key, value in f["fluid"].attrs.items()}
-    return res
+def _snapshot_meshes(res: dict, k: int, lo: np.ndarray, hi: np.ndarray) -> dict:
+    """Snapshot k of results ``res`` as {series: mesh}: particles, and where the results have
+    them contacts, walls (quads over the box [lo, hi]) and the fluid grid."""
+    meshes = {"particles": _particle_mesh(res, k)}
+    if "contacts" in res:
+        meshes["contacts"] = _contact_mesh(res, k)
+    if len(res["wall_normal"]) and "wall_point" in res:
+        meshes["walls"] = _wall_mesh(res["wall_point"][k], res["wall_normal"], lo, hi)
+    if "fluid_grid" in res:
+        meshes["fluid"] = _fluid_mesh(res, k)
+    return meshes
+
+
+def _particle_box(positions: np.ndarray, radius: np.ndarray):
+    """The box around the particle centres ``positions`` (any shape (..., 3)), two largest radii wider."""
+    r_max = float(np.max(radius)) if len(radius) else 0.0
+    x = positions.reshape(-1, 3)
+    return x.min(axis=0) - 2 * r_max, x.max(axis=0) + 2 * r_max
 
 
 class VTUWriter:
@@ -141,26 +151,18 @@ class VTUWriter:
         self.out = Path(out_dir)
         self.out.mkdir(parents=True, exist_ok=True)
         self.entries = {"particles": [], "contacts": [], "walls": [], "fluid": []}
+        self._fixed = None  # the results file's fixed part, read at the first snapshot
 
     def write(self, results_file, row: dict, contacts=None) -> None:
         """One snapshot: ``row`` as the results writer appends it, ``contacts`` from sim.contacts()."""
-        res = _static_part(results_file)
+        if self._fixed is None:
+            self._fixed = read_fixed_part(results_file)
+        res = dict(self._fixed)
         res.update({name: np.asarray(value)[None] for name, value in row.items()})
         if contacts is not None:
             res["contacts"] = [contacts]
-        k = len(self.entries["particles"])
-        tag = f"{k:05d}"
-        r_max = float(np.max(res["radius"])) if len(res["radius"]) else 0.0
-        lo = res["position"][0].min(axis=0) - 2 * r_max
-        hi = res["position"][0].max(axis=0) + 2 * r_max
-        meshes = {"particles": _particle_mesh(res, 0)}
-        if contacts is not None:
-            meshes["contacts"] = _contact_mesh(res, 0)
-        if len(res["wall_normal"]):
-            meshes["walls"] = _wall_mesh(res["wall_point"][0], res["wall_normal"], lo, hi)
-        if "fluid_grid" in res:
-            meshes["fluid"] = _fluid_mesh(res, 0)
-        for series, mesh in meshes.items():
+        tag = f"{len(self.entries['particles']):05d}"
+        for series, mesh in _snapshot_meshes(res, 0, *_particle_box(res["position"][0], res["radius"])).items():
             name = f"{series}_{tag}.vtu"
             mesh.write(self.out / name)
             self.entries[series].append((float(row["time"]), name))
@@ -176,30 +178,13 @@ def export_vtu(results_path, out_dir) -> dict:
     times = res["time"]
     width = max(4, len(str(len(times) - 1)))
     written = {"particles": [], "contacts": [], "walls": [], "fluid": []}
-    x_all = res["position"]
-    r_max = float(np.max(res["radius"])) if len(res["radius"]) else 0.0
-    lo = x_all.reshape(-1, 3).min(axis=0) - 2 * r_max
-    hi = x_all.reshape(-1, 3).max(axis=0) + 2 * r_max
+    lo, hi = _particle_box(res["position"], res["radius"])
     for k in range(len(times)):
         tag = f"{k:0{width}d}"
-        mesh = _particle_mesh(res, k)
-        path = out / f"particles_{tag}.vtu"
-        mesh.write(path)
-        written["particles"].append(path)
-        if "contacts" in res:
-            path = out / f"contacts_{tag}.vtu"
-            _contact_mesh(res, k).write(path)
-            written["contacts"].append(path)
-        if len(res["wall_normal"]):
-            points = res["wall_point"][k] if "wall_point" in res else None
-            if points is not None:
-                path = out / f"walls_{tag}.vtu"
-                _wall_mesh(points, res["wall_normal"], lo, hi).write(path)
-                written["walls"].append(path)
-        if "fluid_grid" in res:
-            path = out / f"fluid_{tag}.vtu"
-            _fluid_mesh(res, k).write(path)
-            written["fluid"].append(path)
+        for series, mesh in _snapshot_meshes(res, k, lo, hi).items():
+            path = out / f"{series}_{tag}.vtu"
+            mesh.write(path)
+            written[series].append(path)
     for series, paths in written.items():
         if paths:
             write_pvd(out / f"{series}.pvd", [(t, p.name) for t, p in zip(times, paths)])
