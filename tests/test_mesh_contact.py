@@ -36,8 +36,9 @@ def mesh_contacts(centre: wp.array(dtype=wp.vec3d), radius: wp.float64, tri: wp.
         if d < r:
             keep = int(1)
             for j in range(tri.shape[0]):
-                dj = distance_to_triangle(p, tri[j, 0], tri[j, 1], tri[j, 2])
-                if dj < r and not keep_contact(i, q, d, j, tri[j, 0], tri[j, 1], tri[j, 2], dj, tolerance):
+                qj, fj = closest_point_on_triangle(p, tri[j, 0], tri[j, 1], tri[j, 2])
+                if wp.length(p - qj) < r and not keep_contact(i, q, tri[i, 0], tri[i, 1], tri[i, 2], j, qj, tri[j, 0],
+                                                              tri[j, 1], tri[j, 2], tolerance):
                     keep = 0
             if keep == 1 and n < 8:
                 normal[s, n] = (p - q) / d
@@ -108,6 +109,18 @@ def test_a_flat_mesh_touches_once_like_a_plane():
     assert (count == 1).all()
     assert np.allclose(normal[:, 0], [0, 0, 1], atol=1e-12)
     assert np.allclose(overlap[:, 0], r - z, rtol=0, atol=1e-14)
+
+
+def test_beside_an_edge_the_face_wins_over_the_edge_point():
+    # centres a hair's breadth from a shared edge or diagonal: the face and edge points' distances
+    # differ by less than rounding (offset^2 / 2z), yet only the face contact is real
+    r, z = 0.1, 0.07
+    offsets = np.array([1e-3, 1e-5, 1e-7, 1e-9, 1e-11]) * r
+    edge = np.column_stack([np.full_like(offsets, 0.6), 0.5 + offsets, np.full_like(offsets, z)])  # y = 0.5 edge
+    diagonal = np.column_stack([0.3 + offsets, np.full_like(offsets, 0.3), np.full_like(offsets, z)])
+    count, normal, overlap = contacts(np.vstack([edge, edge * [1, -1, 1] + [0, 1, 0], diagonal]), r, flat_grid())
+    assert (count == 1).all()
+    assert np.allclose(normal[:, 0], [0, 0, 1], atol=1e-9)
 
 
 def test_rolling_across_shared_edges_feels_no_bump():

@@ -138,7 +138,7 @@ def _contact_counts(sim) -> tuple[int, int, float]:
     """(particle-particle, particle-wall) contacts now, and the mean superquadric solver
     evaluations per superquadric pair contact (0 without)."""
     c = sim.contacts()
-    walls = int((c["wall"] >= 0).sum())
+    walls = int((c["j"] < 0).sum())
     solved = c["solver_evaluations"][c["solver_evaluations"] > 0]
     return len(c["wall"]) - walls, walls, float(solved.mean()) if len(solved) else 0.0
 

@@ -25,7 +25,7 @@ import numpy as np
 import warp as wp
 
 FORMAT = "warpdem-checkpoint"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: mesh walls (candidate lists, mesh rebuild time)
 
 
 class CheckpointError(ValueError):
@@ -37,7 +37,8 @@ def _device_arrays(sim) -> dict:
     s, nl, m, solver = sim.solver.state, sim.solver.neighbors, sim.model, sim.solver
     arrays = {f"state/{name}": getattr(s, name) for name in vars(s)}
     for name in ("count", "neighbor", "spring", "warm_start", "pair_gap", "pair_force", "pair_torque", "contact_mask",
-                 "wall_spring", "wall_contact_mask", "reference_position"):
+                 "wall_spring", "wall_contact_mask", "reference_position", "mesh_candidate_count", "mesh_candidate",
+                 "mesh_rebuild_time"):
         arrays[f"neighbors/{name}"] = getattr(nl, name)
     arrays.update({"solver/status": solver.status, "solver/rebuild_flag": solver.rebuild_flag,
                    "solver/external_force": solver.external_force,
@@ -58,7 +59,7 @@ def _host_settings(sim) -> dict:
         "block_steps": sim.solver.block_steps, "use_graph": sim.solver.use_graph,
         "rebuild_every_step": sim.solver._trigger < 0, "overlap_warning": sim.overlap_warning,
         "overlap_action": sim.overlap_action, "pair_threads_per_row": sim.solver.pair_threads_per_row,
-        "capacity": nl.capacity, "grid": {"lo": nl.grid.lo.tolist(), "cell": nl.grid.cell.tolist(),
+        "capacity": nl.capacity, "mesh_capacity": nl.mesh_capacity, "grid": {"lo": nl.grid.lo.tolist(), "cell": nl.grid.cell.tolist(),
                                            "dims": list(nl.grid.dims)},
         "radius_max": m.radius_max, "radius_min": m.radius_min, "domain_hi": np.asarray(m.domain_hi).tolist(),
     }
@@ -155,6 +156,8 @@ def load_checkpoint(path, device=None):
     solver, nl, m = sim.solver, sim.solver.neighbors, sim.model
     if nl.capacity != settings["capacity"]:
         nl._allocate_lists(settings["capacity"])
+    if nl.mesh_capacity != settings["mesh_capacity"]:
+        nl.allocate_mesh_candidates(settings["mesh_capacity"])
     g = settings["grid"]
     m.radius_max, m.radius_min = settings["radius_max"], settings["radius_min"]
     m.domain_hi = np.array(settings["domain_hi"])

@@ -21,6 +21,7 @@ import numpy as np
 import warp as wp
 
 from .detection_kernels import detection_kernels
+from .mesh_kernels import INITIAL_MESH_CAPACITY, MESH_SLOTS, mesh_candidate_kernel
 from .model import Model, State
 
 MAX_CELLS_PER_PARTICLE = 4  # the grid is coarsened beyond this many cells per particle
@@ -69,7 +70,9 @@ class NeighborList:
     """Persistent full Verlet list with tangential springs, plus the buffers a rebuild needs.
 
     ``neighbor[k, i]`` is the sorted index of i's k-th neighbour (k < ``count[i]``), ``spring[k, i]``
-    that pair's tangential spring [m], ``wall_spring[w, i]`` the spring of i against wall w, and
+    that pair's tangential spring [m], ``wall_spring[w, i]`` the spring of i against wall w (with
+    mesh walls, rows from ``model.wall_count`` on are the mesh contact slots of
+    :mod:`warpdem.mesh_kernels`; ``mesh_candidate[k, i]`` are i's candidate triangles), and
     (superquadric scenes only) ``warm_start[k, i]`` the pair's last midway point relative to the
     centre of the pair's lower-id particle [m] (0: none).
     """
@@ -85,7 +88,7 @@ class NeighborList:
         self.count = wp.zeros(n, dtype=wp.int32, device=dev)
         self.new_count = wp.zeros(n, dtype=wp.int32, device=dev)
         self.reference_position = wp.zeros(n, dtype=v3, device=dev)
-        walls = model.wall_count if self.keep_springs else 0
+        walls = model.wall_count + (2 * MESH_SLOTS if model.config.meshes else 0) if self.keep_springs else 0
         self.wall_spring = wp.zeros((walls, n), dtype=v3, device=dev)
         self.sorted_wall_spring = wp.zeros((walls, n), dtype=v3, device=dev)
         # bit k: entry k (wall k) was touching after the last step, so its spring may be set
@@ -100,6 +103,12 @@ class NeighborList:
         self.key_bits = max(1, int(self.grid.cell_count - 1).bit_length())
         self.capacity = 0
         self._allocate_lists(capacity)
+        # mesh walls: candidate triangles per particle, the time of the last rebuild [s]
+        self.mesh_kernel = mesh_candidate_kernel(model.config.float_type, model.config.moving_meshes)
+        self.mesh_rebuild_time = wp.zeros(1, dtype=wp.float64, device=dev)
+        self.mesh_candidate_count = wp.zeros(n if model.config.meshes else 1, dtype=wp.int32, device=dev)
+        self.allocate_mesh_candidates(INITIAL_MESH_CAPACITY if model.config.meshes else 0)
+        self.clock, self.dt = None, 0.0  # the solver's step clock and time step (the mesh poses at a rebuild)
 
     def regrid(self, radius_max: float) -> None:
         """Rebuild the cell grid for particles up to ``radius_max`` [m] (after radii grew); the
@@ -140,13 +149,23 @@ class NeighborList:
         """Reallocate for at least ``needed`` neighbours per particle, keeping the current list."""
         self._allocate_lists(int(math.ceil(needed * GROWTH)) + 2)
 
+    def grow_mesh_candidates(self, needed: int) -> None:
+        """Reallocate for at least ``needed`` candidate triangles per particle."""
+        self.allocate_mesh_candidates(int(math.ceil(needed * GROWTH)) + 2)
+
+    def allocate_mesh_candidates(self, capacity: int) -> None:
+        """Room for ``capacity`` candidate triangles per particle (the next rebuild fills it)."""
+        shape = (capacity, self.model.particle_count) if self.model.config.meshes else (1, 1)
+        self.mesh_candidate = wp.zeros(shape, dtype=wp.int32, device=self.model.device)
+        self.mesh_capacity = capacity
+
     @property
     def bytes_per_particle(self) -> float:
         arrays = [self.count, self.new_count, self.reference_position, self.wall_spring, self.sorted_wall_spring,
                   self.contact_mask, self.new_contact_mask, self.wall_contact_mask, self.sorted_wall_contact_mask,
                   self.keys, self.order, self.neighbor, self.spring, self.new_neighbor, self.new_spring,
                   self.warm_start, self.new_warm_start, self.pair_gap, self.pair_force, self.pair_torque,
-                  self.cell_start, self.cell_end]
+                  self.cell_start, self.cell_end, self.mesh_candidate_count, self.mesh_candidate]
         return sum(a.capacity for a in arrays) / self.model.particle_count
 
     def rebuild(self, state: State, scratch: State, status: wp.array, rebuild_flag: wp.array, block_step: int = 0):
@@ -186,6 +205,15 @@ class NeighborList:
             outputs=[self.new_count, self.new_neighbor, self.new_spring, self.new_warm_start, self.new_contact_mask],
             device=dev,
         )
+        if m.config.meshes:
+            # before the commit, so an overflow here leaves the old state (the host regrows, rebuilds)
+            wp.launch(
+                self.mesh_kernel, n,
+                inputs=[scratch.position, scratch.radius, m.config.float_type(self.skin), m.mesh_ids,
+                        m.mesh_first_triangle, m.mesh_triangles, m.mesh_center, m.mesh_velocity,
+                        m.mesh_angular_velocity, self.clock, m.config.float_type(self.dt), block_step, status],
+                outputs=[self.mesh_candidate_count, self.mesh_candidate, self.mesh_rebuild_time], device=dev,
+            )
         wp.launch(
             commit_k,
             n,

@@ -44,6 +44,8 @@ class KernelConfig:
     wall_loads: bool = False  # a specimen box: the step sums its walls' loads for the wall servo
     deforming_cell: bool = False  # a deformable periodic cell: lengths and strain rates read from a device array
     external_force: bool = False  # a per-particle force held between coupling steps (the fluid's), scene order
+    meshes: bool = False  # triangle-mesh walls: per-particle candidate triangles and mesh contact slots
+    moving_meshes: bool = False  # some mesh moves: particles are taken into each mesh's frame at the step time
 
 
 def make_contact_law(cfg: KernelConfig):

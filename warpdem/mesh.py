@@ -16,7 +16,7 @@ The mesh also carries what a sphere-triangle contact needs to avoid counting one
 where a sphere meets several triangles of a flat or convex region: per triangle its unit normal
 and, per edge, the neighbouring triangle across it (-1 on a boundary).
 
-The sphere-mesh contact itself is not built yet (see the restart / meshes issue).
+The contacts themselves: :mod:`warpdem.mesh_contact` (geometry), :mod:`warpdem.mesh_kernels` (the step).
 """
 
 from __future__ import annotations
@@ -84,7 +84,8 @@ def load_mesh(path, transform=None) -> TriangleMesh:
     import meshio
 
     try:
-        raw = meshio.read(str(path))
+        with np.errstate(over="ignore"):  # meshio's binary-STL size check overflows on ASCII files
+            raw = meshio.read(str(path))
     except Exception as e:  # meshio raises ReadError, ValueError, KeyError, ... by format
         raise ValueError(f"mesh {path}: cannot be read ({type(e).__name__}: {e}); give an STL, OBJ, PLY or "
                          "other surface file that meshio reads") from e

@@ -6,15 +6,18 @@ feature it lies on (the face, an edge or a corner: the Voronoi regions of the tr
 A sphere touching a mesh overlaps several triangles where it sits on a flat or convex region (on
 a shared edge or corner, or on one face next to another's edge), yet it touches the surface once.
 ``keep_contact`` decides, among the candidate contacts of one sphere with one mesh (each a
-triangle, its closest point q and distance d < r), which are real: a candidate is dropped when
-another candidate's triangle also contains q (within a tolerance) and is strictly closer, or
-equally close with a lower index. So on a flat region only the nearest triangle counts (a point on
-a shared edge or corner once), on a convex ridge the shared edge point once, and in a concave
-corner each face separately (distinct points, each a true contact). The rule needs only the
-triangles' geometry, no connectivity; it is O(k^2) in the k candidates of one sphere (a few).
+triangle and its closest point q, closer than the radius), which are real: candidate i is dropped
+when another candidate's triangle also contains q_i (within a tolerance). That triangle is then at
+least as close (q_i is one of its points), and q_i lies on the edge or corner the two share; if
+each triangle contains the other's point, the two points are one and the lower index keeps it.
+So on a flat region only the nearest triangle counts (a point on a shared edge or corner once), on
+a convex ridge the shared edge point once, and in a concave corner each face separately (distinct
+points, each a true contact). Only containment is compared, never two distances: a sphere beside
+an edge has a face point and an edge point whose distances differ by less than rounding, yet only
+the edge point lies in the other triangle. The rule needs only the triangles' geometry, no
+connectivity; it is O(k^2) in the k candidates of one sphere (a few).
 
-The mesh walls that use it (scene API, broad phase, history, moving meshes, loads) are still to
-come (see the restart / meshes issue).
+:mod:`warpdem.mesh_kernels` uses it in the step.
 """
 
 import functools
@@ -69,14 +72,15 @@ def make_mesh_contact(ft):
         return wp.length(p - q)
 
     @wp.func
-    def keep_contact(i: int, q: vec3, d: ft, j: int, a: vec3, b: vec3, c: vec3, dj: ft, tolerance: ft):
-        # False when candidate j (triangle abc, distance dj) masks candidate i (point q, distance d):
-        # its triangle contains q and it is closer, or as close with a lower index
-        if j == i:
+    def keep_contact(i: int, qi: vec3, ai: vec3, bi: vec3, ci: vec3, j: int, qj: vec3, aj: vec3, bj: vec3, cj: vec3,
+                     tolerance: ft):
+        # False when candidate j (triangle abc_j, closest point qj) masks candidate i: j's triangle
+        # contains qi (then j is at least as close), unless i's triangle also contains qj (one
+        # shared point: the lower index stays)
+        if j == i or distance_to_triangle(qi, aj, bj, cj) > tolerance:
             return True
-        closer = dj < d - tolerance or (dj <= d + tolerance and j < i)
-        if not closer:
-            return True
-        return distance_to_triangle(q, a, b, c) > tolerance
+        if distance_to_triangle(qj, ai, bi, ci) <= tolerance:
+            return i < j
+        return False
 
     return closest_point_on_triangle, distance_to_triangle, keep_contact

@@ -51,10 +51,27 @@ class Model:
     wall_slot: wp.array  # (W,) int32: 0..5 for the specimen box walls (-x, +x, -y, +y, -z, +z), else -1
     load_units: tuple  # (force [N], stiffness [N/m], damping [N s/m]) of one count of the wall-load sums
     cell: wp.array  # (3,) vec3: periodic lengths L [m], strain rates dL/dt / L [1/s] (tension +), L at the last rebuild
+    # triangle-mesh walls (T triangles of M meshes; T = M = 0 without): corners at t = 0 (each
+    # mesh's body frame), their mesh, and per mesh its rigid motion, material, the largest corner
+    # distance from the pivot [m] (bounds how far it moves) and a Warp BVH of its triangles
+    mesh_triangles: wp.array = None  # (T, 3) vec3 [m]
+    triangle_mesh: wp.array = None  # (T,) int32
+    mesh_first_triangle: wp.array = None  # (M,) int32: the mesh's first row in mesh_triangles
+    mesh_center: wp.array = None  # (M,) vec3 pivot at t = 0 [m]
+    mesh_velocity: wp.array = None  # (M,) vec3 [m/s]
+    mesh_angular_velocity: wp.array = None  # (M,) vec3 [rad/s]
+    mesh_material: wp.array = None  # (M,) int32
+    mesh_reach: wp.array = None  # (M,) [m]
+    mesh_bvh: tuple = ()  # (M,) wp.Mesh, kept alive for mesh_ids
+    mesh_ids: wp.array = None  # (M,) uint64
 
     @property
     def wall_count(self) -> int:
         return int(self.wall_normal.shape[0])
+
+    @property
+    def mesh_count(self) -> int:
+        return len(self.mesh_bvh)
 
     @property
     def vec3(self):
@@ -136,6 +153,8 @@ def build_model(scene: Scene, device) -> tuple[Model, State]:
         wall_loads=scene.specimen_walls is not None,
         deforming_cell=bool(scene.domain is not None and scene.domain.deformable),
         external_force=scene.fluid is not None,
+        meshes=bool(scene.meshes),
+        moving_meshes=any(m.moving for m in scene.meshes),
     )
     v3 = wp.types.vector(3, ft)
     params_t = wp.types.vector(PAIR_PARAM_COUNT, ft)
@@ -164,6 +183,7 @@ def build_model(scene: Scene, device) -> tuple[Model, State]:
         wall_slot=wp.array(_wall_slots(scene), dtype=wp.int32, device=dev),
         load_units=_load_units(scene),
         cell=wp.array(np.array([hi - lo, np.zeros(3), hi - lo], dtype=np_ft), dtype=v3, device=dev),
+        **_mesh_arrays(scene, dev, ft, np_ft),
     )
     nq = p.count if superquadrics else 0
     state = State(
@@ -180,6 +200,36 @@ def build_model(scene: Scene, device) -> tuple[Model, State]:
         shape=wp.array(p.shape[:nq].astype(np.int32), dtype=wp.int32, device=dev),
     )
     return model, state
+
+
+def _mesh_arrays(scene: Scene, dev, ft, np_ft) -> dict:
+    meshes, names = scene.meshes, scene.material_names()
+    v3 = wp.types.vector(3, ft)
+    corners = [m.vertices[m.triangles] for m in meshes]  # (T_m, 3, 3) each
+    counts = [len(c) for c in corners]
+    bvh = tuple(wp.Mesh(points=wp.array(m.vertices.astype(np.float32), dtype=wp.vec3, device=dev),
+                        indices=wp.array(m.triangles.astype(np.int32).ravel(), dtype=wp.int32, device=dev))
+                for m in meshes)
+
+    def per_mesh(values, width=3):
+        return wp.array(np.array(values, dtype=np_ft).reshape(-1, width), dtype=v3, device=dev)
+
+    return dict(
+        mesh_triangles=wp.array(np.concatenate(corners).astype(np_ft) if meshes else np.zeros((0, 3, 3), np_ft),
+                                dtype=v3, device=dev),
+        triangle_mesh=wp.array(np.repeat(np.arange(len(meshes)), counts).astype(np.int32), dtype=wp.int32, device=dev),
+        mesh_first_triangle=wp.array(np.cumsum([0] + counts[:-1]).astype(np.int32)[:len(meshes)], dtype=wp.int32,
+                                     device=dev),
+        mesh_center=per_mesh([m.center for m in meshes]),
+        mesh_velocity=per_mesh([m.velocity for m in meshes]),
+        mesh_angular_velocity=per_mesh([m.angular_velocity for m in meshes]),
+        mesh_material=wp.array(np.array([names.index(m.material) for m in meshes], dtype=np.int32), dtype=wp.int32,
+                               device=dev),
+        mesh_reach=wp.array(np.array([np.linalg.norm(m.vertices - np.asarray(m.center), axis=1).max() for m in meshes],
+                                     dtype=np_ft), dtype=ft, device=dev),
+        mesh_bvh=bvh,
+        mesh_ids=wp.array(np.array([b.id for b in bvh], dtype=np.uint64), dtype=wp.uint64, device=dev),
+    )
 
 
 def _wall_slots(scene: Scene) -> np.ndarray:
@@ -294,6 +344,8 @@ def _grid_bounds(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
     x = scene.particles.position
     r = float(scene.particles.radius.max())
     lo, hi = x.min(axis=0) - 2 * r, x.max(axis=0) + 2 * r
+    for m in scene.meshes:  # a mesh's box at t = 0 (particles leaving it share the edge cells)
+        lo, hi = np.minimum(lo, m.vertices.min(axis=0)), np.maximum(hi, m.vertices.max(axis=0))
     for w in scene.planes:
         n = np.asarray(w.normal)
         axis = int(np.argmax(np.abs(n)))

@@ -21,6 +21,7 @@ _CONTACT_FIELDS = {
     "i": ((), np.int64),
     "j": ((), np.int64),
     "wall": ((), np.int64),
+    "mesh": ((), np.int64),
     "normal": ((3,), np.float64),
     "overlap": ((), np.float64),
     "normal_force": ((), np.float64),
@@ -76,12 +77,21 @@ class HDF5Writer:
         walls["point"] = np.array([pl.point for pl in sim.scene.planes], dtype=np.float64).reshape(w, 3)
         walls["normal"] = np.array([pl.normal for pl in sim.scene.planes], dtype=np.float64).reshape(w, 3)
         walls["velocity"] = np.array([pl.velocity for pl in sim.scene.planes], dtype=np.float64).reshape(w, 3)
+        meshes = f.create_group("meshes")
+        for k, mw in enumerate(sim.scene.meshes):
+            g = meshes.create_group(str(k))
+            g["vertices"], g["triangles"], g["center"] = mw.vertices, mw.triangles, np.asarray(mw.center)
+            g.attrs["name"] = mw.name
+        mc = len(sim.scene.meshes)
         s = f.create_group("snapshots")
         for name in ("time", "kinetic_energy", "coordination_number", "max_overlap_ratio"):
             s.create_dataset(name, (0,), maxshape=(None,), dtype=np.float64, chunks=(256,))
         s.create_dataset("step", (0,), maxshape=(None,), dtype=np.int64, chunks=(256,))
         s.create_dataset("wall_force", (0, w, 3), maxshape=(None, w, 3), dtype=np.float64, chunks=True)
         s.create_dataset("wall_point", (0, w, 3), maxshape=(None, w, 3), dtype=np.float64, chunks=True)
+        for name, shape in (("mesh_force", (mc, 3)), ("mesh_torque", (mc, 3)), ("mesh_pivot", (mc, 3)),
+                            ("mesh_rotation", (mc, 3, 3))):
+            s.create_dataset(name, (0, *shape), maxshape=(None, *shape), dtype=np.float64, chunks=(64, *shape))
         for name in ("position", "velocity", "angular_velocity"):
             s.create_dataset(name, (0, n, 3), maxshape=(None, n, 3), dtype=np.float64, chunks=(1, n, 3))
         s.create_dataset("orientation", (0, n, 4), maxshape=(None, n, 4), dtype=np.float64, chunks=(1, n, 4))
@@ -116,6 +126,10 @@ class HDF5Writer:
             "wall_force": mon.wall_forces, "wall_point": sim.wall_points(), "position": sim.positions(), "velocity": sim.velocities(),
             "angular_velocity": sim.angular_velocities(), "orientation": sim.orientations(),
         }
+        poses = [mw.pose(sim.time) for mw in sim.scene.meshes]
+        row.update(mesh_force=mon.mesh_forces, mesh_torque=mon.mesh_torques,
+                   mesh_rotation=np.array([r for r, _ in poses]).reshape(-1, 3, 3),
+                   mesh_pivot=np.array([c for _, c in poses]).reshape(-1, 3))
         if sim.fluid is not None:
             row.update({f"fluid_{name}": value for name, value in sim.fluid.fields().items()})
         for name, value in row.items():
@@ -174,7 +188,7 @@ def read_results(path) -> dict:
         complete = min(lengths)  # a kill between two appends leaves some datasets a row longer
         out = {name: v[:complete] for name, v in out.items()}
         if "contacts" in f:
-            fields = {name: c[name][()] for name in _CONTACT_FIELDS}
+            fields = {name: c[name][()] for name in _CONTACT_FIELDS if name in c}  # older files: no "mesh"
             out["contacts"] = [
                 {name: a[first:first + count] for name, a in fields.items()}
                 for first, count in zip(firsts[:complete], counts[:complete])
@@ -185,10 +199,16 @@ def read_results(path) -> dict:
 
 def read_fixed_part(f) -> dict:
     """What does not change between snapshots, from an open results file: radius, material,
-    shape, shape_half_axes, shape_exponents, wall_normal, fluid_grid (coupled runs), attrs."""
+    shape, shape_half_axes, shape_exponents, wall_normal, meshes (a list of {name, vertices, triangles,
+    center}), fluid_grid (coupled runs), attrs."""
     out = {name: f[f"particles/{name}"][()] for name in ("radius", "material", "shape")}
     out.update(shape_half_axes=f["shapes/half_axes"][()], shape_exponents=f["shapes/exponents"][()],
                wall_normal=f["walls/normal"][()])
+    out["meshes"] = [
+        {"name": str(g.attrs["name"]), "vertices": g["vertices"][()], "triangles": g["triangles"][()],
+         "center": g["center"][()]}
+        for _, g in sorted(f["meshes"].items(), key=lambda item: int(item[0]))
+    ] if "meshes" in f else []
     if "fluid" in f:
         out["fluid_grid"] = {key: np.asarray(value) for key, value in f["fluid"].attrs.items()}
     out["attrs"] = dict(f.attrs)

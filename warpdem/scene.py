@@ -64,6 +64,44 @@ class Plane:
 
 
 @dataclass
+class MeshWall:
+    """A rigid triangle-mesh wall (both sides of each triangle are solid to particles).
+
+    ``vertices`` are its corners at t = 0 [m]; it moves rigidly: its pivot ``center`` [m] at
+    ``velocity`` [m/s], the mesh turning about the pivot at ``angular_velocity`` [rad/s] (both
+    constant): x(t) = c + v t + R(w t) (X - c)."""
+
+    name: str
+    vertices: np.ndarray  # (V, 3) [m]
+    triangles: np.ndarray  # (T, 3) vertex indices
+    material: str
+    velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    angular_velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    center: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @property
+    def moving(self) -> bool:
+        return any(self.velocity) or any(self.angular_velocity)
+
+    def pose(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """(rotation matrix R (3, 3), pivot c + v t [m]) at time t [s]."""
+        w = np.asarray(self.angular_velocity, np.float64)
+        rate = float(np.linalg.norm(w))
+        rot = np.eye(3)
+        if rate > 0.0:
+            k = w / rate
+            cross = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+            angle = rate * t
+            rot = np.eye(3) + np.sin(angle) * cross + (1.0 - np.cos(angle)) * cross @ cross
+        return rot, np.asarray(self.center, np.float64) + np.asarray(self.velocity, np.float64) * t
+
+    def vertices_at(self, t: float) -> np.ndarray:
+        """The corners (V, 3) [m] at time t [s]."""
+        rot, pivot = self.pose(t)
+        return pivot + (self.vertices - np.asarray(self.center)) @ rot.T
+
+
+@dataclass
 class Domain:
     """Axis-aligned box [lo, hi] [m]; ``periodic`` axes wrap particles and contacts."""
 
@@ -160,6 +198,7 @@ class Scene:
         self.particles = Particles()
         self.shapes: list[SuperquadricShape] = []  # indexed by Particles.shape
         self.planes: list[Plane] = []
+        self.meshes: list[MeshWall] = []  # triangle-mesh walls (add_mesh)
         self.specimen_walls: list[int] | None = None  # the six walls of the specimen box, if any
         self.domain: Domain | None = None
         self.source_text: str | None = None  # the TOML text, when read from a file
@@ -336,6 +375,48 @@ class Scene:
         )
         return len(self.planes) - 1
 
+    def add_mesh(self, source, material: str, transform=None, velocity=(0.0, 0.0, 0.0),
+                 angular_velocity=(0.0, 0.0, 0.0), center=None, triangles=None, name: str | None = None) -> int:
+        """Add a rigid triangle-mesh wall; returns its mesh index.
+
+        Args:
+            source: a mesh file meshio reads (STL, OBJ, PLY, VTU, ...; quads are split), or a
+                vertex array (V, 3) [m] with ``triangles`` (T, 3) vertex indices.
+            material: the wall's material name.
+            transform: a 4x4 placement matrix, or a dict ``{scale, rotation, translation}``
+                (rotation: a quaternion (w, x, y, z) or a 3x3 matrix; see
+                :func:`warpdem.mesh.placement_matrix`), applied to the file's coordinates.
+            velocity: [m/s], angular_velocity: [rad/s], constant; the mesh turns about ``center``
+                [m] (default: the centre of its bounding box), which moves at ``velocity``.
+
+        Both sides of every triangle push particles out (a surface, not a closed solid: a
+        particle that crossed a triangle stays on its far side). Contacts resolve face, edge and
+        corner touches, one contact per touch (``docs/physics.md``). Superquadrics cannot touch
+        meshes yet (an error at validation).
+        """
+        from .mesh import load_mesh, mesh_from_arrays, placement_matrix
+
+        self._material_index(material, "add_mesh material")
+        if isinstance(transform, dict):
+            unknown = sorted(set(transform) - {"scale", "rotation", "translation"})
+            if unknown:
+                raise ValueError(f"add_mesh transform: unknown key(s) {', '.join(unknown)}; "
+                                 "valid keys are scale, rotation, translation")
+            transform = placement_matrix(**transform)
+        if triangles is None:
+            mesh = load_mesh(source, transform=transform)
+        else:
+            mesh = mesh_from_arrays(source, triangles, name=name or f"mesh {len(self.meshes)}", transform=transform)
+        if center is None:
+            center = 0.5 * (mesh.vertices.min(axis=0) + mesh.vertices.max(axis=0))
+        self.meshes.append(MeshWall(
+            name=name or mesh.name, vertices=mesh.vertices, triangles=mesh.triangles.astype(np.int64),
+            material=material, velocity=check_vector3("add_mesh velocity", velocity, "m/s"),
+            angular_velocity=check_vector3("add_mesh angular_velocity", angular_velocity, "rad/s"),
+            center=check_vector3("add_mesh center", center, "m"),
+        ))
+        return len(self.meshes) - 1
+
     def add_box(self, lo, hi, material: str, specimen: bool = False) -> list[int]:
         """Add the six inward-facing planes of the box [lo, hi] [m]; returns their wall indices
         in the order -x, +x, -y, +y, -z, +z.
@@ -413,7 +494,15 @@ class Scene:
                 raise ValueError("a deformable periodic cell has no walls: remove the planes (or use a specimen box)")
             if self.particles.is_superquadric.any():
                 raise ValueError("a deformable periodic cell holds spheres only (superquadrics: use a specimen box)")
-        used = set(self.particles.material.tolist()) | {self._material_index(w.material, "") for w in self.planes}
+        if self.meshes:
+            if self.particles.is_superquadric.any():
+                raise ValueError("superquadric-mesh contact is not implemented: a scene with superquadrics can use "
+                                 "planes and boxes, not add_mesh (see docs/physics.md, mesh walls)")
+            if self.domain is not None and any(self.domain.periodic):
+                raise ValueError("mesh walls in a periodic domain are not supported (a mesh would not meet the "
+                                 "particles' images across the seam); use a non-periodic domain")
+        used = set(self.particles.material.tolist()) | {self._material_index(w.material, "")
+                                                        for w in [*self.planes, *self.meshes]}
         names = list(self.materials)
         for k in sorted(used):
             m = self.materials[names[k]]
@@ -506,7 +595,7 @@ class Scene:
         kinds = f"{p.count - nsq} spheres, {nsq} superquadrics ({len(self.shapes)} shapes)" if nsq else f"{p.count} spheres"
         return (
             f"{kinds} (bounding radius {p.radius.min():.4g}-{p.radius.max():.4g} m), "
-            f"{len(self.planes)} planes, {len(self.materials)} materials, contact={self.contact}, "
+            f"{len(self.planes)} planes, {len(self.meshes)} meshes, {len(self.materials)} materials, contact={self.contact}, "
             f"rolling={self.rolling}, precision={self.precision}"
         )
 

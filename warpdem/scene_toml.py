@@ -1,8 +1,8 @@
 """Scene files: TOML with the same names as the Python API (``docs/scene.md``).
 
 Top-level keys are the ``Scene(...)`` arguments; tables ``[materials.NAME]``, ``[[pairs]]``,
-``[[spheres]]``, ``[[superquadrics]]``, ``[[planes]]``, ``[[boxes]]``, ``[domain]`` mirror
-``add_material``, ``set_pair``, ``add_spheres``, ``add_superquadrics``, ``add_plane``, ``add_box`` and
+``[[spheres]]``, ``[[superquadrics]]``, ``[[planes]]``, ``[[boxes]]``, ``[[meshes]]``, ``[domain]`` mirror
+``add_material``, ``set_pair``, ``add_spheres``, ``add_superquadrics``, ``add_plane``, ``add_box``, ``add_mesh`` and
 ``set_domain`` (spheres get their ids before superquadrics); ``[run]`` and ``[output]`` hold
 the ``Simulation`` and run settings the CLI uses. Unknown keys are errors that list the valid ones.
 """
@@ -23,7 +23,7 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 SCENE_KEYS = ("gravity", "contact", "precision", "rolling", "local_damping", "clip_normal_force")
-TOP_KEYS = SCENE_KEYS + ("materials", "pairs", "spheres", "superquadrics", "planes", "boxes", "domain", "run",
+TOP_KEYS = SCENE_KEYS + ("materials", "pairs", "spheres", "superquadrics", "planes", "boxes", "meshes", "domain", "run",
                          "output", "specimen_walls", "stages", "fluid")
 MATERIAL_KEYS = ("density", "young", "poisson", "friction", "restitution", "rolling_friction", "normal_stiffness",
                  "stiffness_ratio")
@@ -37,6 +37,7 @@ SUPERQUADRIC_KEYS = ("material", "positions", "lattice", "seed", "half_axes", "e
 LATTICE_KEYS = ("lo", "hi", "spacing", "jitter", "count")
 PLANE_KEYS = ("point", "normal", "material", "velocity")
 BOX_KEYS = ("lo", "hi", "material", "specimen")
+MESH_KEYS = ("file", "vertices", "triangles", "material", "transform", "velocity", "angular_velocity", "center", "name")
 DOMAIN_KEYS = ("lo", "hi", "periodic", "deformable")
 RUN_KEYS = ("duration", "steps", "dt", "dt_factor", "skin", "allow_overlap", "device", "block_steps")
 OUTPUT_KEYS = ("interval", "contacts", "file", "checkpoint", "checkpoint_interval", "vtu")
@@ -98,6 +99,8 @@ def scene_from_dict(data: dict, base_dir=Path(".")) -> Scene:
     for k, box in enumerate(data.get("boxes", [])):
         _check_keys(f"[[boxes]] #{k + 1}", box, BOX_KEYS)
         scene.add_box(**box)
+    for k, block in enumerate(data.get("meshes", [])):
+        _add_mesh_block(scene, block, f"[[meshes]] #{k + 1}", base_dir)
     if "specimen_walls" in data:  # a scene written by to_dict: the specimen box as its six planes
         walls = [int(w) for w in data["specimen_walls"]]
         if len(walls) != 6 or not all(0 <= w < len(scene.planes) for w in walls):
@@ -121,6 +124,22 @@ def scene_from_dict(data: dict, base_dir=Path(".")) -> Scene:
 
         scene.stages = check_stages(data["stages"])
     return scene
+
+
+def _add_mesh_block(scene: Scene, block: dict, where: str, base_dir: Path) -> None:
+    """A mesh from a file (relative to the scene file) or from explicit vertices and triangles
+    (what to_dict writes, so a checkpoint does not depend on the file)."""
+    _check_keys(where, block, MESH_KEYS)
+    if ("file" in block) == ("vertices" in block) or ("vertices" in block) != ("triangles" in block):
+        raise ValueError(f"{where}: give either file or vertices and triangles")
+    options = {k: block[k] for k in ("material", "transform", "velocity", "angular_velocity", "center", "name")
+               if k in block}
+    if "material" not in options:
+        raise ValueError(f"{where}: material is missing")
+    if "file" in block:
+        scene.add_mesh(base_dir / block["file"], **options)
+    else:
+        scene.add_mesh(np.asarray(block["vertices"], dtype=np.float64), triangles=block["triangles"], **options)
 
 
 def _add_sphere_block(scene: Scene, block: dict, where: str, base_dir: Path) -> None:
@@ -245,6 +264,12 @@ def scene_to_dict(scene: Scene, include_particles: bool = True) -> dict:
             for w in scene.planes
         ],
     }
+    if scene.meshes:
+        out["meshes"] = [
+            {"name": m.name, "material": m.material, "vertices": m.vertices.tolist(), "triangles": m.triangles.tolist(),
+             "velocity": list(m.velocity), "angular_velocity": list(m.angular_velocity), "center": list(m.center)}
+            for m in scene.meshes
+        ]
     if scene.specimen_walls is not None:
         out["specimen_walls"] = list(scene.specimen_walls)
     if scene.domain is not None:

@@ -33,6 +33,8 @@ class Monitor:
     contact_count: int  # particle-particle contacts
     wall_forces: np.ndarray  # (W, 3) force on each wall [N]
     nonconverged_contacts: int = 0  # superquadric contact solves that hit their cap since the start
+    mesh_forces: np.ndarray = None  # (M, 3) contact force on each mesh [N]
+    mesh_torques: np.ndarray = None  # (M, 3) its moment about the mesh's pivot [N m]
 
 
 @dataclass
@@ -205,6 +207,8 @@ class Simulation:
         for w, plane in enumerate(data["planes"]):
             plane["point"] = points[w].tolist()
             plane["velocity"] = [0.0, 0.0, 0.0] if w in self.model.specimen_walls else velocity[w].tolist()
+        for mw, block in zip(self.scene.meshes, data.get("meshes", [])):  # placed where they are now
+            block.update(vertices=mw.vertices_at(self.time).tolist(), center=mw.pose(self.time)[1].tolist())
         if self.model.config.deforming_cell:  # the cell as it is now
             data["domain"]["hi"] = (np.asarray(data["domain"]["lo"]) + self.specimen.spans()).tolist()
         scene = scene_from_dict(data)
@@ -233,7 +237,7 @@ class Simulation:
         if 2.0 * m.radius_max + nl.skin > nl.grid.cell.min() or factor < 1.0:
             nl.regrid(m.radius_max * (1.1 if factor > 1.0 else 1.0))  # headroom: further growth without a new grid
         self.solver._invalidate()
-        self.solver.rebuild_now()
+        self.solver.rebuild_now(self.step_count)
 
     # ------------------------------------------------------------------ time
     @property
@@ -397,17 +401,17 @@ class Simulation:
         return float(0.5 * (m * (v * v).sum(axis=1)).sum() + rotational)
 
     def _evaluate_contacts(self):
-        """Launch the evaluate kernel; returns host arrays of per-entry and per-wall results."""
+        """Launch the evaluate kernel; returns host arrays of per-entry, per-wall and per-mesh-candidate results."""
         m, nl = self.model, self.solver.neighbors
         n, dev, ft, v3 = m.particle_count, m.device, m.config.float_type, m.vec3
-        shape, wshape = (nl.capacity, n), (m.wall_count, n)
-        if self._contact_buffers is None or self._contact_buffers[0].shape != shape:
-            self._contact_buffers = (
-                wp.zeros(shape, dtype=ft, device=dev), wp.zeros(shape, dtype=v3, device=dev),
-                wp.zeros(shape, dtype=ft, device=dev), wp.zeros(shape, dtype=v3, device=dev),
-                wp.zeros(shape, dtype=v3, device=dev), wp.zeros(shape, dtype=wp.int32, device=dev),
-                wp.zeros(wshape, dtype=ft, device=dev), wp.zeros(wshape, dtype=ft, device=dev),
-                wp.zeros(wshape, dtype=v3, device=dev), wp.zeros(wshape, dtype=v3, device=dev),
+        shape, wshape, mshape = (nl.capacity, n), (m.wall_count, n), tuple(nl.mesh_candidate.shape)
+        if self._contact_buffers is None or self._contact_buffers[0].shape != shape or \
+                self._contact_buffers[10].shape != mshape:
+            kinds = [ft, v3, ft, v3, v3, wp.int32]
+            self._contact_buffers = tuple(
+                [wp.zeros(shape, dtype=k, device=dev) for k in kinds]
+                + [wp.zeros(wshape, dtype=k, device=dev) for k in (ft, ft, v3, v3)]
+                + [wp.zeros(mshape, dtype=k, device=dev) for k in (ft, v3, ft, v3, v3, v3)]
             )
         s = self.solver.state
         wp.launch(
@@ -417,45 +421,93 @@ class Simulation:
                     m.wall_velocity, m.wall_material, nl.wall_spring, m.pair_params, m.material_density,
                     m.shape_half_axes, m.shape_exponents, m.shape_volume, m.shape_inertia, v3(*m.box_length), m.cell,
                     ft(self.time), ft(self.dt)],
-            outputs=list(self._contact_buffers), device=dev,
+            outputs=[*self._contact_buffers[:10], nl.mesh_candidate_count, nl.mesh_candidate, m.mesh_triangles,
+                     m.triangle_mesh, m.mesh_center, m.mesh_velocity, m.mesh_angular_velocity, m.mesh_material,
+                     self._mesh_time(), *self._contact_buffers[10:]],
+            device=dev,
         )
         return [b.numpy().astype(np.float64) for b in self._contact_buffers]
+
+    def _mesh_time(self) -> float:
+        """The time the step kernel places the meshes at, step_count * dt with dt in the scene's precision
+        (so reports see the same mesh as the step)."""
+        dt = np.float32(self.dt) if self.scene.precision == "float32" else self.dt
+        return float(np.float64(self.step_count) * np.float64(dt))
 
     def contacts(self) -> dict:
         """Current contacts (the forces the next step applies), each pair once.
 
         Returns a dict of NumPy arrays, one row per contact: ``i`` (particle id), ``j`` (particle id,
-        -1 for a wall), ``wall`` (wall index, -1 for a particle), ``normal`` (N, 3) unit vector from
-        i to j or to the wall, ``overlap`` [m], ``normal_force`` magnitude [N] (pushes i along
-        -normal), ``tangential_force`` (N, 3) on i [N], ``point`` (N, 3) the contact point [m] (for
-        a periodic pair, near i's image), ``solver_evaluations`` (superquadric pairs: the contact
-        solver's work, 0 otherwise) and ``solver_converged`` (False: it hit a cap and kept its best
-        point; see docs/physics.md).
+        -1 for a wall or mesh), ``wall`` (plane index, else -1), ``mesh`` (mesh index, else -1),
+        ``normal`` (N, 3) unit vector from i to j or to the wall, ``overlap`` [m], ``normal_force``
+        magnitude [N] (pushes i along -normal), ``tangential_force`` (N, 3) on i [N], ``point`` (N, 3)
+        the contact point [m] (for a periodic pair, near i's image), ``solver_evaluations``
+        (superquadric pairs: the contact solver's work, 0 otherwise) and ``solver_converged`` (False:
+        it hit a cap and kept its best point; see docs/physics.md).
         """
-        ov, nrm, fn, ftan, lever, evals, w_ov, w_fn, w_ft, w_lever = self._evaluate_contacts()
-        s = self.solver.state
+        return self._contacts(self._evaluate_contacts())
+
+    def _contacts(self, evaluated) -> dict:
+        ov, nrm, fn, ftan, lever, evals, w_ov, w_fn, w_ft, w_lever, m_ov, m_nrm, m_fn, m_ft, m_lever, unused = evaluated
+        s, nl = self.solver.state, self.solver.neighbors
         ids = s.particle_id.numpy()
         x = s.position.numpy().astype(np.float64)
-        count = self.solver.neighbors.count.numpy()
-        nbr = self.solver.neighbors.neighbor.numpy()
+        count = nl.count.numpy()
+        nbr = nl.neighbor.numpy()
         k_idx, i_idx = np.nonzero(np.arange(nbr.shape[0])[:, None] < count[None, :])
         j_idx = nbr[k_idx, i_idx]
         keep = (ov[k_idx, i_idx] > 0) & (ids[i_idx] < ids[j_idx])
         k_idx, i_idx, j_idx = k_idx[keep], i_idx[keep], j_idx[keep]
         w_idx, wi_idx = np.nonzero(w_ov > 0)
         wall_normal = -self.model.wall_normal.numpy().astype(np.float64)
+        mk_idx, mi_idx = self._mesh_contact_entries(m_ov)
+        mesh = self.model.triangle_mesh.numpy()[nl.mesh_candidate.numpy()[mk_idx, mi_idx]] if len(mk_idx) else mk_idx
+        pairs, walls, meshes = len(i_idx), len(w_idx), len(mk_idx)
         return {
-            "i": np.concatenate([ids[i_idx], ids[wi_idx]]).astype(np.int64),
-            "j": np.concatenate([ids[j_idx], np.full(len(w_idx), -1)]).astype(np.int64),
-            "wall": np.concatenate([np.full(len(i_idx), -1), w_idx]).astype(np.int64),
-            "normal": np.concatenate([nrm[k_idx, i_idx], wall_normal[w_idx]]).reshape(-1, 3),
-            "overlap": np.concatenate([ov[k_idx, i_idx], w_ov[w_idx, wi_idx]]),
-            "normal_force": np.concatenate([fn[k_idx, i_idx], w_fn[w_idx, wi_idx]]),
-            "tangential_force": np.concatenate([ftan[k_idx, i_idx], w_ft[w_idx, wi_idx]]).reshape(-1, 3),
-            "point": np.concatenate([x[i_idx] + lever[k_idx, i_idx], x[wi_idx] + w_lever[w_idx, wi_idx]]).reshape(-1, 3),
-            "solver_evaluations": np.abs(np.concatenate([evals[k_idx, i_idx], np.zeros(len(w_idx))])).astype(np.int64),
-            "solver_converged": np.concatenate([evals[k_idx, i_idx] >= 0, np.ones(len(w_idx), dtype=bool)]),
+            "i": np.concatenate([ids[i_idx], ids[wi_idx], ids[mi_idx]]).astype(np.int64),
+            "j": np.concatenate([ids[j_idx], np.full(walls + meshes, -1)]).astype(np.int64),
+            "wall": np.concatenate([np.full(pairs, -1), w_idx, np.full(meshes, -1)]).astype(np.int64),
+            "mesh": np.concatenate([np.full(pairs + walls, -1), mesh]).astype(np.int64),
+            "normal": np.concatenate([nrm[k_idx, i_idx], wall_normal[w_idx], m_nrm[mk_idx, mi_idx]]).reshape(-1, 3),
+            "overlap": np.concatenate([ov[k_idx, i_idx], w_ov[w_idx, wi_idx], m_ov[mk_idx, mi_idx]]),
+            "normal_force": np.concatenate([fn[k_idx, i_idx], w_fn[w_idx, wi_idx], m_fn[mk_idx, mi_idx]]),
+            "tangential_force": np.concatenate([ftan[k_idx, i_idx], w_ft[w_idx, wi_idx],
+                                                m_ft[mk_idx, mi_idx]]).reshape(-1, 3),
+            "point": np.concatenate([x[i_idx] + lever[k_idx, i_idx], x[wi_idx] + w_lever[w_idx, wi_idx],
+                                     x[mi_idx] + m_lever[mk_idx, mi_idx]]).reshape(-1, 3),
+            "solver_evaluations": np.abs(np.concatenate([evals[k_idx, i_idx], np.zeros(walls + meshes)])).astype(np.int64),
+            "solver_converged": np.concatenate([evals[k_idx, i_idx] >= 0, np.ones(walls + meshes, dtype=bool)]),
         }
+
+    def _mesh_contact_entries(self, mesh_overlap: np.ndarray):
+        """(k, i) of the candidate entries that touch (sorted slots)."""
+        if not self.model.config.meshes:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        count = self.solver.neighbors.mesh_candidate_count.numpy()
+        live = np.arange(mesh_overlap.shape[0])[:, None] < count[None, :]
+        return np.nonzero(live & (mesh_overlap > 0))
+
+    def mesh_loads(self) -> tuple[np.ndarray, np.ndarray]:
+        """Total contact force [N] and torque [N m] about its current pivot (``MeshWall.pose``) on
+        each mesh, shapes (M, 3), summed on the host in float64 from the contacts the next step
+        applies (rolling-resistance couples included)."""
+        return self._mesh_loads(self._evaluate_contacts())
+
+    def _mesh_loads(self, evaluated) -> tuple[np.ndarray, np.ndarray]:
+        count = len(self.scene.meshes)
+        force, torque = np.zeros((count, 3)), np.zeros((count, 3))
+        m_ov, m_nrm, m_fn, m_ft, m_lever, m_torque = evaluated[10:]
+        k, i = self._mesh_contact_entries(m_ov)
+        if not len(k):
+            return force, torque
+        nl = self.solver.neighbors
+        mesh = self.model.triangle_mesh.numpy()[nl.mesh_candidate.numpy()[k, i]]
+        on_particle = m_ft[k, i] - m_fn[k, i, None] * m_nrm[k, i]
+        x = self.solver.state.position.numpy().astype(np.float64)[i]
+        pivots = np.array([mw.pose(self._mesh_time())[1] for mw in self.scene.meshes])
+        np.add.at(force, mesh, -on_particle)
+        np.add.at(torque, mesh, -(np.cross(x - pivots[mesh], on_particle) + m_torque[k, i]))
+        return force, torque
 
     def contact_forces(self, contacts: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Total contact force [N] and torque [N m] about the centre on each particle, shapes
@@ -469,7 +521,7 @@ class Simulation:
         x = self.positions()
         on_i = _force_on_i(c)
         force, torque = np.zeros((n, 3)), np.zeros((n, 3))
-        pair = c["wall"] < 0
+        pair = c["j"] >= 0
         lever_i = c["point"] - x[c["i"]]
         np.add.at(force, c["i"], on_i)
         np.add.at(torque, c["i"], np.cross(lever_i, on_i))
@@ -505,9 +557,11 @@ class Simulation:
 
     def monitor(self, warn: bool = True) -> Monitor:
         """Compute the health figures; warns (NumericalSafetyWarning) on large overlaps."""
-        c = self.contacts()
+        evaluated = self._evaluate_contacts()
+        c = self._contacts(evaluated)
+        mesh_forces, mesh_torques = self._mesh_loads(evaluated)
         n = self.particle_count
-        pair = c["wall"] < 0
+        pair = c["j"] >= 0
         ratios = self._overlap_ratios(c)
         ratio = float(ratios.max()) if len(ratios) else 0.0
         mon = Monitor(
@@ -515,6 +569,7 @@ class Simulation:
             coordination_number=2.0 * int(pair.sum()) / n, max_overlap_ratio=ratio,
             contact_count=int(pair.sum()), wall_forces=self._wall_forces(c),
             nonconverged_contacts=self.solver.nonconverged_count if self.model.config.superquadrics else 0,
+            mesh_forces=mesh_forces, mesh_torques=mesh_torques,
         )
         if warn and ratio > self.overlap_warning:
             message = (
@@ -532,7 +587,7 @@ class Simulation:
         """Overlap of each contact over the smaller size (the particle's, for a wall): the radius
         of a sphere, the smallest half-axis of a superquadric."""
         size = self._sizes
-        partner = np.where(c["wall"] < 0, size[np.maximum(c["j"], 0)], np.inf)
+        partner = np.where(c["j"] >= 0, size[np.maximum(c["j"], 0)], np.inf)
         return c["overlap"] / np.minimum(size[c["i"]], partner)
 
     def _check_initial_overlaps(self) -> None:
@@ -541,7 +596,8 @@ class Simulation:
         bad = ratio > OVERLAP_TOUCH_TOLERANCE
         if bad.any():
             k = int(np.argmax(ratio))
-            other = f"particle {c['j'][k]}" if c["wall"][k] < 0 else f"wall {c['wall'][k]}"
+            other = (f"particle {c['j'][k]}" if c["j"][k] >= 0 else f"wall {c['wall'][k]}" if c["wall"][k] >= 0
+                     else f"mesh {c['mesh'][k]}")
             raise ValueError(
                 f"initial overlaps: {int(bad.sum())} contacts overlap at the start; worst is particle {c['i'][k]} "
                 f"with {other}, overlap {c['overlap'][k]:.4g} m = {ratio[k]:.4g} of the radius. Place particles "

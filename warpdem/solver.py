@@ -59,6 +59,7 @@ class Solver:
         # the step index at the start of the current block (float64, exact to 2^53): kernels take
         # t = (clock + block_step) dt, the same bits however the run was cut into blocks
         self.clock = wp.zeros(1, dtype=wp.float64, device=dev)
+        self.neighbors.clock, self.neighbors.dt = self.clock, self.dt  # a rebuild places the meshes at its step
         self.step_kernel, self.evaluate_kernel, self.pairs_kernel = step_kernels(model.config)
         # the specimen box's servo state (None without one); its kernel runs after every step
         self.wall_control = WallControl(model, model.specimen_walls, 0.0) if model.config.wall_loads else None
@@ -78,6 +79,8 @@ class Solver:
         self.pair_threads_per_row = None
         # squared displacement that triggers a rebuild; negative: every step
         self._trigger = -1.0 if rebuild_every_step else (0.5 * self.neighbors.skin) ** 2
+        # the same for a mesh's travel [m] (its half: particle and mesh each move up to skin / 2)
+        self._trigger_distance = -1.0 if rebuild_every_step else self.neighbors.skin
 
     @property
     def state(self) -> State:
@@ -109,7 +112,10 @@ class Solver:
                         nl.warm_start, nl.pair_force, nl.pair_torque, nl.contact_mask, m.wall_origin,
                         m.wall_normal, m.wall_velocity,
                         m.wall_material, nl.wall_spring, nl.wall_contact_mask, m.wall_slot, wall_load,
-                        wp.vec3d(*inverse_units), m.pair_params, m.material_density,
+                        wp.vec3d(*inverse_units), nl.mesh_candidate_count, nl.mesh_candidate, m.mesh_triangles,
+                        m.triangle_mesh, m.mesh_center, m.mesh_velocity, m.mesh_angular_velocity, m.mesh_material,
+                        m.mesh_reach, nl.mesh_rebuild_time, ft(0.5 * self._trigger_distance),
+                        m.pair_params, m.material_density,
                         m.shape_half_axes, m.shape_exponents, m.shape_volume, m.shape_inertia, v3(*m.gravity),
                         self.external_force, ft(m.local_damping), v3(*m.domain_lo), v3(*m.box_length), m.cell,
                         self._no_cell_load if self.cell_control is None else self.cell_control.cell_load,
@@ -212,8 +218,10 @@ class Solver:
         self._launches = None
 
     # ------------------------------------------------------------------ public
-    def rebuild_now(self) -> None:
-        """Force a neighbour-list rebuild (used at start and after regrowth), growing as needed."""
+    def rebuild_now(self, step: int = 0) -> None:
+        """Force a neighbour-list rebuild at step index ``step`` (used at start and after the radii
+        changed), growing as needed."""
+        self.clock.assign(np.array([float(step)]))
         self.rebuild_flag.fill_(1)
         while True:
             self._rebuild(0)
@@ -223,7 +231,11 @@ class Solver:
             self._recover_overflow(s)
 
     def _recover_overflow(self, s: np.ndarray) -> None:
-        self.neighbors.grow(int(s[st.OVERFLOW_NEED]))
+        nl = self.neighbors
+        if s[st.OVERFLOW_NEED] > nl.capacity:
+            nl.grow(int(s[st.OVERFLOW_NEED]))
+        if s[st.MESH_OVERFLOW_NEED] > nl.mesh_capacity:
+            nl.grow_mesh_candidates(int(s[st.MESH_OVERFLOW_NEED]))
         rebuilds = int(s[st.REBUILD_COUNT])
         fresh = st.initial_status()
         fresh[st.REBUILD_COUNT] = rebuilds
@@ -249,7 +261,7 @@ class Solver:
                 done += block
                 self.steps_done = done
                 if self.cell_control is not None:
-                    self._follow_cell()
+                    self._follow_cell(start_step + done)
                 continue
             completed = int(min(s[st.OVERFLOW_STEP], s[st.BAD_STEP]))
             self.parity = (start_parity + completed) % 2
@@ -264,7 +276,7 @@ class Solver:
                 )
             self._recover_overflow(s)
 
-    def _follow_cell(self) -> None:
+    def _follow_cell(self, step: int) -> None:
         """Between blocks of a deforming cell: the host's view of the lengths follows the device's,
         and the grid is rebuilt when its cells (L / dims) come within 2 % of the interaction range
         (the host checks once a block, so a block may strain the cell by less than that), or grew
@@ -278,7 +290,7 @@ class Solver:
             # cells for 10 % more than the range: the next few blocks of strain need no new grid
             nl.regrid(0.5 * (1.1 * reach - nl.skin))
             self._invalidate()
-            self.rebuild_now()
+            self.rebuild_now(step)
 
     @property
     def bytes_per_particle(self) -> float:

@@ -23,6 +23,7 @@ BAD_STEP = 3  # block step that produced a non-finite value; NOT_SET if none
 BAD_PARTICLE = 4  # smallest id of a particle that went non-finite
 REBUILD_COUNT = 5  # neighbour-list rebuilds done so far (the host reads it for reports)
 NONCONVERGED = 6  # superquadric contact solves that hit their iteration cap, cumulative (each pair once)
+MESH_OVERFLOW_NEED = 7  # the largest per-particle count of candidate mesh triangles found
 LENGTH = 8
 
 NOT_SET = np.iinfo(np.int32).max

@@ -30,6 +30,7 @@ from . import status as st
 from .contact_masks import mask_bit, spring_may_be_set
 from .contact_params import PAIR_DAMPING, PAIR_PARAM_COUNT, SPHERE_INERTIA_FACTOR, SPHERE_VOLUME_FACTOR
 from .laws import KernelConfig, make_contact_law, make_minimum_image
+from .mesh_kernels import MESH_SLOTS, make_mesh_contacts
 from .superquadric_forces import make_superquadric_forces
 
 
@@ -46,6 +47,7 @@ def step_kernels(cfg: KernelConfig):
     quat = wp.types.quaternion(ft)
     sq = cfg.superquadrics
     mass_and_inertia, sq_pair_contact, sq_wall_contact, sq_rotate = make_superquadric_forces(cfg)
+    mesh_touch, match_slot, clear_slots, mesh_travel_exceeds = make_mesh_contacts(ft, cfg.moving_meshes)
 
     @wp.func
     def sphere_mass(r: ft, density: ft):
@@ -246,6 +248,17 @@ def step_kernels(cfg: KernelConfig):
         wall_slot: wp.array(dtype=wp.int32),
         wall_load: wp.array2d(dtype=wp.int64),
         inverse_load_units: wp.vec3d,
+        mesh_candidate_count: wp.array(dtype=wp.int32),
+        mesh_candidate: wp.array2d(dtype=wp.int32),
+        mesh_triangles: wp.array2d(dtype=vec3),
+        triangle_mesh: wp.array(dtype=wp.int32),
+        mesh_center: wp.array(dtype=vec3),
+        mesh_velocity: wp.array(dtype=vec3),
+        mesh_angular_velocity: wp.array(dtype=vec3),
+        mesh_material: wp.array(dtype=wp.int32),
+        mesh_reach: wp.array(dtype=ft),
+        mesh_rebuild_time: wp.array(dtype=wp.float64),
+        mesh_trigger: ft,
         pair_params: wp.array2d(dtype=params_t),
         material_density: wp.array(dtype=ft),
         shape_half_axes: wp.array(dtype=vec3),
@@ -404,6 +417,39 @@ def step_kernels(cfg: KernelConfig):
         if wp.static(cfg.friction):
             if now_wall != was_wall:
                 wall_contact_mask[i] = now_wall
+        if wp.static(cfg.meshes):
+            t64 = (clock[0] + wp.float64(block_step)) * wp.float64(dt)
+            first_row = wall_normal.shape[0]  # the mesh slots' rows in wall_spring
+            used = int(0)
+            count = mesh_candidate_count[i]
+            for k in range(count):
+                kept, normal, distance, surface_velocity, m = mesh_touch(
+                    k, i, xi, ri, count, mesh_candidate, mesh_triangles, triangle_mesh, t64, mesh_center,
+                    mesh_velocity, mesh_angular_velocity)
+                if not kept:
+                    continue
+                s = vec3(ft(0.0))
+                slot = int(-1)
+                if wp.static(cfg.friction):
+                    slot, inherits = match_slot(i, normal, used, wall_spring, first_row)
+                    if inherits:
+                        s = wall_spring[first_row + slot, i]
+                n, delta, fn, f, t, s_new, lever = wall_contact(
+                    distance, normal, surface_velocity, ri, mi, vi, wi, s, pair_params[mat_i, mesh_material[m]], dt)
+                if wp.static(cfg.friction):
+                    if slot >= 0:
+                        wall_spring[first_row + slot, i] = s_new
+                        wall_spring[first_row + MESH_SLOTS + slot, i] = normal
+                        used = used | (1 << slot)
+                force = force + f
+                torque = torque + t
+            if wp.static(cfg.friction):
+                clear_slots(i, used, wall_spring, first_row)
+            if wp.static(cfg.moving_meshes):
+                if i == 0:
+                    if mesh_travel_exceeds(t64 + wp.float64(dt), mesh_rebuild_time, mesh_trigger, mesh_velocity,
+                                           mesh_angular_velocity, mesh_reach):
+                        rebuild_flag[0] = 1
         if wp.static(cfg.local_damping):
             force = local_damping(force, vi, alpha_local)
             torque = local_damping(torque, wi, alpha_local)
@@ -591,6 +637,21 @@ def step_kernels(cfg: KernelConfig):
         wall_normal_force: wp.array2d(dtype=ft),
         wall_tangential_force: wp.array2d(dtype=vec3),
         wall_lever: wp.array2d(dtype=vec3),
+        mesh_candidate_count: wp.array(dtype=wp.int32),
+        mesh_candidate: wp.array2d(dtype=wp.int32),
+        mesh_triangles: wp.array2d(dtype=vec3),
+        triangle_mesh: wp.array(dtype=wp.int32),
+        mesh_center: wp.array(dtype=vec3),
+        mesh_velocity: wp.array(dtype=vec3),
+        mesh_angular_velocity: wp.array(dtype=vec3),
+        mesh_material: wp.array(dtype=wp.int32),
+        mesh_time: wp.float64,
+        mesh_overlap: wp.array2d(dtype=ft),
+        mesh_normal: wp.array2d(dtype=vec3),
+        mesh_normal_force: wp.array2d(dtype=ft),
+        mesh_tangential_force: wp.array2d(dtype=vec3),
+        mesh_lever: wp.array2d(dtype=vec3),
+        mesh_torque: wp.array2d(dtype=vec3),
     ):
         # The forces the next step would apply, per list entry and per wall; overlap 0: no
         # contact. Levers: contact point minus the particle centre [m]. Evaluations: the
@@ -694,5 +755,32 @@ def step_kernels(cfg: KernelConfig):
                     wall_normal_force[w, i] = fn
                     wall_tangential_force[w, i] = f + fn * n
                     wall_lever[w, i] = lever
+        if wp.static(cfg.meshes):
+            # per candidate k: the contact the step would apply (overlap 0: none); the torque on i
+            # (for the mesh's moment: -(x_i - pivot) x f - torque)
+            first_row = wall_normal.shape[0]
+            used = int(0)
+            count = mesh_candidate_count[i]
+            for k in range(count):
+                mesh_overlap[k, i] = ft(0.0)
+                kept, normal, distance, surface_velocity, m = mesh_touch(
+                    k, i, xi, ri, count, mesh_candidate, mesh_triangles, triangle_mesh, mesh_time, mesh_center,
+                    mesh_velocity, mesh_angular_velocity)
+                if kept:
+                    s = vec3(ft(0.0))
+                    if wp.static(cfg.friction):
+                        slot, inherits = match_slot(i, normal, used, wall_spring, first_row)
+                        if inherits:
+                            s = wall_spring[first_row + slot, i]
+                        if slot >= 0:
+                            used = used | (1 << slot)
+                    n, delta, fn, f, t, s_new, lever = wall_contact(
+                        distance, normal, surface_velocity, ri, mi, vi, wi, s, pair_params[mat_i, mesh_material[m]], dt)
+                    mesh_overlap[k, i] = delta
+                    mesh_normal[k, i] = n
+                    mesh_normal_force[k, i] = fn
+                    mesh_tangential_force[k, i] = f + fn * n
+                    mesh_lever[k, i] = lever
+                    mesh_torque[k, i] = t
 
     return step, evaluate_contacts, superquadric_pairs

@@ -14,10 +14,12 @@ snapshot k of a results file:
 - ``walls_K.vtu``: each plane as a quad clipped to the box around the particles (a margin of
   two largest radii), at its position at that snapshot.
 
+- ``meshes_K.vtu`` (scenes with mesh walls): every mesh's triangles where the mesh is at that
+  snapshot, with cell data ``mesh`` (its index).
 - ``fluid_K.vtu`` (coupled runs): the fluid grid as hexahedral cells with ``porosity``,
   ``pressure`` [Pa] (excess pore pressure) and ``velocity`` [m/s] (interstitial, cell-centred).
 
-and ``particles.pvd``, ``contacts.pvd``, ``walls.pvd``, ``fluid.pvd`` listing the files with their times, which
+and ``particles.pvd``, ``contacts.pvd``, ``walls.pvd``, ``meshes.pvd``, ``fluid.pvd`` listing the files with their times, which
 ParaView opens as time series. ``HDF5Writer(path, vtu=DIR)`` (``[output] vtu = "DIR"``) writes the
 same files while the run goes on (:class:`VTUWriter`; walls clipped to each snapshot's particles).
 """
@@ -60,7 +62,7 @@ def _contact_mesh(res: dict, k: int):
     c = res["contacts"][k]
     x = res["position"][k]
     start = x[c["i"]]
-    pair = c["wall"] < 0
+    pair = c["j"] >= 0
     # the other end: j's centre as seen from i (a periodic pair drawn next to i, not across the
     # box), or the wall contact point
     d = x[np.where(pair, c["j"], 0)] - start
@@ -97,6 +99,21 @@ def _wall_mesh(points: np.ndarray, normals: np.ndarray, lo: np.ndarray, hi: np.n
                        cell_data={"wall": [np.arange(len(quads), dtype=np.int32)]})
 
 
+def _triangle_meshes(res: dict, k: int):
+    """The mesh walls at snapshot k: corners placed by the stored pose, x = pivot + R (X - c)."""
+    import meshio
+
+    points, triangles, index, offset = [], [], [], 0
+    for m, mesh in enumerate(res["meshes"]):
+        rot, pivot = res["mesh_rotation"][k, m], res["mesh_pivot"][k, m]
+        points.append(pivot + (mesh["vertices"] - mesh["center"]) @ rot.T)
+        triangles.append(mesh["triangles"] + offset)
+        index.append(np.full(len(mesh["triangles"]), m, dtype=np.int32))
+        offset += len(mesh["vertices"])
+    return meshio.Mesh(np.concatenate(points), [("triangle", np.concatenate(triangles))],
+                       cell_data={"mesh": [np.concatenate(index)]})
+
+
 def _fluid_mesh(res: dict, k: int):
     """The fluid grid as hexahedra (meshio writes no structured grids) with its cell fields."""
     import meshio
@@ -131,6 +148,8 @@ def _snapshot_meshes(res: dict, k: int, lo: np.ndarray, hi: np.ndarray) -> dict:
         meshes["contacts"] = _contact_mesh(res, k)
     if len(res["wall_normal"]) and "wall_point" in res:
         meshes["walls"] = _wall_mesh(res["wall_point"][k], res["wall_normal"], lo, hi)
+    if res.get("meshes") and "mesh_rotation" in res:
+        meshes["meshes"] = _triangle_meshes(res, k)
     if "fluid_grid" in res:
         meshes["fluid"] = _fluid_mesh(res, k)
     return meshes
@@ -150,7 +169,7 @@ class VTUWriter:
     def __init__(self, out_dir):
         self.out = Path(out_dir)
         self.out.mkdir(parents=True, exist_ok=True)
-        self.entries = {"particles": [], "contacts": [], "walls": [], "fluid": []}
+        self.entries = {"particles": [], "contacts": [], "walls": [], "meshes": [], "fluid": []}
         self._fixed = None  # the results file's fixed part, read at the first snapshot
 
     def write(self, results_file, row: dict, contacts=None) -> None:
@@ -177,7 +196,7 @@ def export_vtu(results_path, out_dir) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     times = res["time"]
     width = max(4, len(str(len(times) - 1)))
-    written = {"particles": [], "contacts": [], "walls": [], "fluid": []}
+    written = {"particles": [], "contacts": [], "walls": [], "meshes": [], "fluid": []}
     lo, hi = _particle_box(res["position"], res["radius"])
     for k in range(len(times)):
         tag = f"{k:0{width}d}"

@@ -10,7 +10,7 @@ import numpy as np
 
 
 def _pairs(contacts: dict) -> dict:
-    keep = contacts["wall"] < 0
+    keep = contacts["j"] >= 0
     return {k: v[keep] for k, v in contacts.items()}
 
 
@@ -22,7 +22,7 @@ def contacts_per_particle(contacts: dict, particle_count: int) -> np.ndarray:
 
 def coordination_number(contacts: dict, particle_count: int) -> float:
     """Z = 2 Nc / Np (particle-particle contacts)."""
-    return 2.0 * int((contacts["wall"] < 0).sum()) / particle_count
+    return 2.0 * int((contacts["j"] >= 0).sum()) / particle_count
 
 
 def mechanical_coordination_number(contacts: dict, particle_count: int) -> float:

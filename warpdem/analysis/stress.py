@@ -30,7 +30,7 @@ def love_weber_stress(contacts: dict, positions: np.ndarray, volume: float, part
     x = np.asarray(positions, np.float64)
     f_i = -c["normal_force"][:, None] * c["normal"] + c["tangential_force"]  # force on i
     lever_i = c["point"] - x[c["i"]]
-    pair = c["wall"] < 0
+    pair = c["j"] >= 0
     j = np.where(pair, c["j"], 0)
     d = (separation or (lambda a, b: b - a))(x[c["i"]], x[j])
     lever_j = lever_i - d  # from j's centre to the same point, in i's image frame
