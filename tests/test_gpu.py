@@ -126,3 +126,33 @@ def test_cuda_coupled_run_is_reproducible_and_matches_the_cpu(cuda):
     c = run("cpu")
     assert np.allclose(a[0], c[0], rtol=0, atol=1e-9)
     assert np.allclose(a[1], c[1], rtol=1e-6, atol=1e-9)
+
+
+def test_cuda_mesh_walls_are_reproducible_and_match_the_plane(cuda):
+    """Mesh walls on CUDA (BVH queries inside the captured rebuild, moving-mesh trigger): a turning,
+    rising mesh under a pile reproduces bitwise; a flat mesh floor equals the plane there too."""
+    from test_mesh_walls import _floor_mesh, _rolling_spheres, _scene
+    from warpdem.mesh_shapes import rectangle
+    from warpdem.packing import lattice_positions, uniform_radii
+
+    def pile():
+        scene = _scene("float32")
+        pos = lattice_positions((0.3, 0.3, 0.02), (0.7, 0.7, 0.1), 0.025, jitter=0.002, seed=1, count=60)
+        scene.add_spheres(pos, uniform_radii(len(pos), 0.008, 0.01, seed=2), "glass")
+        v, t = rectangle((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (6, 6))
+        scene.add_mesh(v, "glass", triangles=t, velocity=(0.0, 0.0, 0.01), angular_velocity=(0.0, 0.0, 1.0))
+        return scene
+
+    a, b = (wd.Simulation(pile(), device=cuda) for _ in range(2))
+    a.step(4000)
+    b.step(4000)
+    assert (a.contacts()["mesh"] == 0).sum() >= 5 and a.solver.rebuild_count > 3
+    assert np.array_equal(a.positions(), b.positions()) and np.array_equal(a.mesh_loads()[0], b.mesh_loads()[0])
+    on_plane = _rolling_spheres(_scene())
+    on_plane.add_plane((0, 0, 0), (0, 0, 1), "glass")
+    on_mesh = _rolling_spheres(_scene())
+    _floor_mesh(on_mesh)
+    plane, mesh = (wd.Simulation(s, device=cuda, dt=5e-5, allow_overlap=True) for s in (on_plane, on_mesh))
+    plane.step(8000)
+    mesh.step(8000)
+    np.testing.assert_allclose(mesh.positions(), plane.positions(), rtol=0, atol=1e-9)

@@ -342,3 +342,37 @@ def test_mesh_errors():
     below.add_mesh(v, "glass", triangles=t)
     with pytest.raises(ValueError, match="mesh 0"):
         wd.Simulation(below, device="cpu")
+
+
+def _hopper_example():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "hopper.py"
+    spec = importlib.util.spec_from_file_location("hopper_example", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_hopper_example_fills_and_discharges(tmp_path):
+    """examples/hopper.py, small: 400 spheres rain into an STL cone onto a gate and stay inside
+    it; with the gate gone they run out through the outlet (nearly all in 0.2 s), none through
+    the cone's wall."""
+    hopper = _hopper_example()
+    top, outlet, height = 0.02, 0.006, 0.02
+
+    def inside_the_cone(sim):
+        x = sim.positions()
+        above = x[:, 2] > 0.0
+        wall = outlet + x[above, 2] / height * (top - outlet)
+        return np.hypot(x[above, 0], x[above, 1]) < wall
+
+    scene = hopper.filling_scene(tmp_path / "hopper.stl", count=400, outlet_radius=outlet, top_radius=top,
+                                 height=height)
+    filled = hopper.fill(scene, "cpu", settle_time=0.2, progress=False)
+    assert (filled.positions()[:, 2] > 0).all() and inside_the_cone(filled).all()
+    assert filled.kinetic_energy() < 1e-6  # at rest on the gate
+    times, mass, sim = hopper.discharge(filled, duration=0.2, samples=4, device="cpu", progress=False)
+    assert np.all(np.diff(mass) > 0) and mass[-1] > 0.9 * sim.masses().sum()
+    assert inside_the_cone(sim).all()

@@ -91,7 +91,7 @@ class HDF5Writer:
         s.create_dataset("wall_point", (0, w, 3), maxshape=(None, w, 3), dtype=np.float64, chunks=True)
         for name, shape in (("mesh_force", (mc, 3)), ("mesh_torque", (mc, 3)), ("mesh_pivot", (mc, 3)),
                             ("mesh_rotation", (mc, 3, 3))):
-            s.create_dataset(name, (0, *shape), maxshape=(None, *shape), dtype=np.float64, chunks=(64, *shape))
+            s.create_dataset(name, (0, *shape), maxshape=(None, *shape), dtype=np.float64, chunks=True)
         for name in ("position", "velocity", "angular_velocity"):
             s.create_dataset(name, (0, n, 3), maxshape=(None, n, 3), dtype=np.float64, chunks=(1, n, 3))
         s.create_dataset("orientation", (0, n, 4), maxshape=(None, n, 4), dtype=np.float64, chunks=(1, n, 4))
