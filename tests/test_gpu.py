@@ -131,19 +131,9 @@ def test_cuda_coupled_run_is_reproducible_and_matches_the_cpu(cuda):
 def test_cuda_mesh_walls_are_reproducible_and_match_the_plane(cuda):
     """Mesh walls on CUDA (BVH queries inside the captured rebuild, moving-mesh trigger): a turning,
     rising mesh under a pile reproduces bitwise; a flat mesh floor equals the plane there too."""
-    from test_mesh_walls import _floor_mesh, _rolling_spheres, _scene
-    from warpdem.mesh_shapes import rectangle
-    from warpdem.packing import lattice_positions, uniform_radii
+    from test_mesh_walls import _floor_mesh, _rolling_spheres, _scene, turning_mesh_pile
 
-    def pile():
-        scene = _scene("float32")
-        pos = lattice_positions((0.3, 0.3, 0.02), (0.7, 0.7, 0.1), 0.025, jitter=0.002, seed=1, count=60)
-        scene.add_spheres(pos, uniform_radii(len(pos), 0.008, 0.01, seed=2), "glass")
-        v, t = rectangle((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (6, 6))
-        scene.add_mesh(v, "glass", triangles=t, velocity=(0.0, 0.0, 0.01), angular_velocity=(0.0, 0.0, 1.0))
-        return scene
-
-    a, b = (wd.Simulation(pile(), device=cuda) for _ in range(2))
+    a, b = (wd.Simulation(turning_mesh_pile(), device=cuda) for _ in range(2))
     a.step(4000)
     b.step(4000)
     assert (a.contacts()["mesh"] == 0).sum() >= 5 and a.solver.rebuild_count > 3

@@ -296,20 +296,21 @@ velocity = [0.0, 0.0, 0.0]
     np.testing.assert_allclose(surface.points[:, 2], 0.01)
 
 
+def turning_mesh_pile():
+    """60 spheres falling onto a floor mesh that rises at 1 cm/s and turns at 1 rad/s (float32)."""
+    scene = _scene("float32")
+    pos = lattice_positions((0.3, 0.3, 0.02), (0.7, 0.7, 0.1), 0.025, jitter=0.002, seed=1, count=60)
+    scene.add_spheres(pos, uniform_radii(len(pos), 0.008, 0.01, seed=2), "glass")
+    v, t = rectangle((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (6, 6))
+    scene.add_mesh(v, "glass", triangles=t, velocity=(0.0, 0.0, 0.01), angular_velocity=(0.0, 0.0, 1.0))
+    return scene
+
+
 def test_resume_with_a_turning_mesh_is_bitwise(tmp_path):
     """A restart mid-run with a turning, rising mesh under a falling pile continues bitwise."""
-
-    def pile():
-        scene = _scene("float32")
-        pos = lattice_positions((0.3, 0.3, 0.02), (0.7, 0.7, 0.1), 0.025, jitter=0.002, seed=1, count=60)
-        scene.add_spheres(pos, uniform_radii(len(pos), 0.008, 0.01, seed=2), "glass")
-        v, t = rectangle((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (6, 6))
-        scene.add_mesh(v, "glass", triangles=t, velocity=(0.0, 0.0, 0.01), angular_velocity=(0.0, 0.0, 1.0))
-        return scene
-
-    straight = wd.Simulation(pile(), device="cpu")
+    straight = wd.Simulation(turning_mesh_pile(), device="cpu")
     straight.step(6000)
-    first = wd.Simulation(pile(), device="cpu")
+    first = wd.Simulation(turning_mesh_pile(), device="cpu")
     first.step(3000)
     first.save_checkpoint(tmp_path / "run.ckpt")
     resumed = wd.Simulation.from_checkpoint(tmp_path / "run.ckpt")
