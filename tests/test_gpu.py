@@ -146,3 +146,19 @@ def test_cuda_mesh_walls_are_reproducible_and_match_the_plane(cuda):
     plane.step(8000)
     mesh.step(8000)
     np.testing.assert_allclose(mesh.positions(), plane.positions(), rtol=0, atol=1e-9)
+
+
+def test_cuda_superquadrics_on_a_mesh_match_the_plane(cuda):
+    """Superquadric-triangle contacts on CUDA: grains tumbling onto a flat mesh move as on the plane."""
+    from test_superquadric_mesh import _scene, _tumbling_grains
+    from warpdem.mesh_shapes import rectangle
+
+    on_plane = _tumbling_grains(_scene())
+    on_plane.add_plane((0, 0, 0), (0, 0, 1), "sand")
+    on_mesh = _tumbling_grains(_scene())
+    v, t = rectangle((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (9, 7))
+    on_mesh.add_mesh(v, "sand", triangles=t)
+    plane, mesh = (wd.Simulation(s, device=cuda, dt=2e-5) for s in (on_plane, on_mesh))
+    plane.step(10000)
+    mesh.step(10000)
+    np.testing.assert_allclose(mesh.positions(), plane.positions(), rtol=0, atol=1e-9)

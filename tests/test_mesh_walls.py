@@ -322,12 +322,7 @@ def test_resume_with_a_turning_mesh_is_bitwise(tmp_path):
 
 
 def test_mesh_errors():
-    scene = _scene()
-    scene.add_superquadrics([[0.5, 0.5, 0.5]], (0.01, 0.01, 0.02), exponents=(0.5, 0.5), material="glass")
     v, t = rectangle((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0))
-    scene.add_mesh(v, "glass", triangles=t)
-    with pytest.raises(ValueError, match="superquadric-mesh contact is not implemented"):
-        wd.Simulation(scene, device="cpu")
     periodic = _scene()
     periodic.add_spheres([[0.5, 0.5, 0.5]], 0.01, "glass")
     periodic.add_mesh(v, "glass", triangles=t)

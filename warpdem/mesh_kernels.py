@@ -29,6 +29,7 @@ import warp as wp
 
 from . import status as st
 from .mesh_contact import make_mesh_contact
+from .superquadric_mesh import make_superquadric_triangle
 
 MESH_SLOTS = 4  # mesh contacts per particle with tangential history (more touch without history)
 MATCH_COS = 0.7071  # cos 45 deg: a contact inherits the spring of a slot whose normal is this close
@@ -71,14 +72,27 @@ def make_mesh_pose(ft, moving: bool):
             return wp.quat_rotate(q, v)
         return v
 
-    return mesh_pose, to_body, to_world
+    @wp.func
+    def point_to_world(x: vec3, q: quat, pivot: vec3, center: vec3):
+        if wp.static(moving):
+            return pivot + wp.quat_rotate(q, x - center)
+        return x
+
+    @wp.func
+    def orientation_to_body(orientation: quat, q: quat):
+        # a particle's orientation (body to space) as seen in the mesh's frame
+        if wp.static(moving):
+            return wp.mul(wp.quat_inverse(q), orientation)
+        return orientation
+
+    return mesh_pose, to_body, to_world, point_to_world, orientation_to_body
 
 
 @functools.cache
 def mesh_candidate_kernel(ft, moving: bool):
     """The rebuild's kernel that lists each particle's candidate triangles (sorted order)."""
     vec3 = wp.types.vector(3, ft)
-    mesh_pose, to_body, unused_to_world = make_mesh_pose(ft, moving)
+    mesh_pose, to_body, unused_to_world, unused_point, unused_orientation = make_mesh_pose(ft, moving)
     unused_closest, distance_to_triangle, unused_keep = make_mesh_contact(ft)
 
     @wp.kernel(module="unique", enable_backward=False)
@@ -134,10 +148,13 @@ def mesh_candidate_kernel(ft, moving: bool):
 
 @functools.cache
 def make_mesh_contacts(ft, moving: bool):
-    """(mesh_touch, match_slot, clear_slots, travel_exceeds) Warp functions for the step and evaluate kernels."""
+    """(mesh_touch, superquadric_mesh_touch, match_slot, clear_slots, travel_exceeds) Warp functions for
+    the step and evaluate kernels."""
     vec3 = wp.types.vector(3, ft)
-    mesh_pose, to_body, to_world = make_mesh_pose(ft, moving)
-    closest_point_on_triangle, unused_distance, keep_contact = make_mesh_contact(ft)
+    quat = wp.types.quaternion(ft)
+    mesh_pose, to_body, to_world, point_to_world, orientation_to_body = make_mesh_pose(ft, moving)
+    closest_point_on_triangle, distance_to_triangle, keep_contact = make_mesh_contact(ft)
+    triangle_contact = make_superquadric_triangle(ft)
     rounding = ROUNDING[ft]
 
     @wp.func
@@ -180,6 +197,48 @@ def make_mesh_contacts(ft, moving: bool):
         point = xi - d * normal
         surface_velocity = mesh_velocity[m] + wp.cross(mesh_angular_velocity[m], point - pivot)
         return kept, normal, d, surface_velocity, m
+
+    @wp.func
+    def superquadric_mesh_touch(
+        k: int, i: int, xi: vec3, qi: quat, shape_i: int, axes_i: vec3, exps_i: vec3, ri: ft, count: int,
+        candidate: wp.array2d(dtype=wp.int32), mesh_triangles: wp.array2d(dtype=vec3),
+        triangle_mesh: wp.array(dtype=wp.int32), t: wp.float64, mesh_center: wp.array(dtype=vec3),
+        mesh_velocity: wp.array(dtype=vec3), mesh_angular_velocity: wp.array(dtype=vec3),
+    ):
+        # Candidate k of superquadric i (bounding radius ri): (a kept contact, unit normal from the
+        # particle to the triangle, overlap [m], support point [m], its shape operator, the
+        # surface's velocity at the contact point [m/s], mesh index); superquadric_mesh's solve,
+        # the keep rule on the contact points it finds on the triangles
+        g = candidate[k, i]
+        m = triangle_mesh[g]
+        q, pivot = mesh_pose(m, t, mesh_center, mesh_velocity, mesh_angular_velocity)
+        c_m = mesh_center[m]
+        xb = to_body(xi, q, pivot, c_m)
+        qb = orientation_to_body(qi, q)
+        a = mesh_triangles[g, 0]
+        b = mesh_triangles[g, 1]
+        c = mesh_triangles[g, 2]
+        kept, normal_body, delta, deepest, shape_operator, point, unused_evaluations = triangle_contact(
+            xb, qb, shape_i, axes_i, exps_i, ri, a, b, c)
+        if kept:
+            size = wp.max(wp.max(wp.abs(xb[0]), wp.abs(xb[1])), wp.abs(xb[2])) + ri
+            tolerance = ft(KEEP_RELATIVE_TOLERANCE) * ri + ft(rounding) * size
+            for k2 in range(count):
+                g2 = candidate[k2, i]
+                if k2 != k and triangle_mesh[g2] == m:
+                    a2 = mesh_triangles[g2, 0]
+                    b2 = mesh_triangles[g2, 1]
+                    c2 = mesh_triangles[g2, 2]
+                    if distance_to_triangle(xb, a2, b2, c2) < ri:
+                        touching2, n2, d2, p2, s2, point2, e2 = triangle_contact(xb, qb, shape_i, axes_i, exps_i, ri,
+                                                                                a2, b2, c2)
+                        if touching2:
+                            if not keep_contact(g, point, a, b, c, g2, point2, a2, b2, c2, tolerance):
+                                kept = False
+        point_world = point_to_world(point, q, pivot, c_m)
+        surface_velocity = mesh_velocity[m] + wp.cross(mesh_angular_velocity[m], point_world - pivot)
+        return (kept, to_world(normal_body, q), delta, point_to_world(deepest, q, pivot, c_m), shape_operator,
+                surface_velocity, m)
 
     @wp.func
     def match_slot(i: int, normal: vec3, used: int, slots: wp.array2d(dtype=vec3), first_row: int):
@@ -225,4 +284,4 @@ def make_mesh_contacts(ft, moving: bool):
                 exceeds = 1
         return exceeds != 0
 
-    return mesh_touch, match_slot, clear_slots, travel_exceeds
+    return mesh_touch, superquadric_mesh_touch, match_slot, clear_slots, travel_exceeds

@@ -391,8 +391,7 @@ class Scene:
 
         Both sides of every triangle push particles out (a surface, not a closed solid: a
         particle that crossed a triangle stays on its far side). Contacts resolve face, edge and
-        corner touches, one contact per touch (``docs/physics.md``). Superquadrics cannot touch
-        meshes yet (an error at validation).
+        corner touches, one contact per touch, for spheres and superquadrics (``docs/physics.md``).
         """
         from .mesh import load_mesh, mesh_from_arrays, placement_matrix
 
@@ -495,9 +494,6 @@ class Scene:
             if self.particles.is_superquadric.any():
                 raise ValueError("a deformable periodic cell holds spheres only (superquadrics: use a specimen box)")
         if self.meshes:
-            if self.particles.is_superquadric.any():
-                raise ValueError("superquadric-mesh contact is not implemented: a scene with superquadrics can use "
-                                 "planes and boxes, not add_mesh (see docs/physics.md, mesh walls)")
             if self.domain is not None and any(self.domain.periodic):
                 raise ValueError("mesh walls in a periodic domain are not supported (a mesh would not meet the "
                                  "particles' images across the seam); use a non-periodic domain")

@@ -46,8 +46,8 @@ def step_kernels(cfg: KernelConfig):
     px, py, pz = cfg.periodic
     quat = wp.types.quaternion(ft)
     sq = cfg.superquadrics
-    mass_and_inertia, sq_pair_contact, sq_wall_contact, sq_rotate = make_superquadric_forces(cfg)
-    mesh_touch, match_slot, clear_slots, mesh_travel_exceeds = make_mesh_contacts(ft, cfg.moving_meshes)
+    mass_and_inertia, sq_pair_contact, sq_wall_contact, sq_rotate, sq_support_contact = make_superquadric_forces(cfg)
+    mesh_touch, sq_mesh_touch, match_slot, clear_slots, mesh_travel_exceeds = make_mesh_contacts(ft, cfg.moving_meshes)
 
     @wp.func
     def sphere_mass(r: ft, density: ft):
@@ -220,6 +220,55 @@ def step_kernels(cfg: KernelConfig):
             return True, n, delta, fn, f, t, s_new, lever
         return sq_wall_contact(xi, qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi, wi, plane_point, normal,
                                wall_velocity, spring, p, dt)
+
+    @wp.func
+    def mesh_candidate_contact(
+        k: int, i: int, used: int, xi: vec3, qi: quat, shape_i: int, axes_i: vec3, exps_i: vec3, ri: ft, mi: ft,
+        inertia_i: vec3, vi: vec3, wi: vec3, p_row: int, count: int, candidate: wp.array2d(dtype=wp.int32),
+        mesh_triangles: wp.array2d(dtype=vec3), triangle_mesh: wp.array(dtype=wp.int32), t: wp.float64,
+        mesh_center: wp.array(dtype=vec3), mesh_velocity: wp.array(dtype=vec3),
+        mesh_angular_velocity: wp.array(dtype=vec3), mesh_material: wp.array(dtype=wp.int32),
+        slots: wp.array2d(dtype=vec3), first_row: int, pair_params: wp.array2d(dtype=params_t), dt: ft,
+    ):
+        # Mesh candidate k of particle i (material row p_row): (kept, normal from i to the mesh,
+        # overlap, normal force, force, torque, new spring, lever, history slot (-1: none), the
+        # normal from the mesh to i that keys the slot). ``used``: slots already taken this step.
+        zero = vec3(ft(0.0))
+        kept = bool(False)
+        normal = vec3(ft(0.0))  # from the mesh to the particle
+        distance = ft(0.0)
+        delta = ft(0.0)
+        deepest = vec3(ft(0.0))
+        shape_operator = vec3(ft(0.0))
+        surface_velocity = vec3(ft(0.0))
+        m = int(0)
+        if shape_i < 0:
+            kept, normal, distance, surface_velocity, m = mesh_touch(
+                k, i, xi, ri, count, candidate, mesh_triangles, triangle_mesh, t, mesh_center, mesh_velocity,
+                mesh_angular_velocity)
+        elif wp.static(sq):
+            to_mesh = vec3(ft(0.0))
+            kept, to_mesh, delta, deepest, shape_operator, surface_velocity, m = sq_mesh_touch(
+                k, i, xi, qi, shape_i, axes_i, exps_i, ri, count, candidate, mesh_triangles, triangle_mesh, t,
+                mesh_center, mesh_velocity, mesh_angular_velocity)
+            normal = -to_mesh
+        if not kept:
+            return False, zero, ft(0.0), ft(0.0), zero, zero, zero, zero, int(-1), zero
+        spring = vec3(ft(0.0))
+        slot = int(-1)
+        if wp.static(cfg.friction):
+            inherits = bool(False)
+            slot, inherits = match_slot(i, normal, used, slots, first_row)
+            if inherits:
+                spring = slots[first_row + slot, i]
+        p = pair_params[p_row, mesh_material[m]]
+        if shape_i < 0:
+            n, delta_s, fn, f, torque, s_new, lever = wall_contact(
+                distance, normal, surface_velocity, ri, mi, vi, wi, spring, p, dt)
+            return True, n, delta_s, fn, f, torque, s_new, lever, slot, normal
+        fn, f, torque, s_new, lever = sq_support_contact(
+            xi, -normal, delta, deepest, shape_operator, ri, mi, inertia_i, vi, wi, surface_velocity, spring, p, dt)
+        return True, -normal, delta, fn, f, torque, s_new, lever, slot, normal
 
     @wp.kernel(module="unique", enable_backward=False)
     def step(
@@ -423,23 +472,16 @@ def step_kernels(cfg: KernelConfig):
             used = int(0)
             count = mesh_candidate_count[i]
             for k in range(count):
-                kept, normal, distance, surface_velocity, m = mesh_touch(
-                    k, i, xi, ri, count, mesh_candidate, mesh_triangles, triangle_mesh, t64, mesh_center,
-                    mesh_velocity, mesh_angular_velocity)
+                kept, n, delta, fn, f, t, s_new, lever, slot, key = mesh_candidate_contact(
+                    k, i, used, xi, qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi, wi, mat_i, count,
+                    mesh_candidate, mesh_triangles, triangle_mesh, t64, mesh_center, mesh_velocity,
+                    mesh_angular_velocity, mesh_material, wall_spring, first_row, pair_params, dt)
                 if not kept:
                     continue
-                s = vec3(ft(0.0))
-                slot = int(-1)
-                if wp.static(cfg.friction):
-                    slot, inherits = match_slot(i, normal, used, wall_spring, first_row)
-                    if inherits:
-                        s = wall_spring[first_row + slot, i]
-                n, delta, fn, f, t, s_new, lever = wall_contact(
-                    distance, normal, surface_velocity, ri, mi, vi, wi, s, pair_params[mat_i, mesh_material[m]], dt)
                 if wp.static(cfg.friction):
                     if slot >= 0:
                         wall_spring[first_row + slot, i] = s_new
-                        wall_spring[first_row + MESH_SLOTS + slot, i] = normal
+                        wall_spring[first_row + MESH_SLOTS + slot, i] = key
                         used = used | (1 << slot)
                 force = force + f
                 torque = torque + t
@@ -763,19 +805,13 @@ def step_kernels(cfg: KernelConfig):
             count = mesh_candidate_count[i]
             for k in range(count):
                 mesh_overlap[k, i] = ft(0.0)
-                kept, normal, distance, surface_velocity, m = mesh_touch(
-                    k, i, xi, ri, count, mesh_candidate, mesh_triangles, triangle_mesh, mesh_time, mesh_center,
-                    mesh_velocity, mesh_angular_velocity)
+                kept, n, delta, fn, f, t, s_new, lever, slot, key = mesh_candidate_contact(
+                    k, i, used, xi, qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi, wi, mat_i, count,
+                    mesh_candidate, mesh_triangles, triangle_mesh, mesh_time, mesh_center, mesh_velocity,
+                    mesh_angular_velocity, mesh_material, wall_spring, first_row, pair_params, dt)
                 if kept:
-                    s = vec3(ft(0.0))
-                    if wp.static(cfg.friction):
-                        slot, inherits = match_slot(i, normal, used, wall_spring, first_row)
-                        if inherits:
-                            s = wall_spring[first_row + slot, i]
-                        if slot >= 0:
-                            used = used | (1 << slot)
-                    n, delta, fn, f, t, s_new, lever = wall_contact(
-                        distance, normal, surface_velocity, ri, mi, vi, wi, s, pair_params[mat_i, mesh_material[m]], dt)
+                    if slot >= 0:
+                        used = used | (1 << slot)
                     mesh_overlap[k, i] = delta
                     mesh_normal[k, i] = n
                     mesh_normal_force[k, i] = fn

@@ -25,7 +25,7 @@ from .superquadric_contact import HERTZ_RADIUS_CAP, make_superquadric_geometry
 
 @functools.cache
 def make_superquadric_forces(cfg: KernelConfig):
-    """Build ``(mass_and_inertia, pair_contact, wall_contact, rotate)`` for one configuration."""
+    """Build ``(mass_and_inertia, pair_contact, wall_contact, rotate, support_contact)`` for one configuration."""
     ft = cfg.float_type
     vec3 = wp.types.vector(3, ft)
     quat = wp.types.quaternion(ft)
@@ -118,6 +118,21 @@ def make_superquadric_forces(cfg: KernelConfig):
         return True, n, delta, fn, force_a, torque_a, torque_b, s_new, warm_new, lever_a, evaluations, converged
 
     @wp.func
+    def support_contact(
+        xi: vec3, n: vec3, delta: ft, deepest: vec3, s_body: vec3, ri: ft, mi: ft, inertia_i: vec3, vi: vec3,
+        wi: vec3, wall_velocity: vec3, spring: vec3, p: params_t, dt: ft,
+    ):
+        # The law for a superquadric touching a rigid surface with overlap delta > 0 along n (from
+        # the particle to the surface) at its support point ``deepest`` (shape operator s_body).
+        # Returns (normal force magnitude, force, torque, new spring, lever arm [m]).
+        lever = deepest - (ft(0.5) * delta) * n - xi
+        v_rel = vi + wp.cross(wi, lever) - wall_velocity
+        r_eff = hertz_radius(s_body, ft(HERTZ_RADIUS_CAP) * ri)
+        fn, f_t, t_roll, s_new = contact(n, delta, r_eff, mi, smallest(inertia_i), v_rel, wi, spring, p, dt)
+        force = f_t - fn * n
+        return fn, force, wp.cross(lever, force) + t_roll, s_new, lever
+
+    @wp.func
     def wall_contact(
         xi: vec3, qi: quat, shape_i: int, axes_i: vec3, exps_i: vec3, ri: ft, mi: ft, inertia_i: vec3, vi: vec3,
         wi: vec3, plane_point: vec3, normal: vec3, wall_velocity: vec3, spring: vec3, p: params_t, dt: ft,
@@ -132,12 +147,9 @@ def make_superquadric_forces(cfg: KernelConfig):
         zero = vec3(ft(0.0))
         if delta <= ft(0.0):
             return False, n, ft(0.0), ft(0.0), zero, zero, spring, zero
-        lever = deepest + (ft(0.5) * delta) * normal - xi
-        v_rel = vi + wp.cross(wi, lever) - wall_velocity
-        r_eff = hertz_radius(s_body, ft(HERTZ_RADIUS_CAP) * ri)
-        fn, f_t, t_roll, s_new = contact(n, delta, r_eff, mi, smallest(inertia_i), v_rel, wi, spring, p, dt)
-        force = f_t - fn * n
-        return True, n, delta, fn, force, wp.cross(lever, force) + t_roll, s_new, lever
+        fn, force, torque, s_new, lever = support_contact(xi, n, delta, deepest, s_body, ri, mi, inertia_i, vi, wi,
+                                                          wall_velocity, spring, p, dt)
+        return True, n, delta, fn, force, torque, s_new, lever
 
     @wp.func
     def rotate(q: quat, angular_momentum: vec3, inertia: vec3, dt: ft):
@@ -145,7 +157,7 @@ def make_superquadric_forces(cfg: KernelConfig):
         q_new, pi_new = free_rotation(q, wp.quat_rotate_inv(q, angular_momentum), inertia, dt)
         return q_new, wp.quat_rotate(q_new, wp.cw_div(pi_new, inertia))
 
-    return mass_and_inertia, pair_contact, wall_contact, rotate
+    return mass_and_inertia, pair_contact, wall_contact, rotate, support_contact
 
 
 __all__ = ["make_superquadric_forces"]
