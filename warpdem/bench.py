@@ -30,12 +30,13 @@ def bench_scene(n: int, precision: str = "float32", law: str = "hertz_mindlin", 
                 rolling: str = "none", radius_ratio: float = 1.0, shape: str = "sphere", fluid_interval: int = 0):
     """The benchmark scene for ``n`` particles and the settling time it needs [s].
 
-    ``radius_ratio`` > 1: radii uniform in [r/ratio, r] (r = 1 mm) on the same lattice.
+    ``radius_ratio`` > 1: radii in [r/ratio, r] (r = 1 mm) uniform by volume (number density ~ r^-3)
+    on the same lattice.
     ``shape``: "sphere" or a key of ``SHAPES`` (monodisperse, random orientations).
     ``fluid_interval``: see :func:`add_bench_fluid` (added to the scene here: it settles in water)."""
     import warpdem as wd
     from . import superquadric as sq
-    from .packing import lattice_positions, random_orientations, uniform_radii
+    from .packing import lattice_positions, random_orientations, volume_uniform_radii
 
     spacing = 2.2 * RADIUS
     side = max(4, int(round((n * 0.6) ** (1 / 3))))  # footprint sites per axis
@@ -47,7 +48,7 @@ def bench_scene(n: int, precision: str = "float32", law: str = "hertz_mindlin", 
                        normal_stiffness=5e7 * RADIUS)
     scene.add_material("steel", young=2e11, poisson=0.3, friction=friction, restitution=0.6,
                        normal_stiffness=2e11 * RADIUS)
-    radii = RADIUS if radius_ratio == 1.0 else uniform_radii(n, RADIUS / radius_ratio, RADIUS, seed=2)
+    radii = RADIUS if radius_ratio == 1.0 else volume_uniform_radii(n, RADIUS / radius_ratio, RADIUS, seed=2)
     if shape == "sphere":
         scene.add_spheres(pos, radii, "glass")
     else:
@@ -155,7 +156,7 @@ def add_arguments(p) -> None:
                    help="friction coefficients (0: the kernels carry no tangential history)")
     p.add_argument("--rolling", nargs="+", default=["none"], choices=["none", "constant_torque"])
     p.add_argument("--radius-ratio", nargs="+", type=float, default=[1.0],
-                   help="largest/smallest radius (radii uniform in between; default 1: monodisperse)")
+                   help="largest/smallest radius (radii uniform by volume in between; default 1: monodisperse)")
     p.add_argument("--shape", nargs="+", default=["sphere"], choices=["sphere", *SHAPES],
                    help="particle shape (superquadrics: random orientations, bounding radius 1 mm)")
     p.add_argument("--fluid-interval", nargs="+", type=int, default=[0],

@@ -45,6 +45,16 @@ def uniform_radii(count: int, radius_min: float, radius_max: float, seed: int = 
     return np.random.default_rng(seed).uniform(radius_min, radius_max, int(count))
 
 
+def volume_uniform_radii(count: int, radius_min: float, radius_max: float, seed: int = 0) -> np.ndarray:
+    """Radii in [radius_min, radius_max] [m] uniform by volume: every radius interval holds the same
+    solid volume (number density ~ r^-3, the small ones far more numerous), shape (count,)."""
+    check_positive("radius_min", radius_min, "m")
+    if radius_max < radius_min:
+        raise ValueError(f"radius_max = {radius_max}: must be >= radius_min = {radius_min} [m]")
+    u = np.random.default_rng(seed).uniform(0.0, 1.0, int(count))
+    return (radius_min**-2 - u * (radius_min**-2 - radius_max**-2)) ** -0.5
+
+
 def random_orientations(count: int, seed: int = 0) -> np.ndarray:
     """Uniformly random unit quaternions (w, x, y, z), shape (count, 4) (normalised Gaussians)."""
     q = np.random.default_rng(seed).normal(size=(count, 4))
