@@ -184,4 +184,7 @@ def load_checkpoint(path, device=None):
             setattr(sim.specimen, key, np.array(value) if key == "reference_spans" else value)
         sim.specimen._modes = {k: tuple(v) for k, v in sim.specimen._modes.items()}
     sim._refresh_particle_constants()
+    from .safety import EnergyWatch
+
+    sim._energy_watch = EnergyWatch(sim)  # from the restored state
     return sim

@@ -55,6 +55,7 @@ def run_scene(scene, device, out_dir: Path, progress: bool = True, duration=None
         return 0
     print(f"device {sim.device} ({sim.device.name}), dt = {sim.dt:.4e} s ({sim.dt / sim.dt_critical:.3f} x critical), "
           f"skin = {sim.skin:.3e} m, neighbour capacity {sim.solver.neighbors.capacity}")
+    print(sim.safety_report())
     vtu = out_dir / out["vtu"] if out.get("vtu") else None
     with wd.HDF5Writer(path, contacts=bool(out.get("contacts", False)), scene_text=scene.source_text,
                        vtu=vtu) as writer:

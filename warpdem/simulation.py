@@ -11,6 +11,7 @@ import warp as wp
 
 from .contact_params import critical_time_step
 from .errors import NumericalSafetyWarning, SimulationError, check_choice, check_positive, check_range
+from .safety import EnergyWatch, SafetyReport, safety_report, warn_findings
 from .model import build_model, particle_masses, particle_sizes, principal_inertia, rotation_matrices
 from .progress import ProgressBar
 from .scene import Scene
@@ -84,6 +85,8 @@ class Simulation:
         rebuild_every_step: rebuild the neighbour list before every step (testing aid; slow).
         neighbor_capacity: initial neighbours per particle; the list regrows by itself when full.
         graph: replay each block of steps as one captured graph (CUDA graph, or Warp's CPU graph).
+        safety_warnings: issue the findings of :meth:`safety_report` as NumericalSafetyWarnings at
+            construction (default True).
     """
 
     def __init__(
@@ -100,6 +103,7 @@ class Simulation:
         rebuild_every_step: bool = False,
         neighbor_capacity: int = 16,
         graph: bool = True,
+        safety_warnings: bool = True,
     ):
         self.scene = scene
         self.model, state = build_model(scene, device)
@@ -138,6 +142,15 @@ class Simulation:
         self._refresh_particle_constants()
         if not allow_overlap:
             self._check_initial_overlaps()
+        self._energy_watch = EnergyWatch(self)
+        self._warned_regrowth = False
+        if safety_warnings:
+            warn_findings(self.safety_report())
+
+    def safety_report(self) -> SafetyReport:
+        """The numerical-safety report of the run as it stands (:mod:`warpdem.safety`): dt against
+        the Rayleigh limit and the fastest collision, its overlap, float32 resolution, list use."""
+        return safety_report(self)
 
     # ------------------------------------------------------------------ run-time parameters
     def set_friction(self, friction: float | None, materials=None) -> None:
@@ -233,6 +246,7 @@ class Simulation:
         m = self.model
         m.radius_max, m.radius_min = float(grown.max()), float(grown.min())
         self._refresh_particle_constants()
+        self._energy_watch.disable()  # the overlaps the growth makes are an energy source
         nl = self.solver.neighbors
         if 2.0 * m.radius_max + nl.skin > nl.grid.cell.min() or factor < 1.0:
             nl.regrid(m.radius_max * (1.1 if factor > 1.0 else 1.0))  # headroom: further growth without a new grid
@@ -581,7 +595,23 @@ class Simulation:
             warnings.warn(message, NumericalSafetyWarning, stacklevel=2)
         if warn and self.fluid is not None:
             self.fluid.check_stability()
+        if warn:
+            self._energy_watch.check(self, mon.kinetic_energy)
+            self._check_regrowth()
         return mon
+
+    def _check_regrowth(self) -> None:
+        """Warn once when the neighbour list had to regrow often (each regrowth re-records the graphs)."""
+        solver = self.solver
+        if self._warned_regrowth or solver.regrowths <= REGROWTH_WARNING:
+            return
+        self._warned_regrowth = True
+        warnings.warn(
+            f"step {self.step_count}: the neighbour list regrew {solver.regrowths} times, now "
+            f"{solver.neighbors.capacity} entries per particle ({solver.bytes_per_particle:.0f} B/particle): start "
+            f"with Simulation(..., neighbor_capacity={solver.neighbors.capacity}); a count this high for spheres of "
+            "one size means overlaps far beyond the contact range (a compacting or exploding packing)",
+            NumericalSafetyWarning, stacklevel=3)
 
     def _overlap_ratios(self, c: dict) -> np.ndarray:
         """Overlap of each contact over the smaller size (the particle's, for a wall): the radius
@@ -603,6 +633,9 @@ class Simulation:
                 f"with {other}, overlap {c['overlap'][k]:.4g} m = {ratio[k]:.4g} of the radius. Place particles "
                 "apart (overlap must be 0 m) or pass allow_overlap=True"
             )
+
+
+REGROWTH_WARNING = 2  # regrowths of the neighbour list (more than these) before the monitor says so
 
 
 class _StopRequest:

@@ -72,6 +72,7 @@ class Solver:
         self.external_force = wp.zeros(model.particle_count if model.config.external_force else 1,
                                        dtype=model.vec3, device=dev)
         self._graphs = {}  # (parity, length) -> captured graph
+        self.regrowths = 0  # neighbour-list (or mesh-candidate) reallocations so far
         self._launches = None
         # threads per list row of the superquadric pair pass; None: one per entry on a GPU (a warp
         # then waits for one solve, not a row of them), one per row on a CPU (no idle threads).
@@ -231,6 +232,7 @@ class Solver:
             self._recover_overflow(s)
 
     def _recover_overflow(self, s: np.ndarray) -> None:
+        self.regrowths += 1
         nl = self.neighbors
         if s[st.OVERFLOW_NEED] > nl.capacity:
             nl.grow(int(s[st.OVERFLOW_NEED]))

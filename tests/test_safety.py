@@ -1,0 +1,125 @@
+"""The numerical-safety report: its collision estimates against simulated collisions, and each
+finding (too few steps per contact, large overlaps, float32 resolution, energy from nowhere,
+list regrowth) raised where it should be and not elsewhere."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+import warpdem as wd
+from warpdem.safety import OVERLAP_LIMIT
+
+
+def _impact(speed, young=1e7, precision="float64", dt_factor=0.05, restitution=1.0, offset=(0.0, 0.0, 0.0)):
+    """One sphere (r = 5 mm) flying at ``speed`` onto a wall, no gravity."""
+    scene = wd.Scene(gravity=(0.0, 0.0, 0.0), precision=precision)
+    scene.add_material("glass", density=2500.0, young=young, poisson=0.3, friction=0.0, restitution=restitution)
+    o = np.asarray(offset)
+    scene.add_spheres([o + [0.0, 0.0, 0.0052]], 0.005, "glass", velocities=[[0.0, 0.0, -speed]])
+    scene.add_plane(o, (0, 0, 1), "glass")
+    scene.set_domain(o - 0.02, o + 0.02)
+    return scene
+
+
+def test_collision_estimates_match_a_simulated_impact():
+    """The Hertz estimates of the report (contact duration, largest overlap) for the scene's
+    fastest collision equal those of an elastic impact simulated with 100+ steps per contact."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", wd.NumericalSafetyWarning)
+        sim = wd.Simulation(_impact(1.0), device="cpu", dt_factor=0.02, block_steps=1)
+    report = sim.safety_report()
+    assert report.impact_speed == pytest.approx(2.0)  # twice the fastest particle (a pair could meet head-on)
+    # the wall contact at 1 m/s: rescale the report's pair-or-wall worst case to the wall at v = 1
+    from warpdem.safety import _collision
+
+    e_star = 1e7 / (2 * (1 - 0.09))
+    mass = 2500 * 4 / 3 * np.pi * 0.005**3
+    duration, overlap = _collision("hertz_mindlin", e_star, mass, 0.005, 1.0)
+    touching, deepest, steps = False, 0.0, 0
+    for _ in range(20000):
+        sim.step(1)
+        c = sim.contacts()
+        if len(c["i"]):
+            touching = True
+            steps += 1
+            deepest = max(deepest, c["overlap"][0])
+        elif touching:
+            break
+    assert steps * sim.dt == pytest.approx(duration, rel=0.02)
+    assert deepest == pytest.approx(overlap, rel=0.01)
+    assert steps > 100
+
+
+def test_too_few_steps_per_contact_and_large_overlaps_are_found():
+    with pytest.warns(wd.NumericalSafetyWarning, match="fewer than 10"):
+        sim = wd.Simulation(_impact(50.0, young=1e9), device="cpu", dt_factor=0.5)
+    report = sim.safety_report()
+    assert report.steps_per_contact < 10 and "lower dt" in report.findings[0]
+    with pytest.warns(wd.NumericalSafetyWarning, match="would overlap"):
+        sim = wd.Simulation(_impact(20.0, young=1e5), device="cpu", dt_factor=0.01)
+    assert sim.safety_report().expected_overlap_ratio > OVERLAP_LIMIT
+
+
+def test_a_gentle_scene_has_no_findings():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", wd.NumericalSafetyWarning)
+        sim = wd.Simulation(_impact(0.5, young=1e8), device="cpu")
+    report = sim.safety_report()
+    assert report.findings == [] and "no findings" in str(report)
+
+
+def test_float32_resolution_far_from_the_origin():
+    """1 mm-scale contacts 1 km from the origin: float32 resolves 6e-5 m there, far coarser than a
+    resting overlap; float64 does not."""
+    with pytest.warns(wd.NumericalSafetyWarning, match="float32 resolves positions"):
+        sim = wd.Simulation(_impact(0.1, offset=(1000.0, 0.0, 0.0), precision="float32"), device="cpu")
+    assert sim.safety_report().position_resolution > 5e-5
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", wd.NumericalSafetyWarning)
+        wd.Simulation(_impact(0.1, offset=(1000.0, 0.0, 0.0), precision="float64"), device="cpu")
+
+
+def test_energy_from_nowhere_is_reported():
+    """Two spheres created overlapping by 40 % (allowed on purpose) fly apart with energy no source
+    supplied: the monitor says so, once."""
+    scene = wd.Scene(gravity=(0.0, 0.0, 0.0), precision="float64")
+    scene.add_material("glass", density=2500.0, young=1e7, poisson=0.3, friction=0.0, restitution=1.0)
+    scene.add_spheres([[0.0, 0.0, 0.0], [0.006, 0.0, 0.0]], 0.005, "glass", velocities=[[1e-3, 0, 0], [0, 0, 0]])
+    scene.set_domain((-0.05, -0.05, -0.05), (0.05, 0.05, 0.05))
+    sim = wd.Simulation(scene, device="cpu", allow_overlap=True, safety_warnings=False)
+    sim.step(2000)
+    with pytest.warns(wd.NumericalSafetyWarning, match="gained .* without a source"):
+        sim.monitor()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        sim.monitor()
+    assert not [w for w in caught if "without a source" in str(w.message)]
+
+
+def test_a_closed_scene_under_gravity_does_not_warn():
+    """A pile falling and settling in a box gains kinetic energy from gravity only: no warning."""
+    from test_checkpoint import _pile
+
+    sim = wd.Simulation(_pile(), device="cpu")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", wd.NumericalSafetyWarning)
+        for _ in range(6):
+            sim.step(500)
+            sim.monitor()
+
+
+def test_frequent_list_regrowth_is_reported():
+    from test_checkpoint import _pile
+
+    # a packing compacted by growing the radii (and a list started far too small) keeps regrowing
+    sim = wd.Simulation(_pile(), device="cpu", neighbor_capacity=1, safety_warnings=False)
+    sim.step(2000)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", wd.NumericalSafetyWarning)  # the overlaps the growth makes
+        for _ in range(6):
+            sim.scale_radii(1.2)
+            sim.step(50)
+    assert sim.solver.regrowths > 2
+    with pytest.warns(wd.NumericalSafetyWarning, match="regrew"):
+        sim.monitor()

@@ -1,0 +1,244 @@
+"""The numerical-safety report: what a scene's time step, speeds, stiffness and precision imply
+before it runs (host, float64), and the checks repeated during a run.
+
+``safety_report(sim)`` estimates, from the scene alone:
+
+- dt against the Rayleigh limit (the critical step ``sim.dt_critical``) and against the duration
+  of the fastest collision the scene can produce: Hertz t_c = 2.868 (m*^2 / (R* E*^2 v))^(1/5),
+  linear t_c = pi sqrt(m*/k); fewer than ``MIN_STEPS_PER_CONTACT`` steps per contact resolve a
+  collision badly (energy errors of several percent);
+- the largest overlap of such a collision: Hertz delta = (15 m* v^2 / (16 E* sqrt(R*)))^(2/5),
+  linear delta = v sqrt(m*/k), over the smaller radius;
+- the impact speed it assumes: twice the fastest particle plus the fastest wall, or (dry scenes)
+  the free fall across the grid's box along gravity, whichever is larger (v = sqrt(2 g H));
+- the float32 position resolution at the largest coordinate against the overlap of a particle
+  resting under its own weight on a wall (a resting contact resolved to fewer than 10 steps of
+  the last place carries > 10 % noise in its force) and against the smallest radius;
+- the neighbour list's capacity and use.
+
+Each finding beyond its limit becomes a line with the remedy, and :func:`warn_findings` issues
+them as :class:`NumericalSafetyWarning`. During a run :class:`EnergyWatch` warns when a closed scene
+gains kinetic plus gravitational energy (an instability).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .contact_params import PAIR_STIFFNESS_NORMAL, pair_table
+from .errors import NumericalSafetyWarning
+
+MIN_STEPS_PER_CONTACT = 10  # a collision resolved in fewer steps loses or gains energy by %
+OVERLAP_LIMIT = 0.05  # of the smaller radius: the usual DEM bound for a "small overlap"
+RESOLUTION_STEPS = 10  # a resting overlap spanning fewer float32 ulps has contact forces noisy by > 10 %
+RADIUS_RESOLUTION = 1.0e-4  # ... and the smallest radius at least 1e4 of them
+FLOAT32_EPS = float(np.finfo(np.float32).eps)
+
+
+@dataclass
+class SafetyReport:
+    """The figures of :func:`safety_report` (SI units) and the findings, one line each."""
+
+    dt: float
+    dt_critical: float
+    impact_speed: float  # the speed the collision estimates assume [m/s]
+    contact_duration: float  # of a collision at that speed [s]
+    expected_overlap_ratio: float  # its largest overlap / the smaller radius
+    resting_overlap: float  # of the smallest particle on a wall under gravity [m] (0 without gravity)
+    position_resolution: float  # float32 (or float64) spacing at the largest coordinate [m]
+    neighbor_capacity: int
+    neighbor_max: int
+    precision: str
+    findings: list = field(default_factory=list)
+
+    @property
+    def steps_per_contact(self) -> float:
+        return self.contact_duration / self.dt
+
+    def __str__(self) -> str:
+        lines = [
+            "numerical safety",
+            f"  dt                  {self.dt:.4e} s = {self.dt / self.dt_critical:.3f} x Rayleigh "
+            f"({self.dt_critical:.4e} s)",
+            f"  fastest collision   {self.impact_speed:.3g} m/s: lasts {self.contact_duration:.3e} s = "
+            f"{self.steps_per_contact:.1f} steps, overlap up to {self.expected_overlap_ratio:.3g} of the radius",
+            f"  {self.precision} positions  resolved to {self.position_resolution:.3e} m"
+            + (f" ({self.resting_overlap / self.position_resolution:.3g} steps of a resting overlap "
+               f"{self.resting_overlap:.3e} m)" if self.resting_overlap > 0 else ""),
+            f"  neighbour list      {self.neighbor_max} of {self.neighbor_capacity} entries per particle used "
+            "(grows by itself)",
+        ]
+        lines += [f"  WARNING: {f}" for f in self.findings] or ["  no findings"]
+        return "\n".join(lines)
+
+
+def _pair_constants(sim):
+    """Per used material: (density, mass of its smallest particle, its radius) and the pair table."""
+    scene = sim.scene
+    p = scene.particles
+    from .model import particle_masses, particle_sizes
+
+    mass, size = particle_masses(scene), particle_sizes(scene)
+    used = sorted(set(p.material.tolist()))
+    smallest = {}
+    for k in used:
+        rows = np.flatnonzero(p.material == k)
+        j = rows[np.argmin(size[rows])]
+        smallest[k] = (float(mass[j]), float(size[j]))
+    return smallest, pair_table(scene)
+
+
+def _collision(law: str, stiffness: float, m_eff: float, r_eff: float, v: float) -> tuple[float, float]:
+    """(duration [s], largest overlap [m]) of an undamped collision at approach speed v."""
+    if v <= 0:
+        return math.inf, 0.0
+    if law == "hertz_mindlin":
+        e_star = stiffness
+        overlap = (15.0 * m_eff * v * v / (16.0 * e_star * math.sqrt(r_eff))) ** 0.4
+        duration = 2.868 * (m_eff * m_eff / (r_eff * e_star * e_star * v)) ** 0.2
+        return duration, overlap
+    return math.pi * math.sqrt(m_eff / stiffness), v * math.sqrt(m_eff / stiffness)
+
+
+def _resting_overlap(law: str, stiffness: float, mass: float, radius: float, g: float) -> float:
+    """Overlap of a particle resting on a wall under its weight m g [m]."""
+    if g <= 0:
+        return 0.0
+    if law == "hertz_mindlin":
+        return (3.0 * mass * g / (4.0 * stiffness * math.sqrt(radius))) ** (2.0 / 3.0)
+    return mass * g / stiffness
+
+
+def impact_speed(sim) -> float:
+    """The approach speed the estimates assume [m/s] (see the module docstring)."""
+    scene, model = sim.scene, sim.model
+    speeds = np.linalg.norm(sim.velocities(), axis=1)
+    walls = [np.linalg.norm(w.velocity) for w in scene.planes] + [
+        np.linalg.norm(m.velocity) + np.linalg.norm(m.angular_velocity) * float(
+            np.linalg.norm(m.vertices - np.asarray(m.center), axis=1).max()) for m in scene.meshes]
+    g = np.asarray(scene.gravity, float)
+    g_norm = float(np.linalg.norm(g))
+    fall = 0.0
+    if g_norm > 0 and scene.fluid is None:  # in a fluid the particles settle at their terminal speed
+        extent = np.asarray(model.domain_hi) - np.asarray(model.domain_lo)
+        height = float(np.abs(extent @ (g / g_norm)))
+        fall = math.sqrt(2.0 * g_norm * height)
+    return max(2.0 * float(speeds.max(initial=0.0)) + max(walls, default=0.0), fall)
+
+
+def safety_report(sim) -> SafetyReport:
+    """The report for a simulation as it stands (see the module docstring)."""
+    scene = sim.scene
+    law = scene.contact
+    smallest, table = _pair_constants(sim)
+    v = impact_speed(sim)
+    g = float(np.linalg.norm(scene.gravity))
+    duration, ratio, resting = math.inf, 0.0, 0.0
+    for a, (mass_a, r_a) in smallest.items():
+        # the pair of the two smallest particles of materials a and b, and a on a wall of each material
+        partners = [(b, smallest[b][0], smallest[b][1]) for b in smallest]
+        partners += [(w, math.inf, math.inf) for w in {scene.material_names().index(p.material)
+                                                         for p in [*scene.planes, *scene.meshes]}]
+        for b, mass_b, r_b in partners:
+            stiffness = float(table[a, b, PAIR_STIFFNESS_NORMAL])
+            if stiffness <= 0:
+                continue
+            m_eff = mass_a if math.isinf(mass_b) else mass_a * mass_b / (mass_a + mass_b)
+            r_eff = r_a if math.isinf(r_b) else r_a * r_b / (r_a + r_b)
+            t_c, overlap = _collision(law, stiffness, m_eff, r_eff, v)
+            duration = min(duration, t_c)
+            ratio = max(ratio, overlap / min(r_a, r_b))
+            if math.isinf(mass_b):
+                rest = _resting_overlap(law, stiffness, mass_a, r_a, g)
+                resting = rest if resting == 0.0 else min(resting, rest)
+    x = np.abs(sim.positions()).max(initial=0.0)
+    x = max(x, float(np.abs(sim.model.domain_lo).max()), float(np.abs(sim.model.domain_hi).max()))
+    eps = FLOAT32_EPS if scene.precision == "float32" else float(np.finfo(np.float64).eps)
+    resolution = x * eps if x > 0 else eps
+    nl = sim.solver.neighbors
+    report = SafetyReport(
+        dt=sim.dt, dt_critical=sim.dt_critical, impact_speed=v, contact_duration=duration,
+        expected_overlap_ratio=ratio, resting_overlap=resting, position_resolution=resolution,
+        neighbor_capacity=nl.capacity, neighbor_max=int(nl.count.numpy().max(initial=0)),
+        precision=scene.precision,
+    )
+    if duration / sim.dt < MIN_STEPS_PER_CONTACT:
+        largest = duration / MIN_STEPS_PER_CONTACT
+        report.findings.append(
+            f"a collision at {v:.3g} m/s lasts {duration:.3e} s = {duration / sim.dt:.1f} steps (fewer than "
+            f"{MIN_STEPS_PER_CONTACT}): lower dt to {largest:.3e} s (dt_factor {largest / sim.dt_critical:.3g}), "
+            "or stiffen less")
+    if ratio > OVERLAP_LIMIT:
+        report.findings.append(
+            f"a collision at {v:.3g} m/s would overlap {ratio:.3g} of the radius (limit {OVERLAP_LIMIT}): use a "
+            "stiffer material (the overlap scales as E^-0.4 for Hertz), lower the speeds, or accept larger overlaps")
+    if scene.precision == "float32":
+        if resting > 0 and resolution * RESOLUTION_STEPS > resting:
+            report.findings.append(
+                f"float32 resolves positions to {resolution:.3e} m at |x| = {x:.3g} m, only "
+                f"{resting / resolution:.3g} steps of a resting overlap ({resting:.3e} m): use precision='float64' "
+                "or a smaller domain (coordinates nearer the origin)")
+        r_min = float(sim.scene.particles.radius.min())
+        if resolution > RADIUS_RESOLUTION * r_min:
+            report.findings.append(
+                f"float32 resolves positions to {resolution:.3e} m at |x| = {x:.3g} m, {resolution / r_min:.2e} of "
+                "the smallest radius: use precision='float64' or a smaller domain")
+    return report
+
+
+def warn_findings(report: SafetyReport, stacklevel: int = 3) -> None:
+    """Each finding of ``report`` as a NumericalSafetyWarning."""
+    for finding in report.findings:
+        warnings.warn(finding, NumericalSafetyWarning, stacklevel=stacklevel)
+
+
+class EnergyWatch:
+    """Warns once when a scene without energy sources (no moving or servo walls, no moving meshes,
+    no fluid, no radius growth) gains mechanical energy: kinetic plus gravitational (-m g.x)
+    above its start by more than ``factor`` times the larger of the starting kinetic energy and
+    the work of gravity over one mean diameter. The elastic energy of the contacts is left out: a
+    dissipative closed scene can only lose what is counted, plus what its initial overlaps held.
+    Energy from nowhere is an instability (a time step too large for the stiffness, a contact law
+    outside its range). Off where gravity has a component along a periodic axis (the wrapped
+    height has no potential)."""
+
+    def __init__(self, sim, factor: float = 1.0):
+        scene = sim.scene
+        g = np.asarray(scene.gravity, float)
+        sources = (any(any(w.velocity) for w in scene.planes) or any(m.moving for m in scene.meshes)
+                   or scene.fluid is not None or sim.specimen is not None
+                   or any(p and g[a] != 0.0 for a, p in enumerate(sim.model.periodic)))
+        self.enabled = not sources
+        self.factor = factor
+        self.warned = False
+        if self.enabled:
+            self.gravity = g
+            self.masses = sim.masses()
+            kinetic = sim.kinetic_energy()
+            self.start = kinetic + self.potential(sim)
+            diameter = 2.0 * float(np.mean(sim.scene.particles.radius))
+            self.scale = max(kinetic, float(self.masses.sum()) * float(np.linalg.norm(g)) * diameter, 1e-300)
+
+    def potential(self, sim) -> float:
+        return -float(self.masses @ (sim.positions() @ self.gravity))
+
+    def disable(self) -> None:
+        """An energy source was switched on (e.g. radii grown in place)."""
+        self.enabled = False
+
+    def check(self, sim, kinetic_energy: float) -> None:
+        if not self.enabled or self.warned:
+            return
+        gain = kinetic_energy + self.potential(sim) - self.start
+        if not gain > self.factor * self.scale and np.isfinite(gain):
+            return
+        self.warned = True
+        warnings.warn(
+            f"step {sim.step_count} (t = {sim.time:.6g} s): the scene gained {gain:.4e} J of kinetic plus potential "
+            f"energy without a source (more than {self.factor:g} x {self.scale:.4e} J): an instability; lower "
+            "dt_factor, check the stiffness and the initial overlaps",
+            NumericalSafetyWarning, stacklevel=4)
