@@ -123,3 +123,43 @@ def test_frequent_list_regrowth_is_reported():
     assert sim.solver.regrowths > 2
     with pytest.warns(wd.NumericalSafetyWarning, match="regrew"):
         sim.monitor()
+
+
+def _bounce(restitution, clip=True, law="hertz_mindlin"):
+    """The restitution of one simulated sphere-wall impact at 1 m/s."""
+    scene = wd.Scene(gravity=(0.0, 0.0, 0.0), precision="float64", contact=law, clip_normal_force=clip)
+    scene.add_material("glass", density=2500.0, young=1e9, poisson=0.3, friction=0.0, restitution=restitution,
+                       normal_stiffness=5e6)
+    scene.add_spheres([[0.0, 0.0, 0.00501]], 0.005, "glass", velocities=[[0.0, 0.0, -1.0]])
+    scene.add_plane((0, 0, 0), (0, 0, 1), "glass")
+    scene.set_domain((-0.1,) * 3, (0.1,) * 3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", wd.NumericalSafetyWarning)
+        sim = wd.Simulation(scene, device="cpu", dt_factor=0.01)  # converged to 1e-3 at e = 0.01
+    touched = False
+    while True:
+        sim.step(10)
+        if len(sim.contacts()["i"]):
+            touched = True
+        elif touched:
+            return sim.velocities()[0, 2], sim
+
+
+@pytest.mark.parametrize("law", ["hertz_mindlin", "linear"])
+def test_restitution_extremes_are_exact_or_reported(law):
+    """e = 0.999 restitutes 0.999. e = 0.01 with the force clipped at zero restitutes 0.17: the
+    report says so and gives its floor; a request the clipped law can meet (e = 0.3) gets the value
+    to ask for instead, and asking for it gives 0.3; unclipped, e = 0.01 is exact."""
+    from warpdem.safety import effective_restitution, restitution_to_request
+
+    e, sim = _bounce(0.999, law=law)
+    assert e == pytest.approx(0.999, abs=2e-4)
+    assert not sim.safety_report().findings
+    e, sim = _bounce(0.01, law=law)
+    assert e == pytest.approx(effective_restitution(law, 0.01), abs=1e-3) and e > 0.15
+    assert any("cannot restitute less than" in f for f in sim.safety_report().findings)
+    e, sim = _bounce(0.3, law=law)
+    ask = restitution_to_request(law, 0.3)
+    assert ask < 0.3 and any(f"request restitution = {ask:.4g}" in f for f in sim.safety_report().findings)
+    assert _bounce(ask, law=law)[0] == pytest.approx(0.3, abs=2e-3)
+    assert _bounce(0.01, clip=False, law=law)[0] == pytest.approx(0.01, abs=2e-3)

@@ -14,7 +14,11 @@ before it runs (host, float64), and the checks repeated during a run.
 - the float32 position resolution at the largest coordinate against the overlap of a particle
   resting under its own weight on a wall (a resting contact resolved to fewer than 10 steps of
   the last place carries > 10 % noise in its force) and against the smallest radius;
-- the neighbour list's capacity and use.
+- the neighbour list's capacity and use;
+- with the normal force clipped at zero (the default), the restitution each material pair really
+  gives (:func:`effective_restitution`: the clipped dashpot cannot pull at the end of a contact,
+  so strong damping restitutes more than requested, never less than ~0.137), and the value to
+  request instead.
 
 Each finding beyond its limit becomes a line with the remedy, and :func:`warn_findings` issues
 them as :class:`NumericalSafetyWarning`. During a run :class:`EnergyWatch` warns when a closed scene
@@ -29,7 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .contact_params import PAIR_STIFFNESS_NORMAL, pair_table
+from .contact_params import PAIR_RESTITUTION, PAIR_STIFFNESS_NORMAL, damping_ratio, pair_table
 from .errors import NumericalSafetyWarning
 
 MIN_STEPS_PER_CONTACT = 10  # a collision resolved in fewer steps loses or gains energy by %
@@ -37,6 +41,47 @@ OVERLAP_LIMIT = 0.05  # of the smaller radius: the usual DEM bound for a "small 
 RESOLUTION_STEPS = 10  # a resting overlap spanning fewer float32 ulps has contact forces noisy by > 10 %
 RADIUS_RESOLUTION = 1.0e-4  # ... and the smallest radius at least 1e4 of them
 FLOAT32_EPS = float(np.finfo(np.float32).eps)
+# a clipped restitution above the requested one by more than max(0.02, 10 %) is a finding
+RESTITUTION_TOLERANCE = (0.02, 0.1)
+
+
+def effective_restitution(law: str, restitution: float, clip: bool = True, steps: int = 8000) -> float:
+    """The restitution an impact really gives for the requested ``restitution`` [-]: the
+    dimensionless contact (m* = 1, stiffness 1; Hertz F = x^1.5 + c sqrt(1.5 sqrt x) x', linear
+    F = x + c x', with the damping of contact_params) integrated through one collision. Both laws
+    are speed independent, so one integration serves every impact. Unclipped it returns the
+    request (to the integration's 1e-4); clipped, more where damping is strong."""
+    beta = damping_ratio(restitution)
+    hertz = law == "hertz_mindlin"
+    c = (2.0 * math.sqrt(5.0 / 6.0) if hertz else 2.0) * beta
+    dt = (10.0 if hertz else 3.0 * math.pi) / steps
+    x, v = 0.0, 1.0
+    for _ in range(4 * steps):
+        if hertz:
+            f = x**1.5 + c * math.sqrt(1.5 * math.sqrt(max(x, 0.0))) * v
+        else:
+            f = x + c * v
+        if clip and f <= 0.0 and v < 0.0:
+            return -v  # released: it leaves at its present speed
+        v -= max(f, 0.0) * dt if clip else f * dt
+        x += v * dt
+        if x <= 0.0:
+            return -v
+    return float("nan")
+
+
+def restitution_to_request(law: str, target: float) -> float | None:
+    """The restitution to request so that the clipped law gives ``target`` (None below its floor)."""
+    if effective_restitution(law, 1e-9) > target:
+        return None
+    lo, hi = 1e-9, target
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        if effective_restitution(law, mid) > target:
+            hi = mid
+        else:
+            lo = mid
+    return 0.5 * (lo + hi)
 
 
 @dataclass
@@ -54,6 +99,7 @@ class SafetyReport:
     neighbor_max: int
     precision: str
     findings: list = field(default_factory=list)
+    restitution: list = field(default_factory=list)  # (material, material, requested, effective) with clipping
 
     @property
     def steps_per_contact(self) -> float:
@@ -72,6 +118,8 @@ class SafetyReport:
             f"  neighbour list      {self.neighbor_max} of {self.neighbor_capacity} entries per particle used "
             "(grows by itself)",
         ]
+        lines += [f"  restitution {a}-{b}   {e:g} requested, {e_eff:.3f} with the force clipped at zero"
+                  for a, b, e, e_eff in self.restitution]
         lines += [f"  WARNING: {f}" for f in self.findings] or ["  no findings"]
         return "\n".join(lines)
 
@@ -187,6 +235,26 @@ def safety_report(sim) -> SafetyReport:
             report.findings.append(
                 f"float32 resolves positions to {resolution:.3e} m at |x| = {x:.3g} m, {resolution / r_min:.2e} of "
                 "the smallest radius: use precision='float64' or a smaller domain")
+    if scene.clip_normal_force:
+        names = scene.material_names()
+        walls = {names.index(w.material) for w in [*scene.planes, *scene.meshes]}
+        seen = set()
+        for a in smallest:
+            for b in sorted(set(smallest) | walls):
+                e = float(table[a, b, PAIR_RESTITUTION])
+                if (law, e) in seen or not 0.0 < e < 1.0:
+                    continue
+                seen.add((law, e))
+                e_eff = effective_restitution(law, e)
+                report.restitution.append((names[a], names[b], e, e_eff))
+                if e_eff - e > max(RESTITUTION_TOLERANCE[0], RESTITUTION_TOLERANCE[1] * e):
+                    ask = restitution_to_request(law, e)
+                    remedy = (f"request restitution = {ask:.4g} for {e:g}" if ask is not None else
+                              f"the clipped law cannot restitute less than {effective_restitution(law, 1e-9):.3f}")
+                    report.findings.append(
+                        f"materials {names[a]!r}-{names[b]!r}: restitution {e:g} restitutes {e_eff:.3f} with the normal "
+                        f"force clipped at zero (the dashpot cannot pull): {remedy}, or Scene(clip_normal_force=False) "
+                        "(exact e, a slight attraction at the end of a contact)")
     return report
 
 
