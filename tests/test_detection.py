@@ -1,4 +1,4 @@
-"""Contact detection against a brute-force NumPy reference: polydisperse (radius ratio 10),
+"""Contact detection against a brute-force NumPy reference: polydisperse (radius ratios 10 and 20),
 walls, periodic boundaries."""
 
 import numpy as np
@@ -8,10 +8,10 @@ import warpdem as wd
 from helpers import brute_force_pairs
 
 
-def _polydisperse_scene(n, periodic, seed):
+def _polydisperse_scene(n, periodic, seed, ratio=10.0):
     rng = np.random.default_rng(seed)
     length = 0.03
-    radii = rng.uniform(0.0003, 0.003, n)  # ratio 10
+    radii = rng.uniform(0.003 / ratio, 0.003, n)
     pos = rng.uniform(0.0, length, (n, 3))
     scene = wd.Scene(gravity=(0, 0, 0), precision="float64")
     scene.add_material("s", density=2500.0, young=1e7, poisson=0.25, friction=0.3, restitution=0.5)
@@ -26,9 +26,10 @@ def _polydisperse_scene(n, periodic, seed):
     return scene, length
 
 
-@pytest.mark.parametrize("periodic", [(False, False, False), (True, True, True), (True, False, True)])
-def test_contact_set_matches_brute_force(periodic):
-    scene, length = _polydisperse_scene(1500, periodic, seed=11)
+@pytest.mark.parametrize("periodic, ratio", [((False, False, False), 10.0), ((True, True, True), 10.0),
+                                             ((True, False, True), 10.0), ((False, False, False), 20.0)])
+def test_contact_set_matches_brute_force(periodic, ratio):
+    scene, length = _polydisperse_scene(1500, periodic, seed=11, ratio=ratio)
     sim = wd.Simulation(scene, device="cpu", allow_overlap=True)
     box = np.where(periodic, length, np.inf)
     for _ in range(3):

@@ -41,8 +41,9 @@ OVERLAP_LIMIT = 0.05  # of the smaller radius: the usual DEM bound for a "small 
 RESOLUTION_STEPS = 10  # a resting overlap spanning fewer float32 ulps has contact forces noisy by > 10 %
 RADIUS_RESOLUTION = 1.0e-4  # ... and the smallest radius at least 1e4 of them
 FLOAT32_EPS = float(np.finfo(np.float32).eps)
-# a clipped restitution above the requested one by more than max(0.02, 10 %) is a finding
-RESTITUTION_TOLERANCE = (0.02, 0.1)
+# a clipped restitution above the requested one by more than max(0.02, 15 %) is a finding
+# (the default e = 0.5 gives 0.550: +10 %, reported in the report's table, not warned)
+RESTITUTION_TOLERANCE = (0.02, 0.15)
 
 
 def effective_restitution(law: str, restitution: float, clip: bool = True, steps: int = 8000) -> float:

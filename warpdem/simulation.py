@@ -144,6 +144,7 @@ class Simulation:
             self._check_initial_overlaps()
         self._energy_watch = EnergyWatch(self)
         self._warned_regrowth = False
+        self._warned_escape = False
         if safety_warnings:
             warn_findings(self.safety_report())
 
@@ -416,6 +417,10 @@ class Simulation:
 
     def _evaluate_contacts(self):
         """Launch the evaluate kernel; returns host arrays of per-entry, per-wall and per-mesh-candidate results."""
+        if self.solver.rebuild_flag.numpy()[0]:
+            # the last step moved a particle past skin/2: the next step would rebuild first, so the
+            # list may miss a pair now; rebuilding here is that same rebuild, from the same state
+            self.solver.rebuild_now(self.step_count)
         m, nl = self.model, self.solver.neighbors
         n, dev, ft, v3 = m.particle_count, m.device, m.config.float_type, m.vec3
         shape, wshape, mshape = (nl.capacity, n), (m.wall_count, n), tuple(nl.mesh_candidate.shape)
@@ -598,7 +603,33 @@ class Simulation:
         if warn:
             self._energy_watch.check(self, mon.kinetic_energy)
             self._check_regrowth()
+            self._check_escapes()
         return mon
+
+    def _check_escapes(self) -> None:
+        """Warn once when a particle is wholly behind a wall plane (it passed through: too fast for
+        dt, or pushed through by an overlap) or outside a non-periodic domain."""
+        if self._warned_escape:
+            return
+        x, r = self.positions(), self.scene.particles.radius
+        where = ""
+        for w, (point, normal) in enumerate(zip(self.wall_points(), self.model.wall_normal.numpy().astype(np.float64))):
+            behind = np.flatnonzero((x - point) @ normal < -r)
+            if len(behind):
+                where = f"{len(behind)} particles (first {behind[0]}) are wholly behind wall {w}"
+                break
+        if not where and self.scene.domain is not None:
+            lo, hi = np.asarray(self.model.domain_lo), np.asarray(self.model.domain_hi)
+            open_axes = ~np.asarray(self.model.periodic)
+            out = np.flatnonzero((((x < lo - r[:, None]) | (x > hi + r[:, None])) & open_axes).any(axis=1))
+            if len(out):
+                where = f"{len(out)} particles (first {out[0]}) have left the domain [{lo.tolist()}, {hi.tolist()}]"
+        if where:
+            self._warned_escape = True
+            warnings.warn(
+                f"step {self.step_count} (t = {self.time:.6g} s): {where}: they passed through it (a speed above "
+                "r / dt, or an overlap pushed them) or flew out; lower dt_factor or the speeds, stiffen the walls, or "
+                "enlarge the domain", NumericalSafetyWarning, stacklevel=3)
 
     def _check_regrowth(self) -> None:
         """Warn once when the neighbour list had to regrow often (each regrowth re-records the graphs)."""
