@@ -1,0 +1,133 @@
+"""Accuracy against cost of the time step (accuracy-versus-speed issue): dt as a fraction of the
+Rayleigh step, from 0.02 to 0.5.
+
+    python examples/studies/timestep.py [--out DIR]
+
+Reference cases with known answers (docs/accuracy.md):
+- an elastic head-on collision of two equal spheres (e = 1, unclipped): the kinetic energy after
+  it must equal the energy before;
+- a damped one (e = 0.5, unclipped): the rebound speed ratio must be 0.5 (Tsuji's mapping is
+  exact for the continuous law);
+- a sphere settling on a wall under gravity: the resting overlap must be Hertz's
+  (3 m g / (4 E* sqrt r))^(2/3).
+Collision errors are means over 8 collisions whose first touch falls at different points of a
+step. Cost: steps per simulated second (1/dt); the wall time per step does not depend on dt. Writes a
+table to stdout and timestep.png (matplotlib) with the default (0.2) marked.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+import warpdem as wd
+
+FRACTIONS = (0.02, 0.05, 0.1, 0.2, 0.3, 0.5)
+R, E, NU, RHO, V = 0.002, 1e7, 0.3, 2500.0, 0.5
+
+
+PHASES = 8  # first touches spread over one step: a single collision's error depends on where it falls
+
+
+def _pair(restitution: float, fraction: float, phase: float):
+    """(rebound / approach speed ratio, kinetic energy after / before, dt) of a head-on collision
+    whose first touch falls ``phase`` (0..1) of a step after the start."""
+    scene = wd.Scene(gravity=(0.0, 0.0, 0.0), precision="float64", clip_normal_force=False)
+    scene.add_material("m", density=RHO, young=E, poisson=NU, friction=0.0, restitution=restitution)
+    probe = wd.Simulation(_two(scene, 0.0), device="cpu", dt_factor=fraction, safety_warnings=False)
+    gap = (1.0 + phase) * V * probe.dt  # touching during the second step
+    sim = wd.Simulation(_two(scene, gap), device="cpu", dt_factor=fraction, safety_warnings=False)
+    before = sim.kinetic_energy()
+    touched = False
+    while True:
+        sim.step(1)
+        if len(sim.contacts()["i"]):
+            touched = True
+        elif touched:
+            break
+    v = sim.velocities()
+    return (v[1, 0] - v[0, 0]) / V, sim.kinetic_energy() / before, sim.dt
+
+
+def _two(scene, gap):
+    """The scene with two spheres approaching head-on at V, ``gap`` [m] apart."""
+    import copy
+
+    s = copy.deepcopy(scene)
+    half = R + 0.5 * gap + 1e-12
+    s.add_spheres([[-half, 0, 0], [half, 0, 0]], R, "m", velocities=[[V / 2, 0, 0], [-V / 2, 0, 0]])
+    return s
+
+
+def _resting(fraction: float) -> float:
+    """Relative error of the resting overlap of a sphere settled on a wall."""
+    scene = wd.Scene(gravity=(0.0, 0.0, -9.81), precision="float64")
+    scene.add_material("m", density=RHO, young=E, poisson=NU, friction=0.0, restitution=0.3)
+    scene.add_spheres([[0, 0, R]], R, "m")
+    scene.add_plane((0, 0, 0), (0, 0, 1), "m")
+    sim = wd.Simulation(scene, device="cpu", dt_factor=fraction, safety_warnings=False)
+    sim.run(duration=0.3)
+    mass = RHO * 4 / 3 * math.pi * R**3
+    e_star = E / (2 * (1 - NU**2))
+    expected = (3 * mass * 9.81 / (4 * e_star * math.sqrt(R))) ** (2 / 3)
+    return sim.contacts()["overlap"][0] / expected - 1.0
+
+
+def study():
+    rows = []
+    for f in FRACTIONS:
+        phases = (np.arange(PHASES) + 0.5) / PHASES
+        elastic = [_pair(1.0, f, p) for p in phases]
+        damped = [_pair(0.5, f, p) for p in phases]
+        dt = elastic[0][2]
+        energy = np.mean([abs(k - 1.0) for _, k, _ in elastic])
+        restitution = np.mean([abs(ratio - 0.5) / 0.5 for ratio, _, _ in damped])
+        rows.append((f, 1.0 / dt, energy, restitution, abs(_resting(f))))
+    return rows
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=Path("."))
+    args = parser.parse_args()
+    warnings.simplefilter("ignore", wd.NumericalSafetyWarning)
+    rows = study()
+    print("| dt / dt_Rayleigh | steps per simulated s | elastic energy error | restitution error (e = 0.5) | resting overlap error |")
+    print("|---|---|---|---|---|")
+    for f, cost, energy, restitution, resting in rows:
+        print(f"| {f:g}{' (default)' if f == 0.2 else ''} | {cost:.3g} | {energy:.2e} | {restitution:.2e} | {resting:.2e} |")
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return
+    rows = np.array(rows)
+    fig, ax = plt.subplots(figsize=(5.5, 3.8))
+    for column, label in ((2, "elastic collision: energy error"), (3, "restitution error (e = 0.5)"),
+                          (4, "resting overlap error")):
+        ax.loglog(rows[:, 1], np.maximum(rows[:, column], 1e-16), "o-", label=label)
+    default = int(np.flatnonzero(rows[:, 0] == 0.2)[0])
+    ax.axvline(rows[default, 1], color="gray", ls="--", lw=0.8)
+    axis_y = ax.get_xaxis_transform()  # x in data, y in axes fraction
+    ax.text(rows[default, 1] * 1.04, 0.3, "default dt = 0.2 dt_R", rotation=90, fontsize=8, color="gray",
+            transform=axis_y)
+    for f, cost in rows[:, :2]:
+        ax.text(cost, 0.02, f"{f:g}", fontsize=7, ha="center", transform=axis_y)
+    ax.set_xlabel("cost: steps per simulated second (dt / dt_R marked below)")
+    ax.set_ylabel("relative error")
+    ax.set_title("time step: error against cost (r = 2 mm, E = 10 MPa, 0.5 m/s)", fontsize=9)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    args.out.mkdir(parents=True, exist_ok=True)
+    fig.savefig(args.out / "timestep.png", dpi=130)
+    print(f"wrote {args.out / 'timestep.png'}")
+
+
+if __name__ == "__main__":
+    main()
