@@ -55,7 +55,7 @@ MAX_TURN = 0.5  # rad per Newton step
 
 SuperquadricGeometry = namedtuple(
     "SuperquadricGeometry",
-    "tangent_basis body_support midway_point_solve contact_normal_solve pair_geometry hertz_radius",
+    "tangent_basis body_support midway_point_solve contact_normal_solve pair_geometry hertz_radius radius_of_curvature",
 )
 
 
@@ -399,7 +399,7 @@ def make_superquadric_geometry(ft):
         return delta > ft(0.0), n, delta, x_mid, s_sum, warm_next, evals_mid + evals_polish, converged
 
     return SuperquadricGeometry(tangent_basis, body_support, midway_point_solve, contact_normal_solve, pair_geometry,
-                                hertz_radius)
+                                hertz_radius, radius_of_curvature)
 
 
 __all__ = ["make_superquadric_geometry", "NEWTON_MAX_EVALUATIONS", "NEWTON_TOLERANCE", "HERTZ_RADIUS_CAP"]

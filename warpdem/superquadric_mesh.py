@@ -51,19 +51,11 @@ def make_superquadric_triangle(ft):
     quat = wp.types.quaternion(ft)
     geometry = make_superquadric_geometry(ft)
     tangent_basis, body_support = geometry.tangent_basis, geometry.body_support
+    radius_of_curvature = geometry.radius_of_curvature
     closest_point_on_triangle, unused_distance, unused_keep = make_mesh_contact(ft)
     tol_delta = ft(NEWTON_TOLERANCE[ft][0])
     tol_turn = ft(NEWTON_TOLERANCE[ft][1])
     noise = ft(ACCEPT_NOISE[ft])
-
-    @wp.func
-    def radius_of_curvature(s: vec3, limit: ft):
-        # (S + I/limit)^-1 as (c11, c12, c22)
-        k = ft(1.0) / limit
-        a11 = s[0] + k
-        a22 = s[2] + k
-        det = a11 * a22 - s[1] * s[1]
-        return vec3(a22 / det, -s[1] / det, a11 / det)
 
     @wp.func
     def corner(k: int, a: vec3, b: vec3, c: vec3):
