@@ -163,3 +163,28 @@ def test_restitution_extremes_are_exact_or_reported(law):
     assert ask < 0.3 and any(f"request restitution = {ask:.4g}" in f for f in sim.safety_report().findings)
     assert _bounce(ask, law=law)[0] == pytest.approx(0.3, abs=2e-3)
     assert _bounce(0.01, clip=False, law=law)[0] == pytest.approx(0.01, abs=2e-3)
+
+
+def test_a_resting_contact_far_from_the_origin_is_warned_and_really_off():
+    """A sphere resting on a wall 1 m up: in float32 its 1.8 um overlap spans 15 spacings of the
+    coordinate, the report warns (fewer than 30), and the overlap is indeed off by percents (up to
+    a few spacings: 0.7 here, 2.7 with e = 0.3); in float64 it is exact and nothing is said."""
+    import math
+
+    def rest(precision):
+        scene = wd.Scene(gravity=(0.0, 0.0, -9.81), precision=precision)
+        scene.add_material("m", density=2500.0, young=1e7, poisson=0.3, friction=0.0, restitution=0.6)
+        scene.add_spheres([[0.0, 0.0, 1.002]], 0.002, "m")
+        scene.add_plane((0, 0, 1.0), (0, 0, 1), "m")
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", wd.NumericalSafetyWarning)
+            sim = wd.Simulation(scene, device="cpu", allow_overlap=True)
+        sim.run(duration=0.3)
+        mass = 2500 * 4 / 3 * math.pi * 0.002**3
+        expected = (3 * mass * 9.81 / (4 * 1e7 / (2 * (1 - 0.09)) * math.sqrt(0.002))) ** (2 / 3)
+        return sim.contacts()["overlap"][0] / expected - 1, [str(w.message) for w in caught]
+
+    error, warned = rest("float32")
+    assert any("steps of a resting overlap" in w for w in warned) and abs(error) > 0.02
+    error, warned = rest("float64")
+    assert not any("resolves positions" in w for w in warned) and abs(error) < 1e-6

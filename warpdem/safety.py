@@ -12,8 +12,8 @@ before it runs (host, float64), and the checks repeated during a run.
 - the impact speed it assumes: twice the fastest particle plus the fastest wall, or (dry scenes)
   the free fall across the grid's box along gravity, whichever is larger (v = sqrt(2 g H));
 - the float32 position resolution at the largest coordinate against the overlap of a particle
-  resting under its own weight on a wall (a resting contact resolved to fewer than 10 steps of
-  the last place carries > 10 % noise in its force) and against the smallest radius;
+  resting under its own weight on a wall (a resting contact resolved to fewer than 30 steps of
+  the last place is off by more than 10 %) and against the smallest radius;
 - the neighbour list's capacity and use;
 - with the normal force clipped at zero (the default), the restitution each material pair really
   gives (:func:`effective_restitution`: the clipped dashpot cannot pull at the end of a contact,
@@ -38,7 +38,9 @@ from .errors import NumericalSafetyWarning
 
 MIN_STEPS_PER_CONTACT = 10  # a collision resolved in fewer steps loses or gains energy by %
 OVERLAP_LIMIT = 0.05  # of the smaller radius: the usual DEM bound for a "small overlap"
-RESOLUTION_STEPS = 10  # a resting overlap spanning fewer float32 ulps has contact forces noisy by > 10 %
+# a resting overlap spanning fewer float32 spacings may be off by > 10 % (measured: errors of 0.7
+# to 2.7 spacings; examples/studies/precision.py, tests/test_safety.py, docs/accuracy.md)
+RESOLUTION_STEPS = 30
 RADIUS_RESOLUTION = 1.0e-4  # ... and the smallest radius at least 1e4 of them
 FLOAT32_EPS = float(np.finfo(np.float32).eps)
 # a clipped restitution above the requested one by more than max(0.02, 15 %) is a finding

@@ -1,0 +1,122 @@
+"""float32 against float64 (accuracy-versus-speed issue): what single precision costs in accuracy
+and saves in time, on cases with known answers.
+
+    python examples/studies/precision.py [--count N]
+
+- restitution of a damped head-on collision (e = 0.5, unclipped; mean over 8 touch phases);
+- energy of elastic, frictionless spheres in a closed box over 2e5 steps (between collisions);
+- the resting overlap of a sphere on a wall against Hertz's, at height 0 and 1 m (float32's
+  spacing grows with the coordinate);
+- a deposition's bulk packing fraction (N spheres, the demo's materials) and its wall time.
+Prints a table (docs/accuracy.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+import warnings
+
+import numpy as np
+
+import warpdem as wd
+from warpdem.packing import lattice_positions, uniform_radii
+
+R, E, NU, RHO = 0.002, 1e7, 0.3, 2500.0
+
+
+def restitution_error(precision: str) -> float:
+    errors = []
+    for phase in (np.arange(8) + 0.5) / 8:
+        scene = wd.Scene(gravity=(0.0, 0.0, 0.0), precision=precision, clip_normal_force=False)
+        scene.add_material("m", density=RHO, young=E, poisson=NU, friction=0.0, restitution=0.5)
+        probe = wd.Simulation(_pair(scene, 0.0), device="cpu", safety_warnings=False)
+        sim = wd.Simulation(_pair(scene, (1 + phase) * 0.5 * probe.dt), device="cpu", safety_warnings=False)
+        touched = False
+        while True:
+            sim.step(1)
+            if len(sim.contacts()["i"]):
+                touched = True
+            elif touched:
+                break
+        v = sim.velocities()
+        errors.append(abs((v[1, 0] - v[0, 0]) / 0.5 - 0.5) / 0.5)
+    return float(np.mean(errors))
+
+
+def _pair(scene, gap):
+    import copy
+
+    s = copy.deepcopy(scene)
+    half = R + 0.5 * gap + 1e-9
+    s.add_spheres([[-half, 0, 0], [half, 0, 0]], R, "m", velocities=[[0.25, 0, 0], [-0.25, 0, 0]])
+    return s
+
+
+def energy_drift(precision: str, steps: int = 200_000) -> float:
+    scene = wd.Scene(gravity=(0.0, 0.0, 0.0), precision=precision, clip_normal_force=False)
+    scene.add_material("m", density=RHO, young=E, poisson=NU, friction=0.0, restitution=1.0)
+    pos = lattice_positions((0, 0, 0), (0.04, 0.04, 0.04), 0.02)
+    scene.add_spheres(pos, 0.004, "m", velocities=np.random.default_rng(4).normal(0, 0.3, (len(pos), 3)))
+    scene.add_box((-0.005,) * 3, (0.045,) * 3, "m")
+    sim = wd.Simulation(scene, device="cpu", block_steps=256, safety_warnings=False)
+    start, worst = sim.kinetic_energy(), 0.0
+    for _ in range(40):
+        sim.step(steps // 40)
+        if not len(sim.contacts()["i"]):
+            worst = max(worst, abs(sim.kinetic_energy() / start - 1.0))
+    return worst
+
+
+def resting_overlap_error(precision: str, offset: float) -> float:
+    scene = wd.Scene(gravity=(0.0, 0.0, -9.81), precision=precision)
+    scene.add_material("m", density=RHO, young=E, poisson=NU, friction=0.0, restitution=0.3)
+    scene.add_spheres([[0, 0, offset + R]], R, "m")  # the contact's coordinate at z = offset
+    scene.add_plane((0, 0, offset), (0, 0, 1), "m")
+    sim = wd.Simulation(scene, device="cpu", safety_warnings=False, allow_overlap=True)  # float32 rounding at 1 m
+    sim.run(duration=0.3)
+    mass = RHO * 4 / 3 * math.pi * R**3
+    expected = (3 * mass * 9.81 / (4 * E / (2 * (1 - NU**2)) * math.sqrt(R))) ** (2 / 3)
+    return abs(sim.contacts()["overlap"][0] / expected - 1.0)
+
+
+def deposition(precision: str, count: int):
+    """(bulk packing fraction, wall seconds per simulated second) of a deposition."""
+    scene = wd.Scene(gravity=(0, 0, -9.81), precision=precision)
+    scene.add_material("glass", density=2500.0, young=5e7, poisson=0.25, friction=0.5, restitution=0.5)
+    scene.add_material("steel", young=2e11, poisson=0.3, friction=0.4, restitution=0.6)
+    side = 0.02
+    pos = lattice_positions((0, 0, 0), (side, side, 4 * side), 0.0024, jitter=2e-4, seed=1, count=count)
+    scene.add_spheres(pos, uniform_radii(len(pos), 0.0009, 0.0011, seed=2), "glass")
+    scene.add_box((-1e-4,) * 3, (side + 1e-4, side + 1e-4, 5 * side), "steel")
+    sim = wd.Simulation(scene, device="cpu", safety_warnings=False)
+    t0 = time.perf_counter()
+    sim.run(duration=0.4)
+    wall = time.perf_counter() - t0
+    x, r = sim.positions(), sim.radii()
+    top = np.percentile(x[:, 2] + r, 95)
+    band = (x[:, 2] > 0.25 * top) & (x[:, 2] < 0.75 * top)
+    solid = float((4 / 3 * math.pi * r[band] ** 3).sum())
+    return solid / (side * side * 0.5 * top), wall / 0.4, sim.kinetic_energy()
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--count", type=int, default=2000)
+    args = parser.parse_args()
+    warnings.simplefilter("ignore", wd.NumericalSafetyWarning)
+    rows = {}
+    for precision in ("float32", "float64"):
+        packing, cost, kinetic = deposition(precision, args.count)
+        rows[precision] = (restitution_error(precision), energy_drift(precision), resting_overlap_error(precision, 0.0),
+                           resting_overlap_error(precision, 1.0), packing, cost, kinetic)
+    print("| precision | restitution error (e = 0.5) | elastic energy drift, 2e5 steps | resting overlap error at x = 0 "
+          "| at x = 1 m | deposition packing fraction | wall s per simulated s | KE at the end [J] |")
+    print("|---|---|---|---|---|---|---|---|")
+    for precision, (rest, drift, near, far, packing, cost, kinetic) in rows.items():
+        print(f"| {precision} | {rest:.2e} | {drift:.2e} | {near:.2e} | {far:.2e} | {packing:.4f} | {cost:.1f} | {kinetic:.2e} |")
+
+
+if __name__ == "__main__":
+    main()
