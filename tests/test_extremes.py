@@ -153,3 +153,20 @@ def test_a_particle_leaving_the_domain_is_reported():
     sim.step(int(0.01 / sim.dt))
     with pytest.warns(wd.NumericalSafetyWarning, match="left the domain"):
         sim.monitor()
+
+
+def test_a_soft_packing_under_10_mpa_is_warned():
+    """A sand specimen (E = 300 MPa grains) compressed from 50 kPa towards 10 MPa: Hertz overlaps
+    at that stress are ~10 % of the radius, beyond small-strain contact theory, and the monitors
+    say so while the servo drives it there."""
+    from test_element_tests import _specimen_scene
+
+    from warpdem import element_tests as et
+
+    sim = wd.Simulation(_specimen_scene(), device="cpu", safety_warnings=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", wd.NumericalSafetyWarning)
+        et.isotropic_compression(sim, 5e4, max_time=0.05)
+    with pytest.warns(wd.NumericalSafetyWarning, match="overlap"):
+        et.isotropic_compression(sim, 1e7, max_time=0.05)
+    assert sim.specimen.stress().mean() > 1e6  # it did get there, or far along

@@ -56,13 +56,19 @@ def run_to_equilibrium(sim, unbalanced: float = 0.01, kinetic_energy: float | No
     """Run until the unbalanced force ratio < ``unbalanced`` (and the kinetic energy <
     ``kinetic_energy`` [J] if given, and ``condition(sim)`` if given), checked every
     ``check_every`` steps (default: 4 blocks; each check evaluates the contacts on the host), for
-    at most ``max_time`` [s] of simulated time."""
+    at most ``max_time`` [s] of simulated time. Overlaps above ``sim.overlap_warning`` are warned
+    (once per call) as in the monitors."""
     check_every = int(check_every or 4 * sim.solver.block_steps)
     start = sim.step_count
     limit = start + int(np.ceil(check_positive("max_time", max_time, "s") / sim.dt))
+    warned = False
     while True:
         sim.step(check_every)
-        ratio = unbalanced_force_ratio(sim)
+        contacts = sim.contacts()
+        ratio = unbalanced_force_ratio(sim, contacts)
+        if not warned:  # the overlap check of the monitors, once per call
+            overlaps = sim._overlap_ratios(contacts)
+            warned = sim.check_overlaps(float(overlaps.max()) if len(overlaps) else 0.0, stacklevel=2)
         energy = sim.kinetic_energy()
         done = ratio < unbalanced and (kinetic_energy is None or energy < kinetic_energy)
         done = done and (condition is None or condition(sim))

@@ -590,14 +590,8 @@ class Simulation:
             nonconverged_contacts=self.solver.nonconverged_count if self.model.config.superquadrics else 0,
             mesh_forces=mesh_forces, mesh_torques=mesh_torques,
         )
-        if warn and ratio > self.overlap_warning:
-            message = (
-                f"step {self.step_count} (t = {self.time:.6g} s): max overlap {ratio:.3f} of the radius exceeds "
-                f"{self.overlap_warning}; stiffen the material, lower the impact speed or reduce dt_factor"
-            )
-            if self.overlap_action == "error":
-                raise SimulationError(message)
-            warnings.warn(message, NumericalSafetyWarning, stacklevel=2)
+        if warn:
+            self.check_overlaps(ratio, stacklevel=3)
         if warn and self.fluid is not None:
             self.fluid.check_stability()
         if warn:
@@ -630,6 +624,22 @@ class Simulation:
                 f"step {self.step_count} (t = {self.time:.6g} s): {where}: they passed through it (a speed above "
                 "r / dt, or an overlap pushed them) or flew out; lower dt_factor or the speeds, stiffen the walls, or "
                 "enlarge the domain", NumericalSafetyWarning, stacklevel=3)
+
+    def check_overlaps(self, max_overlap_ratio: float, stacklevel: int = 2) -> bool:
+        """Warn (or raise, with ``overlap_action="error"``) when the largest overlap / radius exceeds
+        ``overlap_warning``; returns whether it did. The monitors call it, and so do the element
+        tests' equilibrium loops."""
+        if max_overlap_ratio <= self.overlap_warning:
+            return False
+        message = (
+            f"step {self.step_count} (t = {self.time:.6g} s): max overlap {max_overlap_ratio:.3f} of the radius exceeds "
+            f"{self.overlap_warning}; stiffen the material, lower the impact speed or the applied stress, or reduce "
+            "dt_factor"
+        )
+        if self.overlap_action == "error":
+            raise SimulationError(message)
+        warnings.warn(message, NumericalSafetyWarning, stacklevel=stacklevel + 1)
+        return True
 
     def _check_regrowth(self) -> None:
         """Warn once when the neighbour list had to regrow often (each regrowth re-records the graphs)."""
