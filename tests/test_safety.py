@@ -188,3 +188,27 @@ def test_a_resting_contact_far_from_the_origin_is_warned_and_really_off():
     assert any("steps of a resting overlap" in w for w in warned) and abs(error) > 0.02
     error, warned = rest("float64")
     assert not any("resolves positions" in w for w in warned) and abs(error) < 1e-6
+
+
+def test_a_particle_fast_enough_to_cross_a_mesh_in_a_step_is_found():
+    """A mesh is a surface: a sphere moving more than half its radius per step can step through a
+    triangle. The report says so for a scene with a mesh, not for the same scene with a plane."""
+    from warpdem.mesh_shapes import rectangle
+
+    def scene(mesh):
+        s = wd.Scene(gravity=(0.0, 0.0, 0.0), precision="float64")
+        s.add_material("m", density=2500.0, young=1e9, poisson=0.3, friction=0.0, restitution=0.6)
+        s.add_spheres([[0.5, 0.5, 0.01]], 0.001, "m", velocities=[[0.0, 0.0, -600.0]])
+        if mesh:
+            v, t = rectangle((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0))
+            s.add_mesh(v, "m", triangles=t)
+        else:
+            s.add_plane((0, 0, 0), (0, 0, 1), "m")
+        return s
+
+    with pytest.warns(wd.NumericalSafetyWarning, match="can pass through a mesh"):
+        wd.Simulation(scene(True), device="cpu")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", wd.NumericalSafetyWarning)
+        wd.Simulation(scene(False), device="cpu")
+    assert not [w for w in caught if "pass through a mesh" in str(w.message)]

@@ -15,6 +15,8 @@ before it runs (host, float64), and the checks repeated during a run.
   resting under its own weight on a wall (a resting contact resolved to fewer than 30 steps of
   the last place is off by more than 10 %) and against the smallest radius;
 - the neighbour list's capacity and use;
+- with mesh walls, the distance the fastest particle moves in a step against half the smallest
+  radius (a mesh is a surface: a particle that steps across a triangle passes through it);
 - with the normal force clipped at zero (the default), the restitution each material pair really
   gives (:func:`effective_restitution`: the clipped dashpot cannot pull at the end of a contact,
   so strong damping restitutes more than requested, never less than ~0.137), and the value to
@@ -223,6 +225,16 @@ def safety_report(sim) -> SafetyReport:
             f"a collision at {v:.3g} m/s lasts {duration:.3e} s = {duration / sim.dt:.1f} steps (fewer than "
             f"{MIN_STEPS_PER_CONTACT}): lower dt to {largest:.3e} s (dt_factor {largest / sim.dt_critical:.3g}), "
             "or stiffen less")
+    r_min = float(sim.scene.particles.radius.min())
+    # against a mesh: the fastest particle plus the fastest mesh surface, or the dry free fall
+    crossing = max(v / 2.0, float(np.linalg.norm(sim.velocities(), axis=1).max(initial=0.0)) + max(
+        (np.linalg.norm(m.velocity) + np.linalg.norm(m.angular_velocity) * float(
+            np.linalg.norm(m.vertices - np.asarray(m.center), axis=1).max()) for m in scene.meshes), default=0.0))
+    if scene.meshes and crossing * sim.dt > 0.5 * r_min:
+        report.findings.append(
+            f"at {crossing:.3g} m/s a particle moves {crossing * sim.dt:.3g} m per step relative to a mesh, more than "
+            f"half the smallest radius ({r_min:.3g} m): it can pass through a mesh wall's triangles (a mesh is a "
+            f"surface, not a half-space like a plane); lower dt to {0.5 * r_min / crossing:.3e} s or the speeds")
     if ratio > OVERLAP_LIMIT:
         report.findings.append(
             f"a collision at {v:.3g} m/s would overlap {ratio:.3g} of the radius (limit {OVERLAP_LIMIT}): use a "
