@@ -185,7 +185,7 @@ def test_a_resting_contact_far_from_the_origin_is_warned_and_really_off():
         return sim.contacts()["overlap"][0] / expected - 1, [str(w.message) for w in caught]
 
     error, warned = rest("float32")
-    assert any("steps of a resting overlap" in w for w in warned) and abs(error) > 0.02
+    assert any("of a particle resting under its own weight" in w for w in warned) and abs(error) > 0.02
     error, warned = rest("float64")
     assert not any("resolves positions" in w for w in warned) and abs(error) < 1e-6
 

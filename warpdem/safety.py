@@ -10,7 +10,8 @@ before it runs (host, float64), and the checks repeated during a run.
 - the largest overlap of such a collision: Hertz delta = (15 m* v^2 / (16 E* sqrt(R*)))^(2/5),
   linear delta = v sqrt(m*/k), over the smaller radius;
 - the impact speed it assumes: twice the fastest particle plus the fastest wall, or (dry scenes)
-  the free fall across the grid's box along gravity, whichever is larger (v = sqrt(2 g H));
+  the free fall of the highest particle onto the highest floor below all particles (an upward
+  plane, a mesh's lowest point or the domain's bottom), whichever is larger (v = sqrt(2 g H));
 - the float32 position resolution at the largest coordinate against the overlap of a particle
   resting under its own weight on a wall (a resting contact resolved to fewer than 30 steps of
   the last place is off by more than 10 %) and against the smallest radius;
@@ -168,7 +169,7 @@ def _resting_overlap(law: str, stiffness: float, mass: float, radius: float, g: 
 
 def impact_speed(sim) -> float:
     """The approach speed the estimates assume [m/s] (see the module docstring)."""
-    scene, model = sim.scene, sim.model
+    scene = sim.scene
     speeds = np.linalg.norm(sim.velocities(), axis=1)
     walls = [np.linalg.norm(w.velocity) for w in scene.planes] + [
         np.linalg.norm(m.velocity) + np.linalg.norm(m.angular_velocity) * float(
@@ -177,9 +178,15 @@ def impact_speed(sim) -> float:
     g_norm = float(np.linalg.norm(g))
     fall = 0.0
     if g_norm > 0 and scene.fluid is None:  # in a fluid the particles settle at their terminal speed
-        extent = np.asarray(model.domain_hi) - np.asarray(model.domain_lo)
-        height = float(np.abs(extent @ (g / g_norm)))
-        fall = math.sqrt(2.0 * g_norm * height)
+        up = -g / g_norm
+        heights = sim.positions() @ up
+        floors = [float(np.dot(w.point, up)) for w in scene.planes if np.dot(w.normal, up) > 0.5]
+        floors += [float((m.vertices @ up).min()) for m in scene.meshes]
+        if scene.domain is not None:
+            floors.append(float(np.minimum(np.asarray(scene.domain.lo) @ up, np.asarray(scene.domain.hi) @ up)))
+        below = [f for f in floors if f <= heights.min() + 1e-12]
+        bottom = max(below) if below else float(heights.min())  # the highest floor below every particle
+        fall = math.sqrt(2.0 * g_norm * max(float(heights.max()) - bottom, 0.0))
     return max(2.0 * float(speeds.max(initial=0.0)) + max(walls, default=0.0), fall)
 
 
@@ -208,8 +215,7 @@ def safety_report(sim) -> SafetyReport:
             if math.isinf(mass_b):
                 rest = _resting_overlap(law, stiffness, mass_a, r_a, g)
                 resting = rest if resting == 0.0 else min(resting, rest)
-    x = np.abs(sim.positions()).max(initial=0.0)
-    x = max(x, float(np.abs(sim.model.domain_lo).max()), float(np.abs(sim.model.domain_hi).max()))
+    x = float((np.abs(sim.positions()) + sim.scene.particles.radius[:, None]).max(initial=0.0))  # where contacts are
     eps = FLOAT32_EPS if scene.precision == "float32" else float(np.finfo(np.float64).eps)
     resolution = x * eps if x > 0 else eps
     nl = sim.solver.neighbors
@@ -243,8 +249,9 @@ def safety_report(sim) -> SafetyReport:
         if resting > 0 and resolution * RESOLUTION_STEPS > resting:
             report.findings.append(
                 f"float32 resolves positions to {resolution:.3e} m at |x| = {x:.3g} m, only "
-                f"{resting / resolution:.3g} steps of a resting overlap ({resting:.3e} m): use precision='float64' "
-                "or a smaller domain (coordinates nearer the origin)")
+                f"{resting / resolution:.3g} steps of the overlap of a particle resting under its own weight "
+                f"({resting:.3e} m): contacts that lightly loaded are off by up to a few steps (measured 0.7-2.7); use "
+                "precision='float64' or a smaller domain (coordinates nearer the origin)")
         r_min = float(sim.scene.particles.radius.min())
         if resolution > RADIUS_RESOLUTION * r_min:
             report.findings.append(
