@@ -67,8 +67,7 @@ def run_to_equilibrium(sim, unbalanced: float = 0.01, kinetic_energy: float | No
         contacts = sim.contacts()
         ratio = unbalanced_force_ratio(sim, contacts)
         if not warned:  # the overlap check of the monitors, once per call
-            overlaps = sim._overlap_ratios(contacts)
-            warned = sim.check_overlaps(float(overlaps.max()) if len(overlaps) else 0.0, stacklevel=2)
+            warned = sim.check_overlaps(sim.max_overlap_ratio(contacts), stacklevel=2)
         energy = sim.kinetic_energy()
         done = ratio < unbalanced and (kinetic_energy is None or energy < kinetic_energy)
         done = done and (condition is None or condition(sim))

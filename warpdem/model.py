@@ -225,8 +225,7 @@ def _mesh_arrays(scene: Scene, dev, ft, np_ft) -> dict:
         mesh_angular_velocity=per_mesh([m.angular_velocity for m in meshes]),
         mesh_material=wp.array(np.array([names.index(m.material) for m in meshes], dtype=np.int32), dtype=wp.int32,
                                device=dev),
-        mesh_reach=wp.array(np.array([np.linalg.norm(m.vertices - np.asarray(m.center), axis=1).max() for m in meshes],
-                                     dtype=np_ft), dtype=ft, device=dev),
+        mesh_reach=wp.array(np.array([m.reach for m in meshes], dtype=np_ft), dtype=ft, device=dev),
         mesh_bvh=bvh,
         mesh_ids=wp.array(np.array([b.id for b in bvh], dtype=np.uint64), dtype=wp.uint64, device=dev),
     )

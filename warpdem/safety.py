@@ -171,9 +171,7 @@ def impact_speed(sim) -> float:
     """The approach speed the estimates assume [m/s] (see the module docstring)."""
     scene = sim.scene
     speeds = np.linalg.norm(sim.velocities(), axis=1)
-    walls = [np.linalg.norm(w.velocity) for w in scene.planes] + [
-        np.linalg.norm(m.velocity) + np.linalg.norm(m.angular_velocity) * float(
-            np.linalg.norm(m.vertices - np.asarray(m.center), axis=1).max()) for m in scene.meshes]
+    walls = [np.linalg.norm(w.velocity) for w in scene.planes] + [m.surface_speed for m in scene.meshes]
     g = np.asarray(scene.gravity, float)
     g_norm = float(np.linalg.norm(g))
     fall = 0.0
@@ -233,9 +231,8 @@ def safety_report(sim) -> SafetyReport:
             "or stiffen less")
     r_min = float(sim.scene.particles.radius.min())
     # against a mesh: the fastest particle plus the fastest mesh surface, or the dry free fall
-    crossing = max(v / 2.0, float(np.linalg.norm(sim.velocities(), axis=1).max(initial=0.0)) + max(
-        (np.linalg.norm(m.velocity) + np.linalg.norm(m.angular_velocity) * float(
-            np.linalg.norm(m.vertices - np.asarray(m.center), axis=1).max()) for m in scene.meshes), default=0.0))
+    crossing = max(v / 2.0, float(np.linalg.norm(sim.velocities(), axis=1).max(initial=0.0))
+                   + max((m.surface_speed for m in scene.meshes), default=0.0))
     if scene.meshes and crossing * sim.dt > 0.5 * r_min:
         report.findings.append(
             f"at {crossing:.3g} m/s a particle moves {crossing * sim.dt:.3g} m per step relative to a mesh, more than "
@@ -309,21 +306,22 @@ class EnergyWatch:
             self.gravity = g
             self.masses = sim.masses()
             kinetic = sim.kinetic_energy()
-            self.start = kinetic + self.potential(sim)
+            self.start = kinetic + self.potential(sim.positions())
             diameter = 2.0 * float(np.mean(sim.scene.particles.radius))
             self.scale = max(kinetic, float(self.masses.sum()) * float(np.linalg.norm(g)) * diameter, 1e-300)
 
-    def potential(self, sim) -> float:
-        return -float(self.masses @ (sim.positions() @ self.gravity))
+    def potential(self, positions: np.ndarray) -> float:
+        """-sum m g.x [J] of particle positions (N, 3) [m] in scene order."""
+        return -float(self.masses @ (positions @ self.gravity))
 
     def disable(self) -> None:
         """An energy source was switched on (e.g. radii grown in place)."""
         self.enabled = False
 
-    def check(self, sim, kinetic_energy: float) -> None:
+    def check(self, sim, kinetic_energy: float, positions: np.ndarray) -> None:
         if not self.enabled or self.warned:
             return
-        gain = kinetic_energy + self.potential(sim) - self.start
+        gain = kinetic_energy + self.potential(positions) - self.start
         if not gain > self.factor * self.scale and np.isfinite(gain):
             return
         self.warned = True

@@ -83,6 +83,16 @@ class MeshWall:
     def moving(self) -> bool:
         return any(self.velocity) or any(self.angular_velocity)
 
+    @property
+    def reach(self) -> float:
+        """The largest corner distance from the pivot [m]."""
+        return float(np.linalg.norm(self.vertices - np.asarray(self.center), axis=1).max())
+
+    @property
+    def surface_speed(self) -> float:
+        """An upper bound of any surface point's speed [m/s]: |v| + |w| reach."""
+        return float(np.linalg.norm(self.velocity) + np.linalg.norm(self.angular_velocity) * self.reach)
+
     def pose(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """(rotation matrix R (3, 3), pivot c + v t [m]) at time t [s]."""
         w = np.asarray(self.angular_velocity, np.float64)

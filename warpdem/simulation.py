@@ -581,8 +581,7 @@ class Simulation:
         mesh_forces, mesh_torques = self._mesh_loads(evaluated)
         n = self.particle_count
         pair = c["j"] >= 0
-        ratios = self._overlap_ratios(c)
-        ratio = float(ratios.max()) if len(ratios) else 0.0
+        ratio = self.max_overlap_ratio(c)
         mon = Monitor(
             time=self.time, step=self.step_count, kinetic_energy=self.kinetic_energy(),
             coordination_number=2.0 * int(pair.sum()) / n, max_overlap_ratio=ratio,
@@ -595,17 +594,18 @@ class Simulation:
         if warn and self.fluid is not None:
             self.fluid.check_stability()
         if warn:
-            self._energy_watch.check(self, mon.kinetic_energy)
+            x = self.positions()
+            self._energy_watch.check(self, mon.kinetic_energy, x)
             self._check_regrowth()
-            self._check_escapes()
+            self._check_escapes(x)
         return mon
 
-    def _check_escapes(self) -> None:
+    def _check_escapes(self, x: np.ndarray) -> None:
         """Warn once when a particle is wholly behind a wall plane (it passed through: too fast for
         dt, or pushed through by an overlap) or outside a non-periodic domain."""
         if self._warned_escape:
             return
-        x, r = self.positions(), self.scene.particles.radius
+        r = self.scene.particles.radius
         where = ""
         for w, (point, normal) in enumerate(zip(self.wall_points(), self.model.wall_normal.numpy().astype(np.float64))):
             behind = np.flatnonzero((x - point) @ normal < -r)
@@ -653,6 +653,11 @@ class Simulation:
             f"with Simulation(..., neighbor_capacity={solver.neighbors.capacity}); a count this high for spheres of "
             "one size means overlaps far beyond the contact range (a compacting or exploding packing)",
             NumericalSafetyWarning, stacklevel=3)
+
+    def max_overlap_ratio(self, c: dict) -> float:
+        """The largest overlap over the smaller size among the contacts ``c`` (0 without any)."""
+        ratios = self._overlap_ratios(c)
+        return float(ratios.max()) if len(ratios) else 0.0
 
     def _overlap_ratios(self, c: dict) -> np.ndarray:
         """Overlap of each contact over the smaller size (the particle's, for a wall): the radius

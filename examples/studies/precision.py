@@ -15,43 +15,24 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 import time
 import warnings
+from pathlib import Path
 
 import numpy as np
 
 import warpdem as wd
 from warpdem.packing import lattice_positions, uniform_radii
 
-R, E, NU, RHO = 0.002, 1e7, 0.3, 2500.0
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from timestep import E, NU, PHASES, RHO, head_on, resting_overlap_error  # noqa: E402  (the same reference cases)
 
 
 def restitution_error(precision: str) -> float:
-    errors = []
-    for phase in (np.arange(8) + 0.5) / 8:
-        scene = wd.Scene(gravity=(0.0, 0.0, 0.0), precision=precision, clip_normal_force=False)
-        scene.add_material("m", density=RHO, young=E, poisson=NU, friction=0.0, restitution=0.5)
-        probe = wd.Simulation(_pair(scene, 0.0), device="cpu", safety_warnings=False)
-        sim = wd.Simulation(_pair(scene, (1 + phase) * 0.5 * probe.dt), device="cpu", safety_warnings=False)
-        touched = False
-        while True:
-            sim.step(1)
-            if len(sim.contacts()["i"]):
-                touched = True
-            elif touched:
-                break
-        v = sim.velocities()
-        errors.append(abs((v[1, 0] - v[0, 0]) / 0.5 - 0.5) / 0.5)
-    return float(np.mean(errors))
-
-
-def _pair(scene, gap):
-    import copy
-
-    s = copy.deepcopy(scene)
-    half = R + 0.5 * gap + 1e-9
-    s.add_spheres([[-half, 0, 0], [half, 0, 0]], R, "m", velocities=[[0.25, 0, 0], [-0.25, 0, 0]])
-    return s
+    """Mean relative error of e = 0.5 over 8 touch phases at the default dt (timestep.head_on)."""
+    return float(np.mean([abs(head_on(0.5, 0.2, phase, precision)[0] - 0.5) / 0.5
+                          for phase in (np.arange(PHASES) + 0.5) / PHASES]))
 
 
 def energy_drift(precision: str, steps: int = 200_000) -> float:
@@ -67,18 +48,6 @@ def energy_drift(precision: str, steps: int = 200_000) -> float:
         if not len(sim.contacts()["i"]):
             worst = max(worst, abs(sim.kinetic_energy() / start - 1.0))
     return worst
-
-
-def resting_overlap_error(precision: str, offset: float) -> float:
-    scene = wd.Scene(gravity=(0.0, 0.0, -9.81), precision=precision)
-    scene.add_material("m", density=RHO, young=E, poisson=NU, friction=0.0, restitution=0.3)
-    scene.add_spheres([[0, 0, offset + R]], R, "m")  # the contact's coordinate at z = offset
-    scene.add_plane((0, 0, offset), (0, 0, 1), "m")
-    sim = wd.Simulation(scene, device="cpu", safety_warnings=False, allow_overlap=True)  # float32 rounding at 1 m
-    sim.run(duration=0.3)
-    mass = RHO * 4 / 3 * math.pi * R**3
-    expected = (3 * mass * 9.81 / (4 * E / (2 * (1 - NU**2)) * math.sqrt(R))) ** (2 / 3)
-    return abs(sim.contacts()["overlap"][0] / expected - 1.0)
 
 
 def deposition(precision: str, count: int):
@@ -109,8 +78,9 @@ def main():
     rows = {}
     for precision in ("float32", "float64"):
         packing, cost, kinetic = deposition(precision, args.count)
-        rows[precision] = (restitution_error(precision), energy_drift(precision), resting_overlap_error(precision, 0.0),
-                           resting_overlap_error(precision, 1.0), packing, cost, kinetic)
+        rows[precision] = (restitution_error(precision), energy_drift(precision),
+                           abs(resting_overlap_error(precision=precision)),
+                           abs(resting_overlap_error(precision=precision, height=1.0)), packing, cost, kinetic)
     print("| precision | restitution error (e = 0.5) | elastic energy drift, 2e5 steps | resting overlap error at x = 0 "
           "| at x = 1 m | deposition packing fraction | wall s per simulated s | KE at the end [J] |")
     print("|---|---|---|---|---|---|---|---|")

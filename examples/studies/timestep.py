@@ -33,10 +33,11 @@ R, E, NU, RHO, V = 0.002, 1e7, 0.3, 2500.0, 0.5
 PHASES = 8  # first touches spread over one step: a single collision's error depends on where it falls
 
 
-def _pair(restitution: float, fraction: float, phase: float):
+def head_on(restitution: float, fraction: float, phase: float, precision: str = "float64"):
     """(rebound / approach speed ratio, kinetic energy after / before, dt) of a head-on collision
-    whose first touch falls ``phase`` (0..1) of a step after the start."""
-    scene = wd.Scene(gravity=(0.0, 0.0, 0.0), precision="float64", clip_normal_force=False)
+    of two spheres (unclipped law) whose first touch falls ``phase`` (0..1) of a step after the
+    start."""
+    scene = wd.Scene(gravity=(0.0, 0.0, 0.0), precision=precision, clip_normal_force=False)
     scene.add_material("m", density=RHO, young=E, poisson=NU, friction=0.0, restitution=restitution)
     probe = wd.Simulation(_two(scene, 0.0), device="cpu", dt_factor=fraction, safety_warnings=False)
     gap = (1.0 + phase) * V * probe.dt  # touching during the second step
@@ -63,13 +64,15 @@ def _two(scene, gap):
     return s
 
 
-def _resting(fraction: float) -> float:
-    """Relative error of the resting overlap of a sphere settled on a wall."""
-    scene = wd.Scene(gravity=(0.0, 0.0, -9.81), precision="float64")
+def resting_overlap_error(fraction: float = 0.2, precision: str = "float64", height: float = 0.0) -> float:
+    """Relative error of the resting overlap of a sphere settled on a wall at z = ``height`` [m]
+    (float32's spacing grows with the coordinate), against Hertz's (3 m g / (4 E* sqrt r))^(2/3)."""
+    scene = wd.Scene(gravity=(0.0, 0.0, -9.81), precision=precision)
     scene.add_material("m", density=RHO, young=E, poisson=NU, friction=0.0, restitution=0.3)
-    scene.add_spheres([[0, 0, R]], R, "m")
-    scene.add_plane((0, 0, 0), (0, 0, 1), "m")
-    sim = wd.Simulation(scene, device="cpu", dt_factor=fraction, safety_warnings=False)
+    scene.add_spheres([[0, 0, height + R]], R, "m")
+    scene.add_plane((0, 0, height), (0, 0, 1), "m")
+    # allow_overlap: in float32 at 1 m the touching start may round into a tiny overlap
+    sim = wd.Simulation(scene, device="cpu", dt_factor=fraction, safety_warnings=False, allow_overlap=True)
     sim.run(duration=0.3)
     mass = RHO * 4 / 3 * math.pi * R**3
     e_star = E / (2 * (1 - NU**2))
@@ -81,12 +84,12 @@ def study():
     rows = []
     for f in FRACTIONS:
         phases = (np.arange(PHASES) + 0.5) / PHASES
-        elastic = [_pair(1.0, f, p) for p in phases]
-        damped = [_pair(0.5, f, p) for p in phases]
+        elastic = [head_on(1.0, f, p) for p in phases]
+        damped = [head_on(0.5, f, p) for p in phases]
         dt = elastic[0][2]
         energy = np.mean([abs(k - 1.0) for _, k, _ in elastic])
         restitution = np.mean([abs(ratio - 0.5) / 0.5 for ratio, _, _ in damped])
-        rows.append((f, 1.0 / dt, energy, restitution, abs(_resting(f))))
+        rows.append((f, 1.0 / dt, energy, restitution, abs(resting_overlap_error(f))))
     return rows
 
 
