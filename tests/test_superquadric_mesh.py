@@ -2,7 +2,6 @@
 ellipsoids (support function h(m) = |A R^T m|), and whole runs against planes and ridges."""
 
 import numpy as np
-import pytest
 import warp as wp
 
 import warpdem as wd
