@@ -172,6 +172,7 @@ def load_checkpoint(path, device=None):
         if tuple(array.shape) != tuple(value.shape[: array.ndim]):
             raise CheckpointError(f"checkpoint {path}: {name} has shape {value.shape}, the scene needs {array.shape}")
         array.assign(value)
+    solver.refresh_packed()
     solver._invalidate()
     if sim.fluid is not None:
         missing = [name for name in sim.fluid.state_arrays() if name not in datasets]

@@ -46,6 +46,7 @@ class KernelConfig:
     external_force: bool = False  # a per-particle force held between coupling steps (the fluid's), scene order
     meshes: bool = False  # triangle-mesh walls: per-particle candidate triangles and mesh contact slots
     moving_meshes: bool = False  # some mesh moves: particles are taken into each mesh's frame at the step time
+    one_particle_material: bool = False  # every particle has the same material (walls may differ)
 
 
 def make_contact_law(cfg: KernelConfig):

@@ -155,6 +155,7 @@ def build_model(scene: Scene, device) -> tuple[Model, State]:
         external_force=scene.fluid is not None,
         meshes=bool(scene.meshes),
         moving_meshes=any(m.moving for m in scene.meshes),
+        one_particle_material=len(np.unique(p.material)) == 1,
     )
     v3 = wp.types.vector(3, ft)
     params_t = wp.types.vector(PAIR_PARAM_COUNT, ft)

@@ -17,6 +17,7 @@ from .detection import NeighborList
 from .errors import SimulationError
 from .model import Model, State
 from .step_kernels import step_kernels
+from .step_tuning import StepTuning, make_pack_kernel, make_pack_motion_kernel
 from .cell_control import CellControl
 from .wall_control import WallControl
 
@@ -33,10 +34,13 @@ class Solver:
         block_steps: steps per block; one graph per block length and parity.
         use_graph: capture and replay blocks as graphs (default True; False launches from Python).
         rebuild_every_step: rebuild the list before every step (for tests of the rebuild logic).
+        tuning: how the step kernel is compiled and launched (same results; default: the
+            measured best, with ``WARPDEM_STEP_TUNING`` applied - see :mod:`warpdem.step_tuning`).
     """
 
     def __init__(self, model: Model, state: State, dt: float, skin: float, block_steps: int = 64,
-                 use_graph: bool = True, rebuild_every_step: bool = False, neighbor_capacity: int = 16):
+                 use_graph: bool = True, rebuild_every_step: bool = False, neighbor_capacity: int = 16,
+                 tuning: StepTuning | None = None):
         if block_steps < 1:
             raise ValueError(f"block_steps = {block_steps}: must be >= 1")
         self.model = model
@@ -60,7 +64,15 @@ class Solver:
         # t = (clock + block_step) dt, the same bits however the run was cut into blocks
         self.clock = wp.zeros(1, dtype=wp.float64, device=dev)
         self.neighbors.clock, self.neighbors.dt = self.clock, self.dt  # a rebuild places the meshes at its step
-        self.step_kernel, self.evaluate_kernel, self.pairs_kernel = step_kernels(model.config)
+        self.tuning = StepTuning.from_environment() if tuning is None else tuning
+        self.step_kernel, self.evaluate_kernel, self.pairs_kernel = step_kernels(model.config, self.tuning)
+        # (x, y, z, r) of each parity's state for the step's neighbour reads (step_tuning.py)
+        packed_count = model.particle_count if self.tuning.packed_gather else 1
+        vec4 = wp.types.vector(4, model.config.float_type)
+        self._packed = [wp.zeros(packed_count, dtype=vec4, device=dev) for _ in range(2)]
+        # (v, w) of each parity's state, two 4-vectors a particle (step_tuning.py)
+        motion_count = 2 * model.particle_count if self.tuning.packed_motion else 1
+        self._motion = [wp.zeros(motion_count, dtype=vec4, device=dev) for _ in range(2)]
         # the specimen box's servo state (None without one); its kernel runs after every step
         self.wall_control = WallControl(model, model.specimen_walls, 0.0) if model.config.wall_loads else None
         self._no_wall_load = wp.zeros((1, 4), dtype=wp.int64, device=dev)
@@ -92,6 +104,19 @@ class Solver:
     def _rebuild(self, block_step: int) -> None:
         current, scratch = self._views[self.parity]
         self.neighbors.rebuild(current, scratch, self.status, self.rebuild_flag, block_step)
+        self.refresh_packed()
+
+    def refresh_packed(self) -> None:
+        """Rewrite the packed (x, y, z, r) copy of the current state (after the host or a rebuild
+        changed positions or radii; a launch, so it may be captured)."""
+        current, ft = self._views[self.parity][0], self.model.config.float_type
+        n, dev = self.model.particle_count, self.model.device
+        if self.tuning.packed_gather:
+            wp.launch(make_pack_kernel(ft), n, inputs=[current.position, current.radius],
+                      outputs=[self._packed[self.parity]], device=dev)
+        if self.tuning.packed_motion:
+            wp.launch(make_pack_motion_kernel(ft), n, inputs=[current.velocity, current.angular_velocity],
+                      outputs=[self._motion[self.parity]], device=dev)
 
     def _record_step_launches(self):
         m, nl = self.model, self.neighbors
@@ -122,9 +147,12 @@ class Solver:
                         self._no_cell_load if self.cell_control is None else self.cell_control.cell_load,
                         ft(2.0 * m.radius_max + nl.skin), nl.reference_position,
                         ft(self._trigger), self.clock, ft(self.dt), 0, self.status, self.rebuild_flag,
+                        self._packed[parity], self._motion[parity],
                     ],
-                    outputs=[out.position, out.velocity, out.angular_velocity, out.orientation, out.angular_momentum],
+                    outputs=[out.position, out.velocity, out.angular_velocity, out.orientation, out.angular_momentum,
+                             self._packed[1 - parity], self._motion[1 - parity]],
                     device=m.device,
+                    block_dim=self.tuning.block_dim,
                     record_cmd=True,
                 )
             )
@@ -298,6 +326,7 @@ class Solver:
     def bytes_per_particle(self) -> float:
         """Device memory held by the state buffers and the neighbour list, per particle [B]."""
         arrays = {a.ptr: a.capacity for views in self._views for view in views for a in vars(view).values()}
+        arrays.update({a.ptr: a.capacity for a in self._packed + self._motion})
         return sum(arrays.values()) / self.model.particle_count + self.neighbors.bytes_per_particle
 
     @property

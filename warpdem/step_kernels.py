@@ -31,15 +31,27 @@ from .contact_masks import mask_bit, spring_may_be_set
 from .contact_params import PAIR_DAMPING, PAIR_PARAM_COUNT, SPHERE_INERTIA_FACTOR, SPHERE_VOLUME_FACTOR
 from .laws import KernelConfig, make_contact_law, make_minimum_image
 from .mesh_kernels import MESH_SLOTS, make_mesh_contacts
+from .step_tuning import StepTuning, make_packed_load, make_packed_store
 from .superquadric_forces import make_superquadric_forces
 
 
 
 @functools.cache
-def step_kernels(cfg: KernelConfig):
-    """The step and evaluate kernels for one scene configuration."""
+def step_kernels(cfg: KernelConfig, tuning: StepTuning = StepTuning()):
+    """The step and evaluate kernels for one scene configuration (the step compiled as ``tuning``
+    says: see :mod:`warpdem.step_tuning`)."""
     ft = cfg.float_type
     vec3 = wp.types.vector(3, ft)
+    vec4 = wp.types.vector(4, ft)
+    packed = tuning.packed_gather
+    packed_motion = tuning.packed_motion
+    load_packed, store_packed = make_packed_load(ft), make_packed_store(ft)
+    hoist = tuning.hoist_material and cfg.one_particle_material
+    step_options = {"module": "unique", "enable_backward": False, "grid_stride": not tuning.lean_launch}
+    if tuning.max_registers:
+        step_options["cuda_max_registers"] = tuning.max_registers
+    if tuning.fast_math:
+        step_options["module_options"] = {"fast_math": True}
     params_t = wp.types.vector(PAIR_PARAM_COUNT, ft)
     contact = make_contact_law(cfg)
     minimum_image = make_minimum_image(ft, cfg.periodic)
@@ -270,7 +282,7 @@ def step_kernels(cfg: KernelConfig):
             xi, -normal, delta, deepest, shape_operator, ri, mi, inertia_i, vi, wi, surface_velocity, spring, p, dt)
         return True, -normal, delta, fn, f, torque, s_new, lever, slot, normal
 
-    @wp.kernel(module="unique", enable_backward=False)
+    @wp.kernel(**step_options)
     def step(
         position_in: wp.array(dtype=vec3),
         velocity_in: wp.array(dtype=vec3),
@@ -329,11 +341,15 @@ def step_kernels(cfg: KernelConfig):
         block_step: int,
         status: wp.array(dtype=wp.int32),
         rebuild_flag: wp.array(dtype=wp.int32),
+        packed_in: wp.array(dtype=vec4),
+        motion_in: wp.array(dtype=vec4),
         position_out: wp.array(dtype=vec3),
         velocity_out: wp.array(dtype=vec3),
         angular_velocity_out: wp.array(dtype=vec3),
         orientation_out: wp.array(dtype=quat),
         angular_momentum_out: wp.array(dtype=vec3),
+        packed_out: wp.array(dtype=vec4),
+        motion_out: wp.array(dtype=vec4),
     ):
         i = wp.tid()
         if status[st.FROZEN] != 0:
@@ -343,7 +359,8 @@ def step_kernels(cfg: KernelConfig):
         wi = angular_velocity_in[i]
         ri = radius[i]
         mat_i = material[i]
-        mi = sphere_mass(ri, material_density[mat_i])
+        density_i = material_density[mat_i]
+        mi = sphere_mass(ri, density_i)
         inertia_i = vec3(ft(0.0))
         shape_i = int(-1)
         qi = quat()
@@ -366,6 +383,9 @@ def step_kernels(cfg: KernelConfig):
         now = wp.uint32(0)
         if wp.static(cfg.friction):
             was = contact_mask[i]
+        same_params = params_t()
+        if wp.static(hoist):  # every partner has i's material
+            same_params = pair_params[mat_i, mat_i]
         for k in range(neighbor_count[i]):
             j = neighbor[k, i]
             if wp.static(sq):
@@ -377,9 +397,17 @@ def step_kernels(cfg: KernelConfig):
                         if wp.length_sq(spring[k, i]) > ft(0.0):
                             now = now | mask_bit(k)
                     continue
-            d = minimum_image(position_in[j] - xi, box)
+            xj = vec3()
+            rj = ft(0.0)
+            if wp.static(packed):
+                xr = load_packed(packed_in, j)
+                xj = vec3(xr[0], xr[1], xr[2])
+                rj = xr[3]
+            else:
+                xj = position_in[j]
+                rj = radius[j]
+            d = minimum_image(xj - xi, box)
             dist2 = wp.dot(d, d)
-            rj = radius[j]
             touching = dist2 < (ri + rj) * (ri + rj)
             mat_j = int(0)
             s = vec3(ft(0.0))
@@ -391,16 +419,31 @@ def step_kernels(cfg: KernelConfig):
             s_new = vec3(ft(0.0))
             lever = vec3(ft(0.0))
             if touching:
-                mat_j = material[j]
+                p = same_params
+                mj = ft(0.0)
+                if wp.static(hoist):
+                    mj = sphere_mass(rj, density_i)
+                else:
+                    mat_j = material[j]
+                    p = pair_params[mat_i, mat_j]
+                    mj = sphere_mass(rj, material_density[mat_j])
                 if wp.static(cfg.friction):
                     s = spring[k, i]
-                mj = sphere_mass(rj, material_density[mat_j])
+                vj = vec3()
+                wj = vec3()
+                if wp.static(packed_motion):
+                    vw = load_packed(motion_in, 2 * j)
+                    ww = load_packed(motion_in, 2 * j + 1)
+                    vj = vec3(vw[0], vw[1], vw[2])
+                    wj = vec3(vw[3], ww[0], ww[1])
+                else:
+                    vj = velocity_in[j]
+                    wj = angular_velocity_in[j]
                 n, delta, fn, f, t, s_new, lever = pair_contact(
-                    d, dist2, ri, rj, mi, mj, vi, add_affine(velocity_in[j], rate, d), wi, angular_velocity_in[j],
-                    s, pair_params[mat_i, mat_j], dt,
+                    d, dist2, ri, rj, mi, mj, vi, add_affine(vj, rate, d), wi, wj, s, p, dt,
                 )
                 if wp.static(cfg.deforming_cell):
-                    stiffness, damping = contact_stiffness_damping(fn, delta, mi * mj / (mi + mj), pair_params[mat_i, mat_j])
+                    stiffness, damping = contact_stiffness_damping(fn, delta, mi * mj / (mi + mj), p)
                     geometry = wp.cw_div(wp.cw_mul(wp.cw_mul(d, d), wp.cw_mul(d, d)), vec3(dist2))
                     load_stress = load_stress + wp.cw_mul(d, f)
                     load_stiffness = load_stiffness + stiffness * geometry
@@ -519,6 +562,11 @@ def step_kernels(cfg: KernelConfig):
         position_out[i] = x_new
         velocity_out[i] = v_new
         angular_velocity_out[i] = w_new
+        if wp.static(packed):
+            store_packed(packed_out, i, vec4(x_new[0], x_new[1], x_new[2], ri))
+        if wp.static(packed_motion):
+            store_packed(motion_out, 2 * i, vec4(v_new[0], v_new[1], v_new[2], w_new[0]))
+            store_packed(motion_out, 2 * i + 1, vec4(w_new[1], w_new[2], ft(0.0), ft(0.0)))
         if wp.static(not cfg.deforming_cell):
             moved = minimum_image(x_new - reference_position[i], box_length)
             if wp.dot(moved, moved) > half_skin_squared:

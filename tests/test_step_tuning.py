@@ -1,0 +1,63 @@
+"""The step kernel's tuning options (warpdem/step_tuning.py) change its speed, never its results."""
+
+import numpy as np
+import pytest
+
+import warpdem as wd
+from helpers import periodic_gas
+from warpdem.packing import lattice_positions
+from warpdem.step_tuning import ENVIRONMENT_VARIABLE, StepTuning
+
+PLAIN = "packed_gather=0,hoist_material=0,lean_launch=0"
+ALL = "packed_gather=1,packed_motion=1,hoist_material=1,lean_launch=1"
+
+
+def _walled_pile(materials: int):
+    """Spheres falling into a box with friction (rebuilds, wall and pair springs); ``materials``
+    particle materials (one: the hoisted pair parameters; two: per-contact lookups)."""
+    scene = wd.Scene(gravity=(0, 0, -9.81), precision="float32")
+    for name, young in (("a", 5e7), ("b", 2e7)):
+        scene.add_material(name, density=2500.0, young=young, poisson=0.25, friction=0.5, restitution=0.5)
+    scene.add_material("wall", young=2e11, poisson=0.3, friction=0.4, restitution=0.6)
+    r = 1e-3
+    pos = lattice_positions((0, 0, 0), (0.012, 0.012, 0.03), 2.2 * r, jitter=0.2 * r, seed=4)
+    v = np.random.default_rng(5).normal(0.0, 0.3, pos.shape) - [0.0, 0.0, 0.5]
+    half = len(pos) // 2
+    scene.add_spheres(pos[:half], r, "a", velocities=v[:half])
+    scene.add_spheres(pos[half:], 0.8 * r, "a" if materials == 1 else "b", velocities=v[half:])
+    scene.add_box((-r, -r, -r), (0.013, 0.013, 0.04), "wall")
+    return scene
+
+
+def _run(scene, steps, tuning, monkeypatch):
+    monkeypatch.setenv(ENVIRONMENT_VARIABLE, tuning)
+    sim = wd.Simulation(scene, device="cpu", safety_warnings=False)
+    sim.step(steps)
+    return sim
+
+
+@pytest.mark.parametrize("scene", ["pile, one material", "pile, two materials", "periodic gas"])
+def test_tuned_step_is_bitwise_the_plain_step(scene, monkeypatch):
+    make = {"pile, one material": lambda: _walled_pile(1), "pile, two materials": lambda: _walled_pile(2),
+            "periodic gas": lambda: periodic_gas(precision="float32", friction=0.5, restitution=0.5, speed=0.5)}[scene]
+    plain = _run(make(), 3000, PLAIN, monkeypatch)
+    assert not plain.solver.tuning.packed_gather
+    tunings = ["", ALL] if scene.startswith("pile") else [""]  # the default, every option
+    for tuning in tunings:
+        tuned = _run(make(), 3000, tuning, monkeypatch)
+        assert tuned.solver.tuning == StepTuning.parse(tuning) and tuned.solver.tuning.packed_gather
+        assert tuned.model.config.one_particle_material == (scene != "pile, two materials")
+        assert tuned.solver.rebuild_count > 3 and len(tuned.contacts()["i"]) > 3
+        for name in ("positions", "velocities", "angular_velocities"):
+            assert np.array_equal(getattr(tuned, name)(), getattr(plain, name)()), (tuning, name)
+
+
+def test_tuning_from_the_environment(monkeypatch):
+    monkeypatch.setenv(ENVIRONMENT_VARIABLE, "packed_gather=0, block_dim=128")
+    t = StepTuning.from_environment()
+    assert not t.packed_gather and t.block_dim == 128 and t.hoist_material
+    assert StepTuning.parse(t.describe()) == t
+    with pytest.raises(ValueError, match="unknown option 'packd'"):
+        StepTuning.parse("packd=1")
+    with pytest.raises(ValueError, match="use 0 or 1"):
+        StepTuning.parse("packed_gather=yes")

@@ -1,0 +1,158 @@
+"""How the step kernel is compiled and launched: choices that change its speed, never its results.
+
+Every option here leaves the trajectories bitwise the same (tests/test_step_tuning.py runs
+each against the plain kernel); they exist so that ``examples/benchmarks/step_variants.py`` can
+measure what each buys on a GPU. The defaults are the measured best (docs/performance.md).
+
+``packed_gather``: the step reads a neighbour's position and radius as one (x, y, z, r) vector of
+16 bytes (32 in float64) instead of four separate 4-byte loads from two arrays. The step kernel
+writes that vector beside the new position, a rebuild writes it after reordering, and
+:meth:`warpdem.solver.Solver.refresh_packed` after any other host-side change of positions or radii.
+On CUDA the load is one vectorised read through the read-only cache (``__ldg``); the buffer
+it reads is never written by the same launch.
+"""
+
+
+import os
+import functools
+from dataclasses import dataclass, fields, replace
+
+import warp as wp
+
+ENVIRONMENT_VARIABLE = "WARPDEM_STEP_TUNING"
+
+
+@dataclass(frozen=True)
+class StepTuning:
+    packed_gather: bool = True  # neighbour (x, y, z, r) as one vector load
+    packed_motion: bool = False  # a touching neighbour's velocity and angular velocity as two vector loads
+    hoist_material: bool = True  # one particle material: its pair parameters read once per particle, not per contact
+    lean_launch: bool = True  # no grid-stride loop in the step kernel (fewer registers)
+    block_dim: int = 256  # CUDA threads per block of the step kernel
+    max_registers: int = 0  # CUDA register cap per thread of the step kernel (0: the compiler's choice)
+    fast_math: bool = False  # CUDA fast math: approximate sqrt and division - CHANGES results; measurement only
+
+    @classmethod
+    def from_environment(cls) -> "StepTuning":
+        """The defaults, with ``WARPDEM_STEP_TUNING="name=value,..."`` applied (for benchmarks)."""
+        text = os.environ.get(ENVIRONMENT_VARIABLE, "").strip()
+        return cls.parse(text) if text else cls()
+
+    @classmethod
+    def parse(cls, text: str) -> "StepTuning":
+        known = {f.name: f.type for f in fields(cls)}
+        changes = {}
+        for item in filter(None, (part.strip() for part in text.split(","))):
+            name, _, value = item.partition("=")
+            name = name.strip()
+            if name not in known:
+                raise ValueError(f"{ENVIRONMENT_VARIABLE}: unknown option {name!r} (known: {', '.join(known)})")
+            if known[name] in (bool, "bool"):
+                if value.strip() not in ("0", "1"):
+                    raise ValueError(f"{ENVIRONMENT_VARIABLE}: {name}={value!r}: use 0 or 1")
+                changes[name] = value.strip() == "1"
+            else:
+                changes[name] = int(value)
+        return replace(cls(), **changes)
+
+    def describe(self) -> str:
+        return ",".join(f"{f.name}={int(getattr(self, f.name))}" for f in fields(self))
+
+
+_SNIPPETS = {
+    # one 16-byte (float) or two 16-byte (double) loads through the read-only cache on CUDA
+    wp.float32: """
+#if defined(__CUDA_ARCH__)
+    const float4 v = __ldg(reinterpret_cast<const float4*>(packed.data) + index);
+    return wp::vec_t<4, float>(v.x, v.y, v.z, v.w);
+#else
+    return packed.data[index];
+#endif
+""",
+    wp.float64: """
+#if defined(__CUDA_ARCH__)
+    const double2* p = reinterpret_cast<const double2*>(packed.data) + 2 * index;
+    const double2 a = __ldg(p);
+    const double2 b = __ldg(p + 1);
+    return wp::vec_t<4, double>(a.x, a.y, b.x, b.y);
+#else
+    return packed.data[index];
+#endif
+""",
+}
+
+
+@functools.cache
+def make_packed_load(ft):
+    """``load_packed(packed, index)``: entry ``index`` of a contiguous array of 4-vectors."""
+    vec4 = wp.types.vector(4, ft)
+
+    @wp.func_native(_SNIPPETS[ft])
+    def load_packed(packed: wp.array(dtype=vec4), index: int) -> vec4: ...
+
+    return load_packed
+
+
+_STORE_SNIPPETS = {
+    wp.float32: """
+#if defined(__CUDA_ARCH__)
+    reinterpret_cast<float4*>(packed.data)[index] = make_float4(value[0], value[1], value[2], value[3]);
+#else
+    packed.data[index] = value;
+#endif
+""",
+    wp.float64: """
+#if defined(__CUDA_ARCH__)
+    double2* p = reinterpret_cast<double2*>(packed.data) + 2 * index;
+    p[0] = make_double2(value[0], value[1]);
+    p[1] = make_double2(value[2], value[3]);
+#else
+    packed.data[index] = value;
+#endif
+""",
+}
+
+
+@functools.cache
+def make_packed_store(ft):
+    """``store_packed(packed, index, value)``: one vector store of a 4-vector on CUDA."""
+    vec4 = wp.types.vector(4, ft)
+
+    @wp.func_native(_STORE_SNIPPETS[ft])
+    def store_packed(packed: wp.array(dtype=vec4), index: int, value: vec4): ...
+
+    return store_packed
+
+
+@functools.cache
+def make_pack_kernel(ft):
+    """``pack(position, radius, packed)``: packed[i] = (x, y, z, r)."""
+    vec3 = wp.types.vector(3, ft)
+    vec4 = wp.types.vector(4, ft)
+
+    @wp.kernel(module="unique", enable_backward=False)
+    def pack(position: wp.array(dtype=vec3), radius: wp.array(dtype=ft), packed: wp.array(dtype=vec4)):
+        i = wp.tid()
+        x = position[i]
+        packed[i] = vec4(x[0], x[1], x[2], radius[i])
+
+    return pack
+
+
+@functools.cache
+def make_pack_motion_kernel(ft):
+    """``pack_motion(velocity, angular_velocity, motion)``: motion[2i], motion[2i+1] =
+    (vx, vy, vz, wx), (wy, wz, 0, 0)."""
+    vec3 = wp.types.vector(3, ft)
+    vec4 = wp.types.vector(4, ft)
+
+    @wp.kernel(module="unique", enable_backward=False)
+    def pack_motion(velocity: wp.array(dtype=vec3), angular_velocity: wp.array(dtype=vec3),
+                    motion: wp.array(dtype=vec4)):
+        i = wp.tid()
+        v = velocity[i]
+        w = angular_velocity[i]
+        motion[2 * i] = vec4(v[0], v[1], v[2], w[0])
+        motion[2 * i + 1] = vec4(w[1], w[2], ft(0.0), ft(0.0))
+
+    return pack_motion
