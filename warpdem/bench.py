@@ -132,6 +132,7 @@ def measure(n: int, device, steps: int, settle_time=None, precision: str = "floa
         "settle_s": sim.time,
         "setup_wall_s": t_settled - t_build,
         "kinetic_energy": sim.kinetic_energy(),
+        "tuning": sim.solver.tuning.changes(),
     }
 
 
@@ -172,7 +173,7 @@ def format_row(r: dict) -> str:
         f"{r['device']:<28} N={r['n']:<9d} {r['shape']:<12} {r['law']:<22} {r['precision']:<8} "
         f"{r['particle_steps_per_s']:.3e} particle-steps/s  {r['contacts_per_s']:.3e} contacts/s  "
         f"Z={r['contacts_per_particle']:.2f}  rebuilds={r['rebuilds']}  {r['bytes_per_particle']:.0f} B/particle  "
-        f"{superquadric}(settled {r['settle_s']:.3f} s in {r['setup_wall_s']:.1f} s wall)"
+        f"{superquadric}tuning={r['tuning']}  (settled {r['settle_s']:.3f} s in {r['setup_wall_s']:.1f} s wall)"
     )
 
 

@@ -58,6 +58,13 @@ class StepTuning:
     def describe(self) -> str:
         return ",".join(f"{f.name}={int(getattr(self, f.name))}" for f in fields(self))
 
+    def changes(self) -> str:
+        """The options that differ from the defaults ("default" if none)."""
+        default = StepTuning()
+        changed = [f"{f.name}={int(getattr(self, f.name))}" for f in fields(self)
+                   if getattr(self, f.name) != getattr(default, f.name)]
+        return ",".join(changed) or "default"
+
 
 _SNIPPETS = {
     # one 16-byte (float) or two 16-byte (double) loads through the read-only cache on CUDA

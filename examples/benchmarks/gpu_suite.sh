@@ -3,12 +3,15 @@
 #   bash examples/benchmarks/gpu_suite.sh [OUT_DIR] [bench sizes ...]
 # Needs warp-lang importable (PYTHONPATH) and, for the roofline probe, nvcc and dembench.cu in
 # ROOFLINE_SRC (default .gpu/part2/dembench.cu, a copy of ../shared/tools/roofline/dembench.cu).
+# ROWS (default "f64 poly ellipsoid") picks the extra rows at N = 1e6 (ellipsoids: 1e5);
+# EXAMPLE_DEM=1 adds Warp's own DEM example as a baseline.
 set -uo pipefail
 out=${1:-/tmp/warpdem-gpu}; shift || true
 sizes=${*:-100000 1000000 4000000}
+rows=${ROWS-f64 poly ellipsoid}
 mkdir -p "$out"
 src=${ROOFLINE_SRC:-.gpu/part2/dembench.cu}
-nvidia-smi --query-gpu=name,memory.total,clocks.max.sm,clocks.max.mem --format=csv | tee "$out/gpu.txt"
+nvidia-smi --query-gpu=name,memory.total,clocks.max.sm,clocks.max.mem,driver_version --format=csv | tee "$out/gpu.txt"
 python3 -m warpdem.cli info
 if [ -f "$src" ] && command -v nvcc >/dev/null; then
   nvcc -O3 -arch=sm_90 -o /tmp/dembench "$src" && {
@@ -16,6 +19,15 @@ if [ -f "$src" ] && command -v nvcc >/dev/null; then
     /tmp/dembench L fcc 126 200 20 16
   } 2>&1 | tee "$out/roofline.txt"
 fi
-python3 examples/benchmarks/warp_example_dem.py --device cuda:0 | tee "$out/warp_example_dem.txt"
-python3 -m warpdem.cli bench --device cuda:0 --n $sizes --steps 1000 | tee "$out/bench_f32.txt"
-python3 -m warpdem.cli bench --device cuda:0 --n 1000000 --steps 1000 --precision float64 | tee "$out/bench_f64.txt"
+if [ "${EXAMPLE_DEM:-0}" = 1 ]; then
+  python3 examples/benchmarks/warp_example_dem.py --device cuda:0 | tee "$out/warp_example_dem.txt"
+fi
+bench="python3 -m warpdem.cli bench --device cuda:0 --steps 1000"
+$bench --n $sizes | tee "$out/bench_f32.txt"
+for row in $rows; do
+  case $row in
+    f64) $bench --n 1000000 --precision float64 ;;
+    poly) $bench --n 1000000 --radius-ratio 3 ;;
+    ellipsoid) $bench --n 100000 --shape ellipsoid ;;
+  esac | tee "$out/bench_$row.txt"
+done
