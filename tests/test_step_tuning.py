@@ -45,17 +45,43 @@ def test_tuned_step_is_bitwise_the_plain_step(scene, monkeypatch):
     tunings = ["", ALL] if scene.startswith("pile") else [""]  # the default, every option
     for tuning in tunings:
         tuned = _run(make(), 3000, tuning, monkeypatch)
-        assert tuned.solver.tuning == StepTuning.parse(tuning) and tuned.solver.tuning.packed_gather
+        assert tuned.solver.tuning == StepTuning.parse(tuning)
         assert tuned.model.config.one_particle_material == (scene != "pile, two materials")
         assert tuned.solver.rebuild_count > 3 and len(tuned.contacts()["i"]) > 3
         for name in ("positions", "velocities", "angular_velocities"):
             assert np.array_equal(getattr(tuned, name)(), getattr(plain, name)()), (tuning, name)
 
 
+def test_touching_pairs_first_changes_only_the_order_of_the_force_sums(monkeypatch):
+    """Rows list the pairs touching at the rebuild first: right after one, a row's touching
+    entries are exactly its first ones; the run agrees with the unsorted list to round-off."""
+    kw = {"precision": "float64", "friction": 0.5, "restitution": 0.5, "speed": 0.5}
+    sorted_run = _run(periodic_gas(**kw), 400, "", monkeypatch)
+    unsorted_run = _run(periodic_gas(**kw), 400, "touching_first=0", monkeypatch)
+    assert sorted_run.solver.tuning.touching_first and not unsorted_run.solver.tuning.touching_first
+    assert sorted_run.solver.rebuild_count > 10
+    assert np.abs(sorted_run.positions() - unsorted_run.positions()).max() < 1e-12 * 0.002
+    assert np.abs(sorted_run.angular_velocities() - unsorted_run.angular_velocities()).max() < 1e-8
+    pile = _run(_walled_pile(1), 3000, "", monkeypatch)
+    solver = pile.solver
+    solver.rebuild_now(pile.step_count)
+    nl, state = solver.neighbors, solver.state
+    x, r = state.position.numpy().astype(np.float64), state.radius.numpy().astype(np.float64)
+    count, neighbor = nl.count.numpy(), nl.neighbor.numpy()
+    rows_with_both = 0
+    for i in range(len(count)):
+        j = neighbor[: count[i], i]
+        touching = np.linalg.norm(x[j] - x[i], axis=1) < r[j] + r[i]
+        leading = int(touching.sum())
+        assert touching[:leading].all() and not touching[leading:].any(), i
+        rows_with_both += 0 < leading < count[i]
+    assert rows_with_both > 100
+
+
 def test_tuning_from_the_environment(monkeypatch):
-    monkeypatch.setenv(ENVIRONMENT_VARIABLE, "packed_gather=0, block_dim=128")
+    monkeypatch.setenv(ENVIRONMENT_VARIABLE, "packed_gather=1, block_dim=128")
     t = StepTuning.from_environment()
-    assert not t.packed_gather and t.block_dim == 128 and t.hoist_material
+    assert t.packed_gather and t.block_dim == 128 and t.hoist_material
     assert StepTuning.parse(t.describe()) == t
     with pytest.raises(ValueError, match="unknown option 'packd'"):
         StepTuning.parse("packd=1")

@@ -77,12 +77,12 @@ class NeighborList:
     centre of the pair's lower-id particle [m] (0: none).
     """
 
-    def __init__(self, model: Model, skin: float, capacity: int = INITIAL_CAPACITY):
+    def __init__(self, model: Model, skin: float, capacity: int = INITIAL_CAPACITY, touching_first: bool = False):
         self.model = model
         self.skin = float(skin)
         self.grid = CellGrid.build(model, self.skin)
         self.kernels = detection_kernels(model.config.float_type, model.periodic, model.config.superquadrics,
-                                         model.config.deforming_cell)
+                                         model.config.deforming_cell, touching_first)
         n, dev, v3 = model.particle_count, model.device, model.vec3
         self.keep_springs = model.config.friction
         self.count = wp.zeros(n, dtype=wp.int32, device=dev)

@@ -17,11 +17,14 @@ from .contact_masks import mask_bit
 
 
 @functools.cache
-def detection_kernels(ft, periodic: tuple, superquadrics: bool = False, deforming: bool = False):
+def detection_kernels(ft, periodic: tuple, superquadrics: bool = False, deforming: bool = False,
+                      touching_first: bool = False):
     """Kernels for one precision ``ft`` (wp.float32/64), periodicity (three bools), whether
     superquadric arrays (orientation, angular momentum, shape, contact warm starts) are carried,
     and whether the periodic cell deforms (its lengths then come from ``cell[0]`` on the device;
-    the grid keeps its cell counts, each cell L / dims)."""
+    the grid keeps its cell counts, each cell L / dims). ``touching_first``: each row lists the
+    pairs touching at the rebuild (bounding spheres overlapping) before the others, so that the
+    lanes of a GPU warp take their contact branches at the same entries (see step_tuning.py)."""
     vec3 = wp.types.vector(3, ft)
     quat = wp.types.quaternion(ft)
     minimum_image = make_minimum_image(ft, periodic)
@@ -190,42 +193,51 @@ def detection_kernels(ft, periodic: tuple, superquadrics: bool = False, deformin
         p_old = order[q]
         n_old = old_count[p_old]
         count = int(0)
-        for oz in range(z0, z1 + 1):
-            for oy in range(y0, y1 + 1):
-                for ox in range(x0, x1 + 1):
-                    cell = wp.vec3i(
-                        wrap(c[0] + ox, grid_dims[0], wp.static(periodic[0])),
-                        wrap(c[1] + oy, grid_dims[1], wp.static(periodic[1])),
-                        wrap(c[2] + oz, grid_dims[2], wp.static(periodic[2])),
-                    )
-                    lc = linear_cell(cell, grid_dims)
-                    for j in range(cell_start[lc], cell_end[lc]):
-                        if j == q:
-                            continue
-                        d = minimum_image(position[j] - xq, box)
-                        reach = rq + radius[j] + skin
-                        if wp.dot(d, d) < reach * reach:
-                            if count < capacity:
-                                new_neighbor[count, q] = j
-                                if keep_springs or wp.static(superquadrics):
-                                    # carry this pair's history (tangential spring, superquadric
-                                    # warm start) over from the old list
-                                    s = vec3(ft(0.0))
-                                    warm = vec3(ft(0.0))
-                                    target = particle_id[j]
-                                    for k in range(n_old):
-                                        if old_particle_id[old_neighbor[k, p_old]] == target:
-                                            if keep_springs:
-                                                s = old_spring[k, p_old]
-                                            if wp.static(superquadrics):
-                                                warm = old_warm_start[k, p_old]
-                                    if keep_springs:
-                                        new_spring[count, q] = s
-                                        if wp.length_sq(s) > ft(0.0):
-                                            mask = mask | mask_bit(count)
-                                    if wp.static(superquadrics):
-                                        new_warm_start[count, q] = warm
-                            count += 1
+        passes = int(1)
+        if wp.static(touching_first):
+            passes = 2  # pass 0: the touching pairs; pass 1: the rest within reach
+        for phase in range(passes):
+            for oz in range(z0, z1 + 1):
+                for oy in range(y0, y1 + 1):
+                    for ox in range(x0, x1 + 1):
+                        cell = wp.vec3i(
+                            wrap(c[0] + ox, grid_dims[0], wp.static(periodic[0])),
+                            wrap(c[1] + oy, grid_dims[1], wp.static(periodic[1])),
+                            wrap(c[2] + oz, grid_dims[2], wp.static(periodic[2])),
+                        )
+                        lc = linear_cell(cell, grid_dims)
+                        for j in range(cell_start[lc], cell_end[lc]):
+                            if j == q:
+                                continue
+                            d = minimum_image(position[j] - xq, box)
+                            dist2 = wp.dot(d, d)
+                            reach = rq + radius[j] + skin
+                            if dist2 < reach * reach:
+                                if wp.static(touching_first):
+                                    touch = rq + radius[j]
+                                    if int(dist2 < touch * touch) == phase:
+                                        continue  # not this pass's kind
+                                if count < capacity:
+                                    new_neighbor[count, q] = j
+                                    if keep_springs or wp.static(superquadrics):
+                                        # carry this pair's history (tangential spring, superquadric
+                                        # warm start) over from the old list
+                                        s = vec3(ft(0.0))
+                                        warm = vec3(ft(0.0))
+                                        target = particle_id[j]
+                                        for k in range(n_old):
+                                            if old_particle_id[old_neighbor[k, p_old]] == target:
+                                                if keep_springs:
+                                                    s = old_spring[k, p_old]
+                                                if wp.static(superquadrics):
+                                                    warm = old_warm_start[k, p_old]
+                                        if keep_springs:
+                                            new_spring[count, q] = s
+                                            if wp.length_sq(s) > ft(0.0):
+                                                mask = mask | mask_bit(count)
+                                        if wp.static(superquadrics):
+                                            new_warm_start[count, q] = warm
+                                count += 1
         new_count[q] = count
         new_contact_mask[q] = mask
         if count > capacity:

@@ -48,7 +48,8 @@ class Solver:
         self.block_steps = int(block_steps)
         dev = model.device
         self.use_graph = bool(use_graph)
-        self.neighbors = NeighborList(model, skin, capacity=neighbor_capacity)
+        self.tuning = StepTuning.from_environment() if tuning is None else tuning
+        self.neighbors = NeighborList(model, skin, capacity=neighbor_capacity, touching_first=self.tuning.touching_first)
         other = State.allocate(model)
         scratch = State.allocate(model)
         # views: (current, scratch-for-rebuild) for each parity of the step counter; the attribute
@@ -64,7 +65,6 @@ class Solver:
         # t = (clock + block_step) dt, the same bits however the run was cut into blocks
         self.clock = wp.zeros(1, dtype=wp.float64, device=dev)
         self.neighbors.clock, self.neighbors.dt = self.clock, self.dt  # a rebuild places the meshes at its step
-        self.tuning = StepTuning.from_environment() if tuning is None else tuning
         self.step_kernel, self.evaluate_kernel, self.pairs_kernel = step_kernels(model.config, self.tuning)
         # (x, y, z, r) of each parity's state for the step's neighbour reads (step_tuning.py)
         packed_count = model.particle_count if self.tuning.packed_gather else 1

@@ -1,8 +1,13 @@
-"""How the step kernel is compiled and launched: choices that change its speed, never its results.
+"""How the step kernel is compiled and launched: choices that change its speed, not its physics.
 
-Every option here leaves the trajectories bitwise the same (tests/test_step_tuning.py runs
-each against the plain kernel); they exist so that ``examples/benchmarks/step_variants.py`` can
-measure what each buys on a GPU. The defaults are the measured best (docs/performance.md).
+Every option but two leaves the trajectories bitwise the same (tests/test_step_tuning.py runs
+each against the plain kernel). ``touching_first`` orders each neighbour-list row with the
+pairs touching at the rebuild first, so the lanes of a GPU warp take their (expensive) contact
+branch at the same entries instead of one lane at a time; it changes the order in which a
+particle sums its contact forces, so results differ by round-off (tested to agree to it).
+``fast_math`` (CUDA's approximate square root and division) is for measurement only. The options
+exist so that ``examples/benchmarks/step_variants.py`` can measure what each buys on a GPU; the
+defaults are the measured best (docs/performance.md).
 
 ``packed_gather``: the step reads a neighbour's position and radius as one (x, y, z, r) vector of
 16 bytes (32 in float64) instead of four separate 4-byte loads from two arrays. The step kernel
@@ -24,13 +29,14 @@ ENVIRONMENT_VARIABLE = "WARPDEM_STEP_TUNING"
 
 @dataclass(frozen=True)
 class StepTuning:
-    packed_gather: bool = True  # neighbour (x, y, z, r) as one vector load
+    packed_gather: bool = False  # neighbour (x, y, z, r) as one vector load
     packed_motion: bool = False  # a touching neighbour's velocity and angular velocity as two vector loads
     hoist_material: bool = True  # one particle material: its pair parameters read once per particle, not per contact
     lean_launch: bool = True  # no grid-stride loop in the step kernel (fewer registers)
     block_dim: int = 256  # CUDA threads per block of the step kernel
     max_registers: int = 0  # CUDA register cap per thread of the step kernel (0: the compiler's choice)
     fast_math: bool = False  # CUDA fast math: approximate sqrt and division - CHANGES results; measurement only
+    touching_first: bool = True  # list rows: pairs touching at the rebuild first - changes the force sums' order
 
     @classmethod
     def from_environment(cls) -> "StepTuning":

@@ -4,13 +4,14 @@
 # Needs warp-lang importable (PYTHONPATH) and, for the roofline probe, nvcc and dembench.cu in
 # ROOFLINE_SRC (default .gpu/part2/dembench.cu, a copy of ../shared/tools/roofline/dembench.cu).
 # ROWS (default "f64 poly ellipsoid") picks the extra rows at N = 1e6 (ellipsoids: 1e5);
-# EXAMPLE_DEM=1 adds Warp's own DEM example as a baseline.
+# ROOFLINE=0 skips the probe (run it in the same call beforehand); EXAMPLE_DEM=1 adds Warp's own DEM example as a baseline.
 set -uo pipefail
 out=${1:-/tmp/warpdem-gpu}; shift || true
 sizes=${*:-100000 1000000 4000000}
 rows=${ROWS-f64 poly ellipsoid}
 mkdir -p "$out"
 src=${ROOFLINE_SRC:-.gpu/part2/dembench.cu}
+[ "${ROOFLINE:-1}" = 1 ] || src=/nonexistent
 nvidia-smi --query-gpu=name,memory.total,clocks.max.sm,clocks.max.mem,driver_version --format=csv | tee "$out/gpu.txt"
 python3 -m warpdem.cli info
 if [ -f "$src" ] && command -v nvcc >/dev/null; then

@@ -64,6 +64,8 @@ def main() -> None:
     p.add_argument("--save", default=None)
     p.add_argument("--load", default=None)
     p.add_argument("--graph", type=int, default=1)
+    p.add_argument("--best-to", default=None,
+                   help="write the tuning string of the fastest variant (median; fast_math and skin variants excluded)")
     args = p.parse_args()
     variants = [v.partition("=")[::2] for v in (args.variant or ["default="])]
     source = args.load if args.load else settled_scene(args.n, args.device, args.save)
@@ -98,6 +100,13 @@ def main() -> None:
               + f" particle-steps/s  Z={2 * int((c['j'] >= 0).sum()) / sim.model.particle_count:.2f}"
               + f"  rebuilds={sim.solver.rebuild_count}  max |x - x_{next(iter(sims))}| = {difference:.3e} m"
               + f"  {sim.solver.bytes_per_particle:.0f} B/particle", flush=True)
+    if args.best_to and rates:
+        tunings = dict(variants)
+        eligible = [name for name in rates if not sims[name].solver.tuning.fast_math and "skin_r" not in tunings[name]]
+        best = max(eligible, key=lambda name: float(np.median(rates[name])))
+        with open(args.best_to, "w") as f:
+            f.write(sims[best].solver.tuning.changes().replace("default", "") + "\n")
+        print(f"fastest: {best} ({sims[best].solver.tuning.changes()})", flush=True)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,132 @@
+"""The superquadric contact solver's tolerance and iteration caps (accuracy-versus-speed issue).
+
+    python examples/studies/superquadric_solver.py [--n N] [--device cpu] [--out docs/img]
+
+A bed of ellipsoids (1 : 0.75 : 0.6, ``warpdem bench --shape ellipsoid``) is settled with the
+default solver. For each setting a float32 simulation continues from that bed for 64 steps
+(its warm starts then are a run's) and its contact normal forces are compared with a float64
+evaluation of the same state by a solver run far past convergence (midway residual 1e-12,
+polish 1e-13 r and 1e-8 rad, caps 200); the cost is the wall time of the next 256 steps and the
+mean solver evaluations per contact. The constants of warpdem/superquadric_contact.py are set
+before the kernels are built (they are compile-time constants; the caches are cleared between
+settings).
+"""
+
+import argparse
+import time
+import warnings
+
+import numpy as np
+import warp as wp
+
+import warpdem as wd
+import warpdem.superquadric_contact as sqc
+from warpdem import step_kernels as step_module
+from warpdem import mesh_kernels, superquadric_forces, superquadric_mesh
+from warpdem.bench import bench_scene
+
+DEFAULT = {"midway_tolerance": 1e-5, "midway_cap": 30, "polish_cap": 12}
+SETTINGS = [
+    {"midway_tolerance": 1e-3}, {"midway_tolerance": 1e-4}, {}, {"midway_tolerance": 1e-6},
+    {"midway_cap": 3}, {"midway_cap": 6}, {"midway_cap": 12},
+    {"polish_cap": 1}, {"polish_cap": 3}, {"polish_cap": 6},
+]
+REFERENCE = {"midway_tolerance": 1e-12, "polish_tolerance": (1e-13, 1e-8), "midway_cap": 200, "polish_cap": 200}
+
+
+def configure(midway_tolerance=1e-5, midway_cap=30, polish_cap=12, polish_tolerance=None):
+    """Set the solver's constants and drop every kernel built with the old ones."""
+    sqc.MIDWAY_TOLERANCE[wp.float32] = sqc.MIDWAY_TOLERANCE[wp.float64] = midway_tolerance
+    if polish_tolerance is not None:
+        sqc.NEWTON_TOLERANCE[wp.float64] = polish_tolerance
+    else:
+        sqc.NEWTON_TOLERANCE[wp.float64] = (1.0e-12, 1.0e-6)
+    sqc.MIDWAY_MAX_EVALUATIONS = midway_cap
+    sqc.NEWTON_MAX_EVALUATIONS = polish_cap
+    superquadric_mesh.NEWTON_MAX_EVALUATIONS = polish_cap
+    for factory in (sqc.make_superquadric_geometry, superquadric_forces.make_superquadric_forces,
+                    step_module.step_kernels, superquadric_mesh.make_superquadric_triangle,
+                    mesh_kernels.make_mesh_contacts):
+        factory.cache_clear()
+
+
+def normal_forces(sim) -> dict:
+    c = sim.contacts()
+    pairs = c["j"] >= 0
+    return {(int(i), int(j)): f for i, j, f in zip(c["i"][pairs], c["j"][pairs], c["normal_force"][pairs])}
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--n", type=int, default=1000)
+    parser.add_argument("--device", default="cpu")
+    parser.add_argument("--out", default=None, help="folder for superquadric_solver.png")
+    args = parser.parse_args()
+    warnings.simplefilter("ignore", wd.NumericalSafetyWarning)
+    configure(**DEFAULT)
+    scene, settle = bench_scene(args.n, shape="ellipsoid")
+    settled = wd.Simulation(scene, device=args.device)
+    settled.run(duration=settle)
+    bed, dt = settled.current_scene(), settled.dt
+    print(f"bed: {args.n} ellipsoids settled for {settled.time:.3f} s\n")
+    print("| setting | particle-steps/s | evaluations/contact | capped solves | median / 99th pct / max "
+          "normal-force error | contacts |")
+    print("|---|---|---|---|---|---|")
+    rows = []
+    for change in SETTINGS:
+        setting = {**DEFAULT, **change}
+        configure(**setting)
+        sim = wd.Simulation(bed, device=args.device, dt=dt, allow_overlap=True)
+        sim.step(64)
+        state = sim.current_scene()
+        forces = normal_forces(sim)
+        evaluations = sim.contacts()["solver_evaluations"]
+        evaluations = float(evaluations[evaluations > 0].mean())
+        capped_before = sim.solver.nonconverged_count
+        wp.synchronize_device(sim.device)
+        t0 = time.perf_counter()
+        sim.step(256)
+        wp.synchronize_device(sim.device)
+        rate = args.n * 256 / (time.perf_counter() - t0)
+        capped = (sim.solver.nonconverged_count - capped_before) / 256
+        configure(**REFERENCE)
+        state.precision = "float64"
+        reference = normal_forces(wd.Simulation(state, device=args.device, dt=dt, allow_overlap=True))
+        common = [k for k in forces if k in reference and reference[k] > 0]
+        scale = np.median([reference[k] for k in common])
+        errors = np.array([abs(forces[k] - reference[k]) / max(reference[k], 1e-3 * scale) for k in common])
+        missing = len(set(reference) ^ set(forces))
+        label = ", ".join(f"{k} {v:g}" for k, v in change.items()) or "default"
+        rows.append((label, rate, evaluations, errors, change == {}))
+        print(f"| {label} | {rate:.3g} | {evaluations:.2f} | {capped:.1f} per step | {np.median(errors):.1e} / "
+              f"{np.percentile(errors, 99):.1e} / {errors.max():.1e} | {len(common)} (+{missing} in one only) |",
+              flush=True)
+    if args.out:
+        plot(rows, args.out)
+
+
+def plot(rows, folder):
+    import os
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    for label, rate, _, errors, is_default in rows:
+        ax.loglog(1.0 / rate, np.percentile(errors, 99), "*" if is_default else "o", ms=12 if is_default else 6,
+                  color="C3" if is_default else "C0")
+        ax.annotate(label, (1.0 / rate, np.percentile(errors, 99)), fontsize=7, xytext=(4, 3),
+                    textcoords="offset points")
+    ax.set_xlabel("cost: wall seconds per particle-step")
+    ax.set_ylabel("99th percentile normal-force error")
+    ax.set_title("superquadric solver: tolerance and caps (star: default)")
+    fig.tight_layout()
+    path = os.path.join(folder, "superquadric_solver.png")
+    fig.savefig(path, dpi=120)
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
