@@ -114,21 +114,32 @@ def periodic_images(positions, radii, length):
 def test_fixed_bed_pressure_gradient_matches_ergun(deposited_bed, superficial):
     # particles held in place (fluid steps only) under a prescribed inflow; the pressure gradient
     # between the centres of cells 1 and 2 (6-10 mm, clear of the wall layer and the surface)
-    # against Ergun at that slab's measured porosity and the Sauter diameter
+    # against Ergun with the Sauter diameter at the porosity the fluid uses there: half of each
+    # cell's (the drag acts per cell). Not the slab's geometric porosity: the cells' (4-12 mm)
+    # differ from it by up to 0.005 from one deposited bed to the next, which Ergun's
+    # (1 - n)^2 / n^3 turns into 5 % of gradient (ten beds, seeds and list orders: 0.95-1.02
+    # against the slab; two of them 0.996-1.000 against the cells). The cell porosity itself is
+    # test_coupling_porosity's.
     sim = bed_scene(deposited_bed, {"kind": "velocity", "value": superficial})
     f = sim.fluid
     f.dt = 2e-3  # the fluid's own step (no DEM steps are taken)
     for _ in range(150):
         f.exchange()
-    p = f.fields()["pressure"].mean(axis=(0, 1))
+    fields = f.fields()
+    p = fields["pressure"].mean(axis=(0, 1))
     h = 4e-3
     gradient = -(p[2] - p[1]) / h
     positions, radii, length = deposited_bed
-    n = box_porosity(*periodic_images(positions, radii, length), (0, 0, 1.5 * h), (length, length, 2.5 * h))
     d32 = 2 * np.sum(radii**3) / np.sum(radii**2)
-    ergun = (150 * MU * (1 - n) ** 2 * superficial / (n**3 * d32**2)
-             + 1.75 * RHO_F * (1 - n) * superficial**2 / (n**3 * d32))
-    assert gradient == pytest.approx(ergun, rel=0.02)
+
+    def ergun(n):
+        return (150 * MU * (1 - n) ** 2 * superficial / (n**3 * d32**2)
+                + 1.75 * RHO_F * (1 - n) * superficial**2 / (n**3 * d32))
+
+    cells = fields["porosity"].mean(axis=(0, 1))
+    slab = box_porosity(*periodic_images(positions, radii, length), (0, 0, 1.5 * h), (length, length, 2.5 * h))
+    assert abs(0.5 * (cells[1] + cells[2]) - slab) < 0.01  # the same region, roughly
+    assert gradient == pytest.approx(0.5 * (ergun(cells[1]) + ergun(cells[2])), rel=0.01)
     assert f.info["continuity"] < 1e-12
 
 

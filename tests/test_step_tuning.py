@@ -8,7 +8,7 @@ from helpers import periodic_gas
 from warpdem.packing import lattice_positions
 from warpdem.step_tuning import ENVIRONMENT_VARIABLE, StepTuning
 
-PLAIN = "packed_gather=0,hoist_material=0,lean_launch=0"
+PLAIN = "packed_gather=0,packed_motion=0,hoist_material=0,lean_launch=0"
 ALL = "packed_gather=1,packed_motion=1,hoist_material=1,lean_launch=1"
 
 

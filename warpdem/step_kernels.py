@@ -48,8 +48,8 @@ def step_kernels(cfg: KernelConfig, tuning: StepTuning = StepTuning()):
     load_packed, store_packed = make_packed_load(ft), make_packed_store(ft)
     hoist = tuning.hoist_material and cfg.one_particle_material
     step_options = {"module": "unique", "enable_backward": False, "grid_stride": not tuning.lean_launch}
-    if tuning.max_registers:
-        step_options["cuda_max_registers"] = tuning.max_registers
+    if tuning.register_cap(ft):
+        step_options["cuda_max_registers"] = tuning.register_cap(ft)
     if tuning.fast_math:
         step_options["module_options"] = {"fast_math": True}
     params_t = wp.types.vector(PAIR_PARAM_COUNT, ft)

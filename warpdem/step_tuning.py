@@ -30,11 +30,13 @@ ENVIRONMENT_VARIABLE = "WARPDEM_STEP_TUNING"
 @dataclass(frozen=True)
 class StepTuning:
     packed_gather: bool = False  # neighbour (x, y, z, r) as one vector load
-    packed_motion: bool = False  # a touching neighbour's velocity and angular velocity as two vector loads
+    packed_motion: bool = True  # a touching neighbour's velocity and angular velocity as two vector loads
     hoist_material: bool = True  # one particle material: its pair parameters read once per particle, not per contact
     lean_launch: bool = True  # no grid-stride loop in the step kernel (fewer registers)
-    block_dim: int = 256  # CUDA threads per block of the step kernel
-    max_registers: int = 0  # CUDA register cap per thread of the step kernel (0: the compiler's choice)
+    block_dim: int = 128  # CUDA threads per block of the step kernel
+    # CUDA register cap per thread of the step kernel: 0 the compiler's choice, -1 automatic (64 in
+    # float32, where it lifts the occupancy from 3 to 4 blocks of 256; none in float64, where it spills)
+    max_registers: int = -1
     fast_math: bool = False  # CUDA fast math: approximate sqrt and division - CHANGES results; measurement only
     touching_first: bool = True  # list rows: pairs touching at the rebuild first - changes the force sums' order
 
@@ -60,6 +62,12 @@ class StepTuning:
             else:
                 changes[name] = int(value)
         return replace(cls(), **changes)
+
+    def register_cap(self, ft) -> int:
+        """The register cap for float type ``ft`` (0: none)."""
+        if self.max_registers >= 0:
+            return self.max_registers
+        return 64 if ft is wp.float32 else 0
 
     def describe(self) -> str:
         return ",".join(f"{f.name}={int(getattr(self, f.name))}" for f in fields(self))
