@@ -113,12 +113,25 @@ def plot(rows, folder):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    # settings whose forces came out the same (the cap did not bind) share one point
+    groups = []
     for label, rate, _, errors, is_default in rows:
-        ax.loglog(1.0 / rate, np.percentile(errors, 99), "*" if is_default else "o", ms=12 if is_default else 6,
-                  color="C3" if is_default else "C0")
-        ax.annotate(label, (1.0 / rate, np.percentile(errors, 99)), fontsize=7, xytext=(4, 3),
-                    textcoords="offset points")
+        key = np.percentile(errors, 99)
+        for group in groups:
+            if group["error"] == key and abs(group["rate"] / rate - 1) < 0.05:
+                group["labels"].append(label)
+                group["default"] |= is_default
+                break
+        else:
+            groups.append({"error": key, "rate": rate, "labels": [label], "default": is_default})
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for k, group in enumerate(groups):
+        x, y = 1.0 / group["rate"], group["error"]
+        ax.loglog(x, y, "*" if group["default"] else "o", ms=13 if group["default"] else 6,
+                  color="C3" if group["default"] else "C0")
+        text = " = ".join(sorted(group["labels"], key=lambda t: t != "default"))
+        ax.annotate(text if len(text) < 60 else text[:57] + "...", (x, y), fontsize=7,
+                    xytext=(5, -10 if k % 2 else 4), textcoords="offset points")
     ax.set_xlabel("cost: wall seconds per particle-step")
     ax.set_ylabel("99th percentile normal-force error")
     ax.set_title("superquadric solver: tolerance and caps (star: default)")
