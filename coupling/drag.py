@@ -104,3 +104,19 @@ def drag_coefficient(law: str, d, eps, slip, rho: float, mu: float, device="cpu"
     arrays = [wp.array(np.ascontiguousarray(v).ravel(), dtype=wp.float64, device=device) for v in (d, eps, slip)]
     wp.launch(_evaluate_kernel(law), d.size, inputs=[*arrays, float(rho), float(mu)], outputs=[out], device=device)
     return out.numpy().reshape(d.shape)
+
+
+def schiller_naumann_terminal_velocity(diameter: float, particle_density: float, fluid_density: float,
+                                       viscosity: float, gravity: float = 9.81) -> float:
+    """The settling speed [m/s] of one sphere in unbounded fluid at which Schiller-Naumann drag,
+    3 pi mu d v (1 + 0.15 Re^0.687) with Re = rho d v / mu, balances its buoyant weight
+    (bisection; a reference for examples and studies)."""
+    weight = (particle_density - fluid_density) * gravity * np.pi / 6 * diameter**3
+    lo, hi = 1e-12, 100.0
+    for _ in range(200):
+        v = 0.5 * (lo + hi)
+        re = fluid_density * v * diameter / viscosity
+        drag = 3 * np.pi * viscosity * diameter * v * (1 + 0.15 * re**0.687)
+        lo, hi = (v, hi) if drag < weight else (lo, v)
+    return 0.5 * (lo + hi)
+

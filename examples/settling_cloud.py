@@ -17,21 +17,15 @@ import time
 import numpy as np
 
 import warpdem as wd
+from coupling.drag import schiller_naumann_terminal_velocity
 from seepage_beds import float64_fluid, pyplot
 
 D, RHO_P, RHO_F, MU, G = 1e-4, 2500.0, 1000.0, 1e-3, 9.81
 
 
 def terminal_velocity():
-    """Schiller-Naumann terminal velocity of one bead (bisection on the force balance)."""
-    weight = (RHO_P - RHO_F) * G * np.pi / 6 * D**3
-    lo, hi = 1e-9, 1.0
-    for _ in range(200):
-        v = 0.5 * (lo + hi)
-        re = RHO_F * v * D / MU
-        drag = 3 * np.pi * MU * D * v * (1 + 0.15 * re**0.687)
-        lo, hi = (v, hi) if drag < weight else (lo, v)
-    return v
+    """Schiller-Naumann terminal velocity of one bead."""
+    return schiller_naumann_terminal_velocity(D, RHO_P, RHO_F, MU, G)
 
 
 def main():

@@ -18,6 +18,7 @@ import warnings
 import numpy as np
 
 import warpdem as wd
+from coupling.drag import schiller_naumann_terminal_velocity
 
 RHO_F, MU, G, D, RHO_P = 1000.0, 1e-3, 9.81, 1e-4, 2500.0
 DT, DURATION = 2e-5, 0.03
@@ -26,15 +27,8 @@ LATERAL = {"x-": "periodic", "x+": "periodic", "y-": "periodic", "y+": "periodic
 
 
 def terminal_velocity() -> float:
-    """Schiller-Naumann: drag balances the buoyant weight (bisection)."""
-    weight = (RHO_P - RHO_F) * G * np.pi / 6 * D**3
-    lo, hi = 1e-9, 10.0
-    for _ in range(200):
-        v = 0.5 * (lo + hi)
-        re = RHO_F * v * D / MU
-        drag = 3 * np.pi * MU * D * v * (1 + 0.15 * re**0.687)
-        lo, hi = (v, hi) if drag < weight else (lo, v)
-    return 0.5 * (lo + hi)
+    """Schiller-Naumann: drag balances the buoyant weight."""
+    return schiller_naumann_terminal_velocity(D, RHO_P, RHO_F, MU, G)
 
 
 def settle(interval: int):
