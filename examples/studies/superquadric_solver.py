@@ -60,15 +60,19 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=1000)
     parser.add_argument("--device", default="cpu")
-    parser.add_argument("--out", default=None, help="folder for superquadric_solver.png")
+    parser.add_argument("--out", default=None, help="folder for superquadric_solver[_falling].png")
+    parser.add_argument("--phase", default="settled", choices=["settled", "falling"],
+                        help="the settled bed, or the grains 0.6 of the way through the settling time "
+                             "(the bed forming: grains landing and colliding)")
     args = parser.parse_args()
     warnings.simplefilter("ignore", wd.NumericalSafetyWarning)
     configure(**DEFAULT)
     scene, settle = bench_scene(args.n, shape="ellipsoid")
     settled = wd.Simulation(scene, device=args.device)
-    settled.run(duration=settle)
+    settled.run(duration=settle if args.phase == "settled" else 0.6 * settle)
     bed, dt = settled.current_scene(), settled.dt
-    print(f"bed: {args.n} ellipsoids settled for {settled.time:.3f} s\n")
+    print(f"bed: {args.n} ellipsoids, {args.phase}, after {settled.time:.3f} s; kinetic energy "
+          f"{settled.kinetic_energy():.3e} J\n")
     print("| setting | particle-steps/s | evaluations/contact | capped solves | median / 99th pct / max "
           "normal-force error | contacts |")
     print("|---|---|---|---|---|---|")
@@ -102,10 +106,10 @@ def main():
               f"{np.percentile(errors, 99):.1e} / {errors.max():.1e} | {len(common)} (+{missing} in one only) |",
               flush=True)
     if args.out:
-        plot(rows, args.out)
+        plot(rows, args.out, "" if args.phase == "settled" else "_falling")
 
 
-def plot(rows, folder):
+def plot(rows, folder, suffix=""):
     import os
 
     import matplotlib
@@ -134,9 +138,9 @@ def plot(rows, folder):
                     xytext=(5, -10 if k % 2 else 4), textcoords="offset points")
     ax.set_xlabel("cost: wall seconds per particle-step")
     ax.set_ylabel("99th percentile normal-force error")
-    ax.set_title("superquadric solver: tolerance and caps (star: default)")
+    ax.set_title(f"superquadric solver: tolerance and caps (star: default){suffix.replace('_', ', ')}")
     fig.tight_layout()
-    path = os.path.join(folder, "superquadric_solver.png")
+    path = os.path.join(folder, f"superquadric_solver{suffix}.png")
     fig.savefig(path, dpi=120)
     print(f"wrote {path}")
 
