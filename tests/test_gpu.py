@@ -38,6 +38,24 @@ def test_graph_replay_equals_plain_launches(cuda):
     assert np.array_equal(a.positions(), b.positions())
 
 
+@pytest.mark.parametrize("precision", ["float32", "float64"])
+def test_cuda_tuned_step_is_bitwise_the_plain_step(cuda, precision, monkeypatch):
+    """The vector loads and stores, the hoisted material, the lean launch, the block size and the
+    register cap (step_tuning.py) change nothing on CUDA either."""
+    from warpdem.step_tuning import ENVIRONMENT_VARIABLE
+
+    runs = {}
+    for name, tuning in (("default", ""), ("all", "packed_gather=1,packed_motion=1,block_dim=64,max_registers=72"),
+                         ("plain", "packed_gather=0,packed_motion=0,hoist_material=0,lean_launch=0,block_dim=256,"
+                                   "max_registers=0")):
+        monkeypatch.setenv(ENVIRONMENT_VARIABLE, tuning)
+        runs[name] = _run(cuda, precision=precision)
+    assert runs["default"].solver.rebuild_count > 5
+    for name in ("all", "plain"):
+        assert np.array_equal(runs[name].positions(), runs["default"].positions()), name
+        assert np.array_equal(runs[name].angular_velocities(), runs["default"].angular_velocities()), name
+
+
 def test_overflow_inside_a_graph_block_regrows(cuda):
     a, b = _run(cuda, neighbor_capacity=1), _run(cuda, neighbor_capacity=64)
     assert np.array_equal(a.positions(), b.positions())
