@@ -1,0 +1,70 @@
+"""Ghost exchange and migration between ranks over MPI (mpi4py), on a :class:`SlabDecomposition`.
+
+Every rank holds only its own particles: a dict of per-particle NumPy arrays with at least
+``"id"`` (global particle ids, int64) and ``"position"`` (N, 3) [m]. :func:`exchange_ghosts`
+sends each neighbour the owned particles inside its halo (shifted by a periodic length where
+the copy is an image across a seam) and returns what this rank received; :func:`migrate` hands
+particles whose centre left this rank's slab to their new owner. Both are collective (every
+rank calls them) and deterministic: received particles are ordered by (id, shift).
+
+The transport is mpi4py's pickle-based ``alltoall`` (simple, fine for CPU ranks and modest
+counts); the buffer-based ``Alltoallv`` and CUDA-aware transfers come with the distributed
+runner. Host arrays only.
+"""
+
+import numpy as np
+
+from .decomposition import SlabDecomposition
+
+
+def _select(arrays: dict, index: np.ndarray) -> dict:
+    return {name: value[index] for name, value in arrays.items()}
+
+
+def _concatenate(parts: list, template: dict) -> dict:
+    return {name: np.concatenate([p[name] for p in parts]) if parts else template[name][:0] for name in template}
+
+
+def exchange_ghosts(comm, decomposition: SlabDecomposition, owned: dict) -> dict:
+    """The ghosts this rank needs from the others: the same fields as ``owned``, positions
+    shifted to the image next to this slab, ordered by (id, shift)."""
+    rank, size = comm.Get_rank(), comm.Get_size()
+    if size != decomposition.ranks:
+        raise ValueError(f"{size} MPI ranks for a decomposition into {decomposition.ranks} slabs")
+    outgoing = []
+    for q in range(size):
+        if q == rank and not decomposition.periodic:
+            outgoing.append(_select(owned, np.zeros(0, dtype=np.int64)))
+            continue
+        index, shift = decomposition.ghosts(q, owned["position"])
+        if q == rank:  # only images of one's own particles across a periodic seam
+            keep = shift != 0.0
+            index, shift = index[keep], shift[keep]
+        part = _select(owned, index)
+        part["position"] = part["position"].copy()
+        part["position"][:, decomposition.axis] += shift
+        outgoing.append(part)
+    received = comm.alltoall(outgoing)
+    ghosts = _concatenate(received, owned)
+    order = np.lexsort((ghosts["position"][:, decomposition.axis], ghosts["id"]))
+    return _select(ghosts, order)
+
+
+def migrate(comm, decomposition: SlabDecomposition, owned: dict) -> dict:
+    """This rank's particles after each went to the owner of its current position (a periodic
+    axis wraps the position into the domain), ordered by id."""
+    rank, size = comm.Get_rank(), comm.Get_size()
+    if size != decomposition.ranks:
+        raise ValueError(f"{size} MPI ranks for a decomposition into {decomposition.ranks} slabs")
+    owners = decomposition.owner(owned["position"])
+    owned = dict(owned)
+    if decomposition.periodic:
+        wrapped = owned["position"].copy()
+        wrapped[:, decomposition.axis] = decomposition._coordinate(wrapped)
+        owned["position"] = wrapped
+    received = comm.alltoall([_select(owned, np.flatnonzero(owners == q)) for q in range(size)])
+    mine = _concatenate(received, owned)
+    return _select(mine, np.argsort(mine["id"], kind="stable"))
+
+
+__all__ = ["exchange_ghosts", "migrate"]
