@@ -107,8 +107,9 @@ class Solver:
         self.refresh_packed()
 
     def refresh_packed(self) -> None:
-        """Rewrite the packed (x, y, z, r) copy of the current state (after the host or a rebuild
-        changed positions or radii; a launch, so it may be captured)."""
+        """Rewrite the packed copies of the current state - (x, y, z, r) and (v, w) where the
+        tuning uses them - after a rebuild or the host changed the state (a launch, so it may be
+        captured)."""
         current, ft = self._views[self.parity][0], self.model.config.float_type
         n, dev = self.model.particle_count, self.model.device
         if self.tuning.packed_gather:

@@ -9,12 +9,13 @@ particle sums its contact forces, so results differ by round-off (tested to agre
 exist so that ``examples/benchmarks/step_variants.py`` can measure what each buys on a GPU; the
 defaults are the measured best (docs/performance.md).
 
-``packed_gather``: the step reads a neighbour's position and radius as one (x, y, z, r) vector of
-16 bytes (32 in float64) instead of four separate 4-byte loads from two arrays. The step kernel
-writes that vector beside the new position, a rebuild writes it after reordering, and
-:meth:`warpdem.solver.Solver.refresh_packed` after any other host-side change of positions or radii.
-On CUDA the load is one vectorised read through the read-only cache (``__ldg``); the buffer
-it reads is never written by the same launch.
+Packed copies: ``packed_motion`` (on) has the step read a touching neighbour's velocity and
+spin as two 4-vectors (16 bytes each in float32) instead of six 4-byte loads, ``packed_gather``
+(off: measured 1-2 % slower) its position and radius as one. The step kernel writes the copies
+beside the new state, a rebuild writes them after reordering, and
+:meth:`warpdem.solver.Solver.refresh_packed` after any other host-side change of the state (a
+checkpoint load). On CUDA the loads are vectorised reads through the read-only cache
+(``__ldg``); the buffers they read are never written by the same launch.
 """
 
 

@@ -53,7 +53,7 @@ def exchange_ghosts(comm, decomposition: SlabDecomposition, owned: dict) -> dict
 def migrate(comm, decomposition: SlabDecomposition, owned: dict) -> dict:
     """This rank's particles after each went to the owner of its current position (a periodic
     axis wraps the position into the domain), ordered by id."""
-    rank, size = comm.Get_rank(), comm.Get_size()
+    size = comm.Get_size()
     if size != decomposition.ranks:
         raise ValueError(f"{size} MPI ranks for a decomposition into {decomposition.ranks} slabs")
     owners = decomposition.owner(owned["position"])
