@@ -64,6 +64,7 @@ class Model:
     mesh_reach: wp.array = None  # (M,) [m]
     mesh_bvh: tuple = ()  # (M,) wp.Mesh, kept alive for mesh_ids
     mesh_ids: wp.array = None  # (M,) uint64
+    ghost_start: int = -1  # scene-order index of the first ghost (warpdem.parallel); -1: particle_count
 
     @property
     def wall_count(self) -> int:
@@ -130,9 +131,12 @@ class State:
                    **{f: getattr(attributes, f) for f in ATTRIBUTE_FIELDS})
 
 
-def build_model(scene: Scene, device) -> tuple[Model, State]:
-    """Validate the scene and upload it; returns the Model and the initial State (scene order)."""
+def build_model(scene: Scene, device, ghosts: int = 0) -> tuple[Model, State]:
+    """Validate the scene and upload it; returns the Model and the initial State (scene order).
+    ``ghosts``: the scene's last ``ghosts`` particles are ghosts (see Simulation)."""
     scene.validate()
+    if not 0 <= ghosts <= scene.particles.count:
+        raise ValueError(f"ghosts = {ghosts}: must be in [0, {scene.particles.count}] (the scene's particle count)")
     dev = wp.get_device(device)
     ft, np_ft = FLOAT_TYPES[scene.precision]
     table = pair_table(scene)
@@ -156,6 +160,7 @@ def build_model(scene: Scene, device) -> tuple[Model, State]:
         meshes=bool(scene.meshes),
         moving_meshes=any(m.moving for m in scene.meshes),
         one_particle_material=len(np.unique(p.material)) == 1,
+        ghosts=ghosts > 0,
     )
     v3 = wp.types.vector(3, ft)
     params_t = wp.types.vector(PAIR_PARAM_COUNT, ft)
@@ -165,6 +170,7 @@ def build_model(scene: Scene, device) -> tuple[Model, State]:
         device=dev,
         config=config,
         particle_count=p.count,
+        ghost_start=p.count - ghosts,
         material_count=len(mats),
         pair_params=wp.array(table.astype(np_ft), dtype=params_t, device=dev),
         material_density=wp.array(np.array([m.density or 0.0 for m in mats], dtype=np_ft), dtype=ft, device=dev),

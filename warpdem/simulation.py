@@ -87,6 +87,11 @@ class Simulation:
         graph: replay each block of steps as one captured graph (CUDA graph, or Warp's CPU graph).
         safety_warnings: issue the findings of :meth:`safety_report` as NumericalSafetyWarnings at
             construction (default True).
+        ghosts: the scene's last ``ghosts`` particles are ghosts, read-only copies of particles
+            another rank integrates (warpdem.parallel): the step neither moves them nor sums their
+            contacts, but they are partners in the other particles' contacts; set them with
+            :meth:`set_ghost_states` after each step. Reports (energies, contacts, monitors)
+            still count them.
     """
 
     def __init__(
@@ -104,9 +109,10 @@ class Simulation:
         neighbor_capacity: int = 16,
         graph: bool = True,
         safety_warnings: bool = True,
+        ghosts: int = 0,
     ):
         self.scene = scene
-        self.model, state = build_model(scene, device)
+        self.model, state = build_model(scene, device, ghosts)
         self.device = self.model.device
         self.dt_critical = critical_time_step(scene)
         if dt is None:
@@ -229,6 +235,32 @@ class Simulation:
         scene.run_settings, scene.output_settings = dict(self.scene.run_settings), dict(self.scene.output_settings)
         scene.stages = list(self.scene.stages)
         return scene
+
+    def set_ghost_states(self, positions, velocities, angular_velocities) -> None:
+        """The ghosts' state now (arrays (G, 3) in scene order of the ghosts: [m], [m/s], [rad/s];
+        ``ghosts`` of the constructor). Spheres only. Raises the rebuild flag where a ghost moved
+        more than skin / 2 since the last rebuild, as the step does for the others."""
+        m, solver = self.model, self.solver
+        count = m.particle_count - m.ghost_start
+        if not m.config.ghosts:
+            raise ValueError("set_ghost_states: this Simulation has no ghosts (Simulation(..., ghosts=G))")
+        if m.config.superquadrics:
+            raise ValueError("set_ghost_states: ghosts are spheres only for now")
+        values = [np.asarray(a, dtype=np.float64).reshape(count, 3) for a in (positions, velocities, angular_velocities)]
+        state = solver.state
+        rows = state.particle_id.numpy() - m.ghost_start
+        slots = np.flatnonzero(rows >= 0)  # sorted indices of the ghosts
+        for array, value in zip((state.position, state.velocity, state.angular_velocity), values):
+            host = array.numpy()
+            host[slots] = value[rows[slots]]
+            array.assign(host)
+        solver.refresh_packed()
+        moved = solver.neighbors.reference_position.numpy()[slots] - values[0][rows[slots]]
+        for a in range(3):
+            if m.periodic[a]:
+                moved[:, a] -= m.box_length[a] * np.round(moved[:, a] / m.box_length[a])
+        if (moved * moved).sum(axis=1).max(initial=0.0) > solver._trigger:
+            solver.rebuild_flag.fill_(1)
 
     def scale_radii(self, factor: float) -> None:
         """Multiply every sphere's radius by ``factor`` (radius expansion: a specimen grown in

@@ -148,6 +148,7 @@ class Solver:
                         self._no_cell_load if self.cell_control is None else self.cell_control.cell_load,
                         ft(2.0 * m.radius_max + nl.skin), nl.reference_position,
                         ft(self._trigger), self.clock, ft(self.dt), 0, self.status, self.rebuild_flag,
+                        m.ghost_start,
                         self._packed[parity], self._motion[parity],
                     ],
                     outputs=[out.position, out.velocity, out.angular_velocity, out.orientation, out.angular_momentum,

@@ -125,6 +125,7 @@ def step_kernels(cfg: KernelConfig, tuning: StepTuning = StepTuning()):
         block_step: int,
         status: wp.array(dtype=wp.int32),
         rebuild_flag: wp.array(dtype=wp.int32),
+        ghost_start: int,
         packed_in: wp.array(dtype=vec4),
         motion_in: wp.array(dtype=vec4),
         position_out: wp.array(dtype=vec3),
@@ -138,6 +139,21 @@ def step_kernels(cfg: KernelConfig, tuning: StepTuning = StepTuning()):
         i = wp.tid()
         if status[st.FROZEN] != 0:
             return
+        if wp.static(cfg.ghosts):
+            if particle_id[i] >= ghost_start:
+                # another rank's particle: carried over as it is (the host sets it each step)
+                position_out[i] = position_in[i]
+                velocity_out[i] = velocity_in[i]
+                angular_velocity_out[i] = angular_velocity_in[i]
+                if wp.static(sq):
+                    orientation_out[i] = orientation_in[i]
+                    angular_momentum_out[i] = angular_momentum_in[i]
+                if wp.static(packed):
+                    store_packed(packed_out, i, load_packed(packed_in, i))
+                if wp.static(packed_motion):
+                    store_packed(motion_out, 2 * i, load_packed(motion_in, 2 * i))
+                    store_packed(motion_out, 2 * i + 1, load_packed(motion_in, 2 * i + 1))
+                return
         xi = position_in[i]
         vi = velocity_in[i]
         wi = angular_velocity_in[i]
