@@ -33,15 +33,15 @@ R, E, NU, RHO, V = 0.002, 1e7, 0.3, 2500.0, 0.5
 PHASES = 8  # first touches spread over one step: a single collision's error depends on where it falls
 
 
-def head_on(restitution: float, fraction: float, phase: float, precision: str = "float64"):
+def head_on(restitution: float, fraction: float, phase: float, precision: str = "float64", device: str = "cpu"):
     """(rebound / approach speed ratio, kinetic energy after / before, dt) of a head-on collision
     of two spheres (unclipped law) whose first touch falls ``phase`` (0..1) of a step after the
     start."""
     scene = wd.Scene(gravity=(0.0, 0.0, 0.0), precision=precision, clip_normal_force=False)
     scene.add_material("m", density=RHO, young=E, poisson=NU, friction=0.0, restitution=restitution)
-    probe = wd.Simulation(_two(scene, 0.0), device="cpu", dt_factor=fraction, safety_warnings=False)
+    probe = wd.Simulation(_two(scene, 0.0), device=device, dt_factor=fraction, safety_warnings=False)
     gap = (1.0 + phase) * V * probe.dt  # touching during the second step
-    sim = wd.Simulation(_two(scene, gap), device="cpu", dt_factor=fraction, safety_warnings=False)
+    sim = wd.Simulation(_two(scene, gap), device=device, dt_factor=fraction, safety_warnings=False)
     before = sim.kinetic_energy()
     touched = False
     while True:
@@ -64,7 +64,8 @@ def _two(scene, gap):
     return s
 
 
-def resting_overlap_error(fraction: float = 0.2, precision: str = "float64", height: float = 0.0) -> float:
+def resting_overlap_error(fraction: float = 0.2, precision: str = "float64", height: float = 0.0,
+                          device: str = "cpu") -> float:
     """Relative error of the resting overlap of a sphere settled on a wall at z = ``height`` [m]
     (float32's spacing grows with the coordinate), against Hertz's (3 m g / (4 E* sqrt r))^(2/3)."""
     scene = wd.Scene(gravity=(0.0, 0.0, -9.81), precision=precision)
@@ -72,7 +73,7 @@ def resting_overlap_error(fraction: float = 0.2, precision: str = "float64", hei
     scene.add_spheres([[0, 0, height + R]], R, "m")
     scene.add_plane((0, 0, height), (0, 0, 1), "m")
     # allow_overlap: in float32 at 1 m the touching start may round into a tiny overlap
-    sim = wd.Simulation(scene, device="cpu", dt_factor=fraction, safety_warnings=False, allow_overlap=True)
+    sim = wd.Simulation(scene, device=device, dt_factor=fraction, safety_warnings=False, allow_overlap=True)
     sim.run(duration=0.3)
     mass = RHO * 4 / 3 * math.pi * R**3
     e_star = E / (2 * (1 - NU**2))
