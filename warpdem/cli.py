@@ -151,6 +151,12 @@ def cmd_info(args) -> int:
     print(f"warp    {wp.__version__}; numpy {np.__version__}; h5py {h5py.__version__}")
     for d in wp.get_devices():
         print(f"device  {d.alias}: {d.name}" + (f", {d.total_memory / 2**30:.1f} GiB" if d.is_cuda else ""))
+    try:
+        from mpi4py import MPI
+
+        print(f"mpi     mpi4py with {MPI.Get_library_version().splitlines()[0].strip()}")
+    except ImportError:
+        print("mpi     mpi4py not installed (pip install '.[mpi]' for warpdem.parallel)")
     return 0
 
 
