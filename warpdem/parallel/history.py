@@ -1,0 +1,103 @@
+"""Contact history that follows its particles from one Simulation to another.
+
+A rank hands particles to another (migration), or a run restarts on a different decomposition:
+the new Simulation's neighbour list is built from scratch, and the tangential springs of the
+contacts must come along. :func:`contact_history` lists them keyed by particle ids - (id_i,
+id_j, spring) for list entries, (id_i, wall, spring) for plane walls - and
+:func:`set_contact_history` writes them into another Simulation's list wherever the same pair
+is an entry (each direction of a pair is its own entry: the two are exact negatives). ``ids``
+maps a Simulation's scene order to global ids (default: the scene index itself).
+
+Spheres and plane walls; springs only (superquadric warm starts and mesh contact slots are not
+carried yet).
+"""
+
+import numpy as np
+
+from ..contact_masks import MASK_BITS
+
+
+def _global_ids(sim, ids) -> np.ndarray:
+    """Global id of each sorted slot of ``sim``'s state."""
+    pid = sim.solver.state.particle_id.numpy()
+    return pid.astype(np.int64) if ids is None else np.asarray(ids, dtype=np.int64)[pid]
+
+
+def _check(sim) -> None:
+    cfg = sim.model.config
+    if cfg.superquadrics or cfg.meshes:
+        raise ValueError("contact history transfer: spheres and plane walls only for now")
+
+
+def contact_history(sim, ids=None) -> dict:
+    """The non-zero tangential springs [m] of ``sim``'s contacts: ``pair_i``, ``pair_j`` (ids),
+    ``pair_spring`` (K, 3); ``wall_i`` (ids), ``wall`` (wall index), ``wall_spring`` (L, 3)."""
+    _check(sim)
+    nl = sim.solver.neighbors
+    empty = {"pair_i": np.zeros(0, np.int64), "pair_j": np.zeros(0, np.int64), "pair_spring": np.zeros((0, 3)),
+             "wall_i": np.zeros(0, np.int64), "wall": np.zeros(0, np.int64), "wall_spring": np.zeros((0, 3))}
+    if not sim.model.config.friction:
+        return empty
+    gid = _global_ids(sim, ids)
+    count, neighbor, spring = nl.count.numpy(), nl.neighbor.numpy(), nl.spring.numpy().astype(np.float64)
+    k, i = np.nonzero(np.arange(nl.capacity)[:, None] < count[None, :])
+    s = spring[k, i]
+    keep = (s != 0.0).any(axis=1)
+    walls = nl.wall_spring.numpy()[: sim.model.wall_count].astype(np.float64)
+    w, iw = np.nonzero((walls != 0.0).any(axis=2))
+    return {"pair_i": gid[i[keep]], "pair_j": gid[neighbor[k[keep], i[keep]]], "pair_spring": s[keep],
+            "wall_i": gid[iw], "wall": w.astype(np.int64), "wall_spring": walls[w, iw]}
+
+
+def _lookup(keys: np.ndarray, table_keys: np.ndarray):
+    """(found mask, index into table_keys) of each key (table_keys sorted)."""
+    at = np.clip(np.searchsorted(table_keys, keys), 0, max(len(table_keys) - 1, 0))
+    found = (table_keys[at] == keys) if len(table_keys) else np.zeros(len(keys), bool)
+    return found, at
+
+
+def _masks(springs: np.ndarray) -> np.ndarray:
+    """Per-particle bit masks (entry k < MASK_BITS set where its spring is non-zero), springs (K, N, 3)."""
+    rows = min(springs.shape[0], MASK_BITS)
+    bits = (springs[:rows] != 0.0).any(axis=2).astype(np.uint64) << np.arange(rows, dtype=np.uint64)[:, None]
+    return np.bitwise_or.reduce(bits, axis=0).astype(np.uint32) if rows else np.zeros(springs.shape[1], np.uint32)
+
+
+def set_contact_history(sim, history: dict, ids=None) -> int:
+    """Write ``history`` (from :func:`contact_history`) into ``sim``'s current list and wall
+    springs wherever the pair (or particle-wall contact) is present, after a rebuild (every
+    Simulation has one at construction). Returns the number of springs written; pairs no longer
+    within the list's range are dropped (as a rebuild drops them)."""
+    _check(sim)
+    if not sim.model.config.friction:
+        return 0
+    nl = sim.solver.neighbors
+    gid = _global_ids(sim, ids)
+    span = int(max(gid.max(initial=0), history["pair_i"].max(initial=0), history["pair_j"].max(initial=0))) + 1
+    written = 0
+    count, neighbor = nl.count.numpy(), nl.neighbor.numpy()
+    spring = nl.spring.numpy()
+    table = history["pair_i"] * span + history["pair_j"]
+    order = np.argsort(table, kind="stable")
+    k, i = np.nonzero(np.arange(nl.capacity)[:, None] < count[None, :])
+    found, at = _lookup(gid[i] * span + gid[neighbor[k, i]], table[order])
+    spring[k[found], i[found]] = history["pair_spring"][order[at[found]]]
+    written += int(found.sum())
+    nl.spring.assign(spring)
+    nl.contact_mask.assign(_masks(spring.astype(np.float64)))
+    walls = nl.wall_spring.numpy()
+    if sim.model.wall_count and len(history["wall_i"]):
+        wall_count = sim.model.wall_count
+        table = history["wall_i"] * wall_count + history["wall"]
+        order = np.argsort(table, kind="stable")
+        w, iw = np.meshgrid(np.arange(wall_count), np.arange(len(gid)), indexing="ij")
+        w, iw = w.ravel(), iw.ravel()
+        found, at = _lookup(gid[iw] * wall_count + w, table[order])
+        walls[w[found], iw[found]] = history["wall_spring"][order[at[found]]]
+        written += int(found.sum())
+        nl.wall_spring.assign(walls)
+        nl.wall_contact_mask.assign(_masks(walls[:wall_count].astype(np.float64)))
+    return written
+
+
+__all__ = ["contact_history", "set_contact_history"]
