@@ -1,6 +1,7 @@
-"""Runs over several ranks (MPI issue): the spatial decomposition first; the transport and the
-distributed runner build on it."""
+"""Runs over several ranks (MPI issue, docs/parallel.md): the slab decomposition, the ghost
+exchange and migration over mpi4py, contact history by particle id, and the first runner."""
 
 from .decomposition import SlabDecomposition
+from .runner import DistributedSimulation
 
-__all__ = ["SlabDecomposition"]
+__all__ = ["DistributedSimulation", "SlabDecomposition"]

@@ -25,28 +25,40 @@ def _concatenate(parts: list, template: dict) -> dict:
     return {name: np.concatenate([p[name] for p in parts]) if parts else template[name][:0] for name in template}
 
 
-def exchange_ghosts(comm, decomposition: SlabDecomposition, owned: dict) -> dict:
-    """The ghosts this rank needs from the others: the same fields as ``owned``, positions
-    shifted to the image next to this slab, ordered by (id, shift)."""
-    rank, size = comm.Get_rank(), comm.Get_size()
-    if size != decomposition.ranks:
-        raise ValueError(f"{size} MPI ranks for a decomposition into {decomposition.ranks} slabs")
-    outgoing = []
-    for q in range(size):
-        if q == rank and not decomposition.periodic:
-            outgoing.append(_select(owned, np.zeros(0, dtype=np.int64)))
-            continue
-        index, shift = decomposition.ghosts(q, owned["position"])
+def send_lists(decomposition: SlabDecomposition, rank: int, positions) -> list:
+    """For each rank q, (indices into ``positions`` of this rank's particles that q needs as
+    ghosts, the shift [m] along the axis of each copy)."""
+    lists = []
+    for q in range(decomposition.ranks):
+        index, shift = decomposition.ghosts(q, positions)
         if q == rank:  # only images of one's own particles across a periodic seam
             keep = shift != 0.0
             index, shift = index[keep], shift[keep]
+        lists.append((index, shift))
+    return lists
+
+
+def exchange_ghosts(comm, decomposition: SlabDecomposition, owned: dict, lists=None) -> dict:
+    """The ghosts this rank needs from the others: the same fields as ``owned`` plus ``image``
+    (-1, 0, +1: the periodic image, position shifted by image x length to lie next to this
+    slab), ordered by (id, image). ``lists``: :func:`send_lists` of ``owned`` (computed if None;
+    pass the same lists to refresh the same ghosts with new states: they then arrive in the
+    same order)."""
+    size = comm.Get_size()
+    if size != decomposition.ranks:
+        raise ValueError(f"{size} MPI ranks for a decomposition into {decomposition.ranks} slabs")
+    if lists is None:
+        lists = send_lists(decomposition, comm.Get_rank(), owned["position"])
+    outgoing = []
+    for index, shift in lists:
         part = _select(owned, index)
         part["position"] = part["position"].copy()
         part["position"][:, decomposition.axis] += shift
+        part["image"] = np.round(shift / decomposition.length).astype(np.int64)
         outgoing.append(part)
     received = comm.alltoall(outgoing)
-    ghosts = _concatenate(received, owned)
-    order = np.lexsort((ghosts["position"][:, decomposition.axis], ghosts["id"]))
+    ghosts = _concatenate(received, {**owned, "image": np.zeros(0, np.int64)})
+    order = np.lexsort((ghosts["image"], ghosts["id"]))
     return _select(ghosts, order)
 
 
@@ -67,4 +79,4 @@ def migrate(comm, decomposition: SlabDecomposition, owned: dict) -> dict:
     return _select(mine, np.argsort(mine["id"], kind="stable"))
 
 
-__all__ = ["exchange_ghosts", "migrate"]
+__all__ = ["exchange_ghosts", "migrate", "send_lists"]

@@ -1,0 +1,185 @@
+"""A scene run over several MPI ranks on a slab decomposition (first runner: spheres, planes).
+
+Every rank builds the same global Scene; rank r integrates the particles of its slab (a local
+:class:`warpdem.Simulation` whose last particles are ghosts, see ``Simulation(ghosts=...)``).
+Each step:
+
+1. every rank steps its local Simulation once;
+2. the owners send the new states of the particles other ranks hold as ghosts (the send lists
+   fixed at the last decomposition) and each rank writes what it receives
+   (``set_ghost_states``);
+3. if any rank's list would now be rebuilt (a particle, owned or ghost, moved past skin / 2),
+   all ranks re-decompose: the cuts are recomputed from the particles' positions (load
+   balance), particles migrate to their new owners with their contact history
+   (:mod:`warpdem.parallel.history`), the ghosts are selected anew (halo 2 r_max + skin), and
+   each rank builds a fresh local Simulation at the global step count.
+
+Between two rebuilds no particle moves more than skin / 2, so the ghosts chosen within
+2 r_max + skin of a slab hold every partner its particles can touch before the next one: the
+result is the single-rank run's to round-off (each particle's force sum sees the same partners
+in another order). Host transfers every step: a correctness layer, not yet a fast one.
+"""
+
+import copy
+
+import numpy as np
+
+from ..contact_params import critical_time_step
+from .decomposition import SlabDecomposition
+from .exchange import exchange_ghosts, migrate, send_lists
+from .history import contact_history, set_contact_history
+
+FIELDS = ("position", "velocity", "angular_velocity")
+
+
+class DistributedSimulation:
+    """``scene`` run on the ranks of ``comm`` (mpi4py), slabs along ``axis``.
+
+    ``dt`` / ``dt_factor`` / ``skin`` as for :class:`warpdem.Simulation` (the same on every
+    rank); spheres and plane walls only; no fluid, meshes or specimen controls yet."""
+
+    def __init__(self, comm, scene, axis: int = 2, device="cpu", dt=None, dt_factor: float = 0.2, skin=None):
+        p = scene.particles
+        if p.is_superquadric.any() or scene.meshes or scene.fluid is not None or scene.specimen_walls is not None:
+            raise ValueError("DistributedSimulation: spheres and plane walls only for now")
+        self.comm, self.scene, self.axis, self.device = comm, scene, int(axis), device
+        self.dt = float(dt) if dt is not None else dt_factor * critical_time_step(scene)
+        self.skin = 0.5 * float(p.radius.min()) if skin is None else float(skin)
+        self.halo = 2.0 * float(p.radius.max()) + self.skin
+        domain = scene.domain
+        self.periodic = bool(domain is not None and domain.periodic[self.axis])
+        lo = np.min(p.position[:, self.axis]) - self.halo if domain is None else domain.lo[self.axis]
+        hi = np.max(p.position[:, self.axis]) + self.halo if domain is None else domain.hi[self.axis]
+        self.bounds = (float(lo), float(hi))
+        self.step_count = 0
+        self.decompositions = 0
+        self.arrivals = 0  # particles this rank took over from another at re-decompositions
+        everything = {"id": np.arange(p.count, dtype=np.int64), "position": p.position.astype(np.float64),
+                      "velocity": p.velocity.astype(np.float64),
+                      "angular_velocity": p.angular_velocity.astype(np.float64),
+                      "radius": p.radius.astype(np.float64), "material": p.material.astype(np.int64)}
+        decomposition = self._balanced(everything["position"])
+        mine = decomposition.owner(everything["position"]) == comm.Get_rank()
+        self._build({k: v[mine] for k, v in everything.items()}, decomposition, history=None)
+
+    # ------------------------------------------------------------------ decomposition
+    def _balanced(self, owned_positions) -> SlabDecomposition:
+        coordinates = np.concatenate(self.comm.allgather(owned_positions[:, self.axis]))
+        cloud = np.zeros((len(coordinates), 3))
+        cloud[:, self.axis] = coordinates
+        return SlabDecomposition.balanced(cloud, self.comm.Get_size(), self.axis, *self.bounds, self.halo,
+                                          periodic=self.periodic)
+
+    def _build(self, owned: dict, decomposition: SlabDecomposition, history) -> None:
+        """A fresh local Simulation of ``owned`` plus the ghosts ``decomposition`` gives them."""
+        import warpdem as wd
+
+        rank = self.comm.Get_rank()
+        self.decomposition = decomposition
+        self.decompositions += 1
+        # the send lists stay fixed until the next decomposition: the per-step refresh then
+        # delivers the same ghosts in the same (id, image) order as this first exchange
+        self._send = send_lists(decomposition, rank, owned["position"])
+        ghosts = self._local_ghosts(exchange_ghosts(self.comm, decomposition, owned, self._send))
+        local = {k: np.concatenate([owned[k], ghosts[k]]) for k in owned}
+        self.owned_count, self.ghost_count = len(owned["id"]), len(ghosts["id"])
+        self.ids = local["id"]
+        self.sim = wd.Simulation(self._local_scene(local), device=self.device, dt=self.dt, skin=self.skin,
+                                 allow_overlap=True, ghosts=self.ghost_count, safety_warnings=False)
+        self.sim.step_count = self.step_count
+        if history is not None:
+            set_contact_history(self.sim, history, ids=self.ids)
+
+    def _local_scene(self, local: dict):
+        scene = copy.deepcopy(self.scene)
+        names = list(scene.materials)
+        scene.particles = type(scene.particles)()
+        start = 0
+        materials = local["material"]
+        while start < len(materials):  # runs of one material, in order
+            end = start + 1
+            while end < len(materials) and materials[end] == materials[start]:
+                end += 1
+            scene.add_spheres(local["position"][start:end], local["radius"][start:end], names[materials[start]],
+                              velocities=local["velocity"][start:end],
+                              angular_velocities=local["angular_velocity"][start:end])
+            start = end
+        return scene
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, count: int) -> None:
+        for _ in range(count):
+            self.sim.step(1)
+            self.step_count += 1
+            self._refresh_ghosts()
+            rebuild = bool(self.sim.solver.rebuild_flag.numpy()[0])
+            if self.comm.allreduce(rebuild, op=_lor()):
+                self._redecompose()
+
+    def _owned_state(self) -> dict:
+        n = self.owned_count
+        state = {"id": self.ids[:n], "position": self.sim.positions()[:n], "velocity": self.sim.velocities()[:n],
+                 "angular_velocity": self.sim.angular_velocities()[:n],
+                 "radius": self.sim.radii()[:n], "material": self._materials()[:n]}
+        return state
+
+    def _materials(self) -> np.ndarray:
+        return self.sim.scene.particles.material.astype(np.int64)
+
+    def _local_ghosts(self, ghosts: dict) -> dict:
+        """The received ghosts as the local Simulation holds them. Along a periodic axis the local
+        domain is periodic too, so its minimum image finds the nearest copy: the ghosts are
+        wrapped into the domain and an id that came as two images is kept once."""
+        ghosts.pop("image")
+        if not self.periodic:
+            return ghosts
+        _, first = np.unique(ghosts["id"], return_index=True)  # sorted by (id, image): deterministic
+        ghosts = {k: v[first] for k, v in ghosts.items()}
+        ghosts["position"] = ghosts["position"].copy()
+        ghosts["position"][:, self.axis] = self.decomposition._coordinate(ghosts["position"])
+        return ghosts
+
+    def _refresh_ghosts(self) -> None:
+        state = self._owned_state()
+        ghosts = self._local_ghosts(
+            exchange_ghosts(self.comm, self.decomposition, {k: state[k] for k in ("id", *FIELDS)}, self._send))
+        if self.ghost_count:
+            self.sim.set_ghost_states(ghosts["position"], ghosts["velocity"], ghosts["angular_velocity"])
+
+    def _redecompose(self) -> None:
+        state = self._owned_state()
+        history = contact_history(self.sim, ids=self.ids)
+        owned_ids = set(state["id"].tolist())
+        rows = np.array([i in owned_ids for i in history["pair_i"].tolist()], dtype=bool)
+        walls = np.array([i in owned_ids for i in history["wall_i"].tolist()], dtype=bool)
+        history = {"pair_i": history["pair_i"][rows], "pair_j": history["pair_j"][rows],
+                   "pair_spring": history["pair_spring"][rows], "wall_i": history["wall_i"][walls],
+                   "wall": history["wall"][walls], "wall_spring": history["wall_spring"][walls]}
+        decomposition = self._balanced(state["position"])
+        owned = migrate(self.comm, decomposition, state)
+        self.arrivals += int(np.count_nonzero(~np.isin(owned["id"], state["id"])))
+        # every rank's history rows go to every rank (small); each keeps what concerns its particles
+        pieces = self.comm.allgather(history)
+        merged = {k: np.concatenate([piece[k] for piece in pieces]) for k in history}
+        self._build(owned, decomposition, merged)
+
+    # ------------------------------------------------------------------ reports
+    def gather(self, name: str) -> np.ndarray:
+        """A per-particle quantity of the whole scene, ordered by particle id, on every rank
+        (``"position"``, ``"velocity"``, ``"angular_velocity"``)."""
+        state = self._owned_state()
+        parts = self.comm.allgather((state["id"], state[name]))
+        ids = np.concatenate([i for i, _ in parts])
+        values = np.concatenate([v for _, v in parts])
+        out = np.empty_like(values)
+        out[ids] = values
+        return out
+
+
+def _lor():
+    from mpi4py import MPI
+
+    return MPI.LOR
+
+
+__all__ = ["DistributedSimulation"]
