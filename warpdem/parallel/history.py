@@ -29,15 +29,19 @@ def _check(sim) -> None:
         raise ValueError("contact history transfer: spheres and plane walls only for now")
 
 
+def empty_history() -> dict:
+    """A history with no springs (the layout of :func:`contact_history`)."""
+    return {"pair_i": np.zeros(0, np.int64), "pair_j": np.zeros(0, np.int64), "pair_spring": np.zeros((0, 3)),
+            "wall_i": np.zeros(0, np.int64), "wall": np.zeros(0, np.int64), "wall_spring": np.zeros((0, 3))}
+
+
 def contact_history(sim, ids=None) -> dict:
     """The non-zero tangential springs [m] of ``sim``'s contacts: ``pair_i``, ``pair_j`` (ids),
     ``pair_spring`` (K, 3); ``wall_i`` (ids), ``wall`` (wall index), ``wall_spring`` (L, 3)."""
     _check(sim)
     nl = sim.solver.neighbors
-    empty = {"pair_i": np.zeros(0, np.int64), "pair_j": np.zeros(0, np.int64), "pair_spring": np.zeros((0, 3)),
-             "wall_i": np.zeros(0, np.int64), "wall": np.zeros(0, np.int64), "wall_spring": np.zeros((0, 3))}
     if not sim.model.config.friction:
-        return empty
+        return empty_history()
     gid = _global_ids(sim, ids)
     count, neighbor, spring = nl.count.numpy(), nl.neighbor.numpy(), nl.spring.numpy().astype(np.float64)
     k, i = np.nonzero(np.arange(nl.capacity)[:, None] < count[None, :])
@@ -100,4 +104,4 @@ def set_contact_history(sim, history: dict, ids=None) -> int:
     return written
 
 
-__all__ = ["contact_history", "set_contact_history"]
+__all__ = ["contact_history", "empty_history", "set_contact_history"]

@@ -27,7 +27,7 @@ import numpy as np
 from ..contact_params import critical_time_step
 from .decomposition import SlabDecomposition
 from .exchange import exchange_ghosts, migrate, send_lists
-from .history import contact_history, set_contact_history
+from .history import contact_history, empty_history, set_contact_history
 
 FIELDS = ("position", "velocity", "angular_velocity")
 
@@ -84,11 +84,14 @@ class DistributedSimulation:
         local = {k: np.concatenate([owned[k], ghosts[k]]) for k in owned}
         self.owned_count, self.ghost_count = len(owned["id"]), len(ghosts["id"])
         self.ids = local["id"]
-        self.sim = wd.Simulation(self._local_scene(local), device=self.device, dt=self.dt, skin=self.skin,
-                                 allow_overlap=True, ghosts=self.ghost_count, safety_warnings=False)
-        self.sim.step_count = self.step_count
-        if history is not None:
-            set_contact_history(self.sim, history, ids=self.ids)
+        self._empty = {k: v[:0] for k, v in owned.items()}
+        self.sim = None  # a rank whose slab holds no particle (nor ghost) still takes part in the exchanges
+        if len(self.ids):
+            self.sim = wd.Simulation(self._local_scene(local), device=self.device, dt=self.dt, skin=self.skin,
+                                     allow_overlap=True, ghosts=self.ghost_count, safety_warnings=False)
+            self.sim.step_count = self.step_count
+            if history is not None:
+                set_contact_history(self.sim, history, ids=self.ids)
 
     def _local_scene(self, local: dict):
         scene = copy.deepcopy(self.scene)
@@ -109,15 +112,18 @@ class DistributedSimulation:
     # ------------------------------------------------------------------ stepping
     def step(self, count: int) -> None:
         for _ in range(count):
-            self.sim.step(1)
+            if self.sim is not None:
+                self.sim.step(1)
             self.step_count += 1
             self._refresh_ghosts()
-            rebuild = bool(self.sim.solver.rebuild_flag.numpy()[0])
+            rebuild = self.sim is not None and bool(self.sim.solver.rebuild_flag.numpy()[0])
             if self.comm.allreduce(rebuild, op=_lor()):
                 self._redecompose()
 
     def _owned_state(self) -> dict:
         n = self.owned_count
+        if self.sim is None:
+            return dict(self._empty)
         state = {"id": self.ids[:n], "position": self.sim.positions()[:n], "velocity": self.sim.velocities()[:n],
                  "angular_velocity": self.sim.angular_velocities()[:n],
                  "radius": self.sim.radii()[:n], "material": self._materials()[:n]}
@@ -148,7 +154,7 @@ class DistributedSimulation:
 
     def _redecompose(self) -> None:
         state = self._owned_state()
-        history = contact_history(self.sim, ids=self.ids)
+        history = contact_history(self.sim, ids=self.ids) if self.sim is not None else empty_history()
         owned_ids = set(state["id"].tolist())
         rows = np.array([i in owned_ids for i in history["pair_i"].tolist()], dtype=bool)
         walls = np.array([i in owned_ids for i in history["wall_i"].tolist()], dtype=bool)
