@@ -33,11 +33,15 @@ def compare(comm, make_scene, steps: int, axis: int, length: float, migrates: bo
     if not spin < 1e-8:
         problems.append(f"angular velocities differ by {spin:.3e} rad/s")
     counts = comm.allgather(spread.owned_count)
+    imbalance = spread.imbalance()
+    if migrates and not imbalance < 0.1:  # the cuts follow the particles at each re-decomposition
+        problems.append(f"load imbalance {imbalance:.3f} after {spread.decompositions} decompositions")
     arrivals = comm.allreduce(spread.arrivals)
     if migrates and arrivals == 0:
         problems.append("no particle changed rank: the run did not test migration")
     decompositions = spread.decompositions
-    report = (f"ranks {comm.Get_size()}: owned {counts}, {decompositions} decompositions, {arrivals} migrations, "
+    report = (f"ranks {comm.Get_size()}: owned {counts} (imbalance {imbalance:.3f}), {decompositions} decompositions, "
+              f"{arrivals} migrations, "
               f"single-rank rebuilds {single.solver.rebuild_count}, max |dx| {error:.3e} m")
     return problems, report
 

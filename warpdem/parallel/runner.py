@@ -170,6 +170,11 @@ class DistributedSimulation:
         self._build(owned, decomposition, merged)
 
     # ------------------------------------------------------------------ reports
+    def imbalance(self) -> float:
+        """Load imbalance now: max / mean - 1 of the particles each rank owns (0: balanced)."""
+        counts = np.array(self.comm.allgather(self.owned_count), dtype=np.float64)
+        return float(counts.max() / counts.mean() - 1.0) if counts.sum() else 0.0
+
     def gather(self, name: str) -> np.ndarray:
         """A per-particle quantity of the whole scene, ordered by particle id, on every rank
         (``"position"``, ``"velocity"``, ``"angular_velocity"``)."""
