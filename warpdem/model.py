@@ -64,7 +64,7 @@ class Model:
     mesh_reach: wp.array = None  # (M,) [m]
     mesh_bvh: tuple = ()  # (M,) wp.Mesh, kept alive for mesh_ids
     mesh_ids: wp.array = None  # (M,) uint64
-    ghost_start: int = -1  # scene-order index of the first ghost (warpdem.parallel); -1: particle_count
+    ghost_start: int = 0  # scene-order index of the first ghost (warpdem.parallel); particle_count: none
 
     @property
     def wall_count(self) -> int:

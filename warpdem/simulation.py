@@ -255,10 +255,7 @@ class Simulation:
             host[slots] = value[rows[slots]]
             array.assign(host)
         solver.refresh_packed()
-        moved = solver.neighbors.reference_position.numpy()[slots] - values[0][rows[slots]]
-        for a in range(3):
-            if m.periodic[a]:
-                moved[:, a] -= m.box_length[a] * np.round(moved[:, a] / m.box_length[a])
+        moved = self._separation(values[0][rows[slots]], solver.neighbors.reference_position.numpy()[slots])
         if (moved * moved).sum(axis=1).max(initial=0.0) > solver._trigger:
             solver.rebuild_flag.fill_(1)
 
@@ -383,8 +380,9 @@ class Simulation:
         )
 
     # ------------------------------------------------------------------ results
-    def _scene_order(self, array: wp.array) -> np.ndarray:
-        ids = self.solver.state.particle_id.numpy()
+    def _scene_order(self, array: wp.array, ids=None) -> np.ndarray:
+        """``array`` (sorted order) in scene order; ``ids``: the state's particle_id, if read already."""
+        ids = self.solver.state.particle_id.numpy() if ids is None else ids
         values = array.numpy().astype(np.float64)
         out = np.empty_like(values)
         out[ids] = values

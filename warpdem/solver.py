@@ -34,8 +34,9 @@ class Solver:
         block_steps: steps per block; one graph per block length and parity.
         use_graph: capture and replay blocks as graphs (default True; False launches from Python).
         rebuild_every_step: rebuild the list before every step (for tests of the rebuild logic).
-        tuning: how the step kernel is compiled and launched (same results; default: the
-            measured best, with ``WARPDEM_STEP_TUNING`` applied - see :mod:`warpdem.step_tuning`).
+        tuning: how the step kernel is compiled and launched (the same physics, bitwise but for
+            the list order's round-off; default: the measured best, with ``WARPDEM_STEP_TUNING``
+            applied - see :mod:`warpdem.step_tuning`).
     """
 
     def __init__(self, model: Model, state: State, dt: float, skin: float, block_steps: int = 64,

@@ -86,7 +86,7 @@ class SlabDecomposition:
 
     def owner(self, positions) -> np.ndarray:
         """The rank that owns each particle, shape (N,) (a periodic axis wraps first)."""
-        x = self._coordinate(positions)
+        x = self.coordinate(positions)
         return np.clip(np.searchsorted(np.asarray(self.cuts), x, side="right") - 1, 0, self.ranks - 1)
 
     def ghosts(self, rank: int, positions) -> tuple:
@@ -94,7 +94,7 @@ class SlabDecomposition:
         within the halo of its slab - and the shift [m] along the axis to add to each (a
         periodic image: +-length, else 0). A particle can appear twice (both images) when the
         slab touches both ends of a periodic axis."""
-        x = self._coordinate(positions)
+        x = self.coordinate(positions)
         owners = self.owner(positions)
         lo, hi = self.cuts[rank], self.cuts[rank + 1]
         images = [0.0] + ([-self.length, self.length] if self.periodic else [])
@@ -119,7 +119,8 @@ class SlabDecomposition:
         c = self.counts(positions)
         return float(c.max() / c.mean() - 1.0) if c.sum() else 0.0
 
-    def _coordinate(self, positions) -> np.ndarray:
+    def coordinate(self, positions) -> np.ndarray:
+        """The coordinate along the axis, wrapped into [cuts[0], cuts[-1]) on a periodic axis, (N,)."""
         x = np.asarray(positions, dtype=np.float64)[:, self.axis]
         if self.periodic:
             x = self.cuts[0] + np.mod(x - self.cuts[0], self.length)

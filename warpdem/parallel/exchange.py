@@ -72,7 +72,7 @@ def migrate(comm, decomposition: SlabDecomposition, owned: dict) -> dict:
     owned = dict(owned)
     if decomposition.periodic:
         wrapped = owned["position"].copy()
-        wrapped[:, decomposition.axis] = decomposition._coordinate(wrapped)
+        wrapped[:, decomposition.axis] = decomposition.coordinate(wrapped)
         owned["position"] = wrapped
     received = comm.alltoall([_select(owned, np.flatnonzero(owners == q)) for q in range(size)])
     mine = _concatenate(received, owned)

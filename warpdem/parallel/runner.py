@@ -84,7 +84,8 @@ class DistributedSimulation:
         local = {k: np.concatenate([owned[k], ghosts[k]]) for k in owned}
         self.owned_count, self.ghost_count = len(owned["id"]), len(ghosts["id"])
         self.ids = local["id"]
-        self._empty = {k: v[:0] for k, v in owned.items()}
+        self._fixed = {k: owned[k] for k in ("radius", "material")}  # the owned particles' attributes
+        self._empty = {k: v[:0] for k, v in owned.items()}  # a rank without particles
         self.sim = None  # a rank whose slab holds no particle (nor ghost) still takes part in the exchanges
         if len(self.ids):
             self.sim = wd.Simulation(self._local_scene(local), device=self.device, dt=self.dt, skin=self.skin,
@@ -120,17 +121,16 @@ class DistributedSimulation:
             if self.comm.allreduce(rebuild, op=_lor()):
                 self._redecompose()
 
-    def _owned_state(self) -> dict:
-        n = self.owned_count
+    def _owned_state(self, attributes: bool = True) -> dict:
+        """The owned particles' ids and motion (host copies), with radius and material if
+        ``attributes`` (they do not change between decompositions)."""
         if self.sim is None:
-            return dict(self._empty)
-        state = {"id": self.ids[:n], "position": self.sim.positions()[:n], "velocity": self.sim.velocities()[:n],
-                 "angular_velocity": self.sim.angular_velocities()[:n],
-                 "radius": self.sim.radii()[:n], "material": self._materials()[:n]}
-        return state
-
-    def _materials(self) -> np.ndarray:
-        return self.sim.scene.particles.material.astype(np.int64)
+            owned = {k: self._empty[k] for k in ("id", *FIELDS)}
+        else:
+            n, state = self.owned_count, self.sim.solver.state
+            ids = state.particle_id.numpy()
+            owned = {"id": self.ids[:n], **{k: self.sim._scene_order(getattr(state, k), ids)[:n] for k in FIELDS}}
+        return {**owned, **self._fixed} if attributes else owned
 
     def _local_ghosts(self, ghosts: dict) -> dict:
         """The received ghosts as the local Simulation holds them. Along a periodic axis the local
@@ -142,25 +142,21 @@ class DistributedSimulation:
         _, first = np.unique(ghosts["id"], return_index=True)  # sorted by (id, image): deterministic
         ghosts = {k: v[first] for k, v in ghosts.items()}
         ghosts["position"] = ghosts["position"].copy()
-        ghosts["position"][:, self.axis] = self.decomposition._coordinate(ghosts["position"])
+        ghosts["position"][:, self.axis] = self.decomposition.coordinate(ghosts["position"])
         return ghosts
 
     def _refresh_ghosts(self) -> None:
-        state = self._owned_state()
-        ghosts = self._local_ghosts(
-            exchange_ghosts(self.comm, self.decomposition, {k: state[k] for k in ("id", *FIELDS)}, self._send))
+        state = self._owned_state(attributes=False)
+        ghosts = self._local_ghosts(exchange_ghosts(self.comm, self.decomposition, state, self._send))
         if self.ghost_count:
             self.sim.set_ghost_states(ghosts["position"], ghosts["velocity"], ghosts["angular_velocity"])
 
     def _redecompose(self) -> None:
         state = self._owned_state()
         history = contact_history(self.sim, ids=self.ids) if self.sim is not None else empty_history()
-        owned_ids = set(state["id"].tolist())
-        rows = np.array([i in owned_ids for i in history["pair_i"].tolist()], dtype=bool)
-        walls = np.array([i in owned_ids for i in history["wall_i"].tolist()], dtype=bool)
-        history = {"pair_i": history["pair_i"][rows], "pair_j": history["pair_j"][rows],
-                   "pair_spring": history["pair_spring"][rows], "wall_i": history["wall_i"][walls],
-                   "wall": history["wall"][walls], "wall_spring": history["wall_spring"][walls]}
+        # the rows of this rank's own particles (a ghost's rows are not kept up to date)
+        pairs, walls = np.isin(history["pair_i"], state["id"]), np.isin(history["wall_i"], state["id"])
+        history = {k: v[walls if k.startswith("wall") else pairs] for k, v in history.items()}
         decomposition = self._balanced(state["position"])
         owned = migrate(self.comm, decomposition, state)
         self.arrivals += int(np.count_nonzero(~np.isin(owned["id"], state["id"])))
