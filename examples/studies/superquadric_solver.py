@@ -1,6 +1,7 @@
 """The superquadric contact solver's tolerance and iteration caps (accuracy-versus-speed issue).
 
     python examples/studies/superquadric_solver.py [--n N] [--device cpu] [--out docs/img]
+        [--settings default midway_tolerance=1e-4 ...]
 
 A bed of ellipsoids (1 : 0.75 : 0.6, ``warpdem bench --shape ellipsoid``) is settled with the
 default solver. For each setting a float32 simulation continues from that bed for 64 steps
@@ -50,6 +51,16 @@ def configure(midway_tolerance=1e-5, midway_cap=30, polish_cap=12, polish_tolera
         factory.cache_clear()
 
 
+def parse_setting(text: str) -> dict:
+    """``"default"`` -> {}; ``"midway_cap=3"`` -> {"midway_cap": 3} (a key of DEFAULT)."""
+    if text == "default":
+        return {}
+    name, _, value = text.partition("=")
+    if name not in DEFAULT:
+        raise SystemExit(f"--settings: unknown {name!r} (known: default, {', '.join(DEFAULT)})")
+    return {name: type(DEFAULT[name])(float(value))}
+
+
 def normal_forces(sim) -> dict:
     c = sim.contacts()
     pairs = c["j"] >= 0
@@ -64,7 +75,11 @@ def main():
     parser.add_argument("--phase", default="settled", choices=["settled", "falling"],
                         help="the settled bed, or the grains 0.6 of the way through the settling time "
                              "(the bed forming: grains landing and colliding)")
+    parser.add_argument("--settings", nargs="+", default=None, metavar="NAME=VALUE",
+                        help="only these rows ('default' or e.g. midway_tolerance=1e-4, midway_cap=3; "
+                             "each row compiles its own kernels, which costs minutes on a GPU)")
     args = parser.parse_args()
+    settings = SETTINGS if args.settings is None else [parse_setting(text) for text in args.settings]
     warnings.simplefilter("ignore", wd.NumericalSafetyWarning)
     configure(**DEFAULT)
     scene, settle = bench_scene(args.n, shape="ellipsoid")
@@ -77,7 +92,7 @@ def main():
           "normal-force error | contacts |")
     print("|---|---|---|---|---|---|")
     rows = []
-    for change in SETTINGS:
+    for change in settings:
         setting = {**DEFAULT, **change}
         configure(**setting)
         sim = wd.Simulation(bed, device=args.device, dt=dt, allow_overlap=True)
