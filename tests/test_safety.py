@@ -212,3 +212,55 @@ def test_a_particle_fast_enough_to_cross_a_mesh_in_a_step_is_found():
         warnings.simplefilter("always", wd.NumericalSafetyWarning)
         wd.Simulation(scene(False), device="cpu")
     assert not [w for w in caught if "pass through a mesh" in str(w.message)]
+
+
+def test_a_list_growing_past_the_free_memory_is_refused(monkeypatch):
+    """A regrowth that the device's free memory could not hold raises SimulationError naming the
+    capacity, the memory and the remedies (instead of an allocation failure); with the memory the
+    system reports, the same run regrows."""
+    from test_checkpoint import _pile
+
+    import warpdem.solver as solver_module
+    from warpdem.contact_table import available_memory
+
+    assert available_memory("cpu") is None or available_memory("cpu") > 0
+    sim = wd.Simulation(_pile(), device="cpu", neighbor_capacity=1, safety_warnings=False)
+    assert sim.solver.neighbors.capacity > 1  # the start regrew it, through the real memory figure
+    grown = sim.solver.neighbors
+    assert grown.list_bytes(2 * grown.capacity) == 2 * grown.list_bytes(grown.capacity) > 0
+    monkeypatch.setattr(solver_module, "available_memory", lambda device: 1000)
+    with pytest.raises(wd.SimulationError, match="must grow to .* GiB free on cpu.*thinner skin"):
+        wd.Simulation(_pile(), device="cpu", neighbor_capacity=1, safety_warnings=False)
+
+
+def _funnel(faces, friction=0.5):
+    """A sphere (r = 1 cm) dropped on the axis of an inverted pyramid of ``faces`` triangles
+    (rim 0.1 m wide and high): at rest it touches every face once."""
+    scene = wd.Scene(precision="float64")
+    scene.add_material("glass", density=2500.0, young=1e8, poisson=0.3, friction=friction, restitution=0.5)
+    angles = 2 * np.pi * np.arange(faces) / faces
+    rim = np.column_stack([0.1 * np.cos(angles), 0.1 * np.sin(angles), np.full(faces, 0.1)])
+    vertices = np.vstack([[0.0, 0.0, 0.0], rim])
+    triangles = [[0, 1 + k, 1 + (k + 1) % faces] for k in range(faces)]
+    scene.add_mesh(vertices, "glass", triangles=np.array(triangles))
+    tilt = np.arctan(1.0 / np.cos(np.pi / faces))  # of a face from horizontal
+    scene.add_spheres([[0.0, 0.0, 0.01 / np.cos(tilt) + 1e-3]], 0.01, "glass")  # 1 mm above its rest
+    scene.set_domain((-0.12, -0.12, -0.01), (0.12, 0.12, 0.12))
+    return scene
+
+
+@pytest.mark.parametrize("faces", [4, 6])
+def test_more_mesh_contacts_than_history_slots_are_reported(faces):
+    """A sphere in a funnel of 6 faces has 6 mesh contacts, 2 more than its history slots: the
+    monitor warns; in a funnel of 4 faces, or without friction (no history), it does not."""
+    from warpdem.mesh_kernels import MESH_SLOTS
+
+    for friction in (0.5, 0.0):
+        sim = wd.Simulation(_funnel(faces, friction), device="cpu", allow_overlap=True)
+        sim.step(4000)
+        assert (sim.contacts()["mesh"] >= 0).sum() == faces
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", wd.NumericalSafetyWarning)
+            sim.monitor()
+        slots = [w for w in caught if "history" in str(w.message)]
+        assert len(slots) == (faces > MESH_SLOTS and friction > 0), [str(w.message) for w in caught]

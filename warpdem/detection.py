@@ -147,7 +147,20 @@ class NeighborList:
 
     def grow(self, needed: int) -> None:
         """Reallocate for at least ``needed`` neighbours per particle, keeping the current list."""
-        self._allocate_lists(int(math.ceil(needed * GROWTH)) + 2)
+        self._allocate_lists(self.grown_capacity(needed))
+
+    @staticmethod
+    def grown_capacity(needed: int) -> int:
+        """The capacity :meth:`grow` allocates for ``needed`` neighbours per particle (headroom)."""
+        return int(math.ceil(needed * GROWTH)) + 2
+
+    def list_bytes(self, capacity: int) -> int:
+        """Device memory [B] of the per-entry arrays (neighbours, springs, warm starts, pair results,
+        both generations) at ``capacity`` entries per particle."""
+        arrays = [self.neighbor, self.new_neighbor, self.spring, self.new_spring, self.warm_start,
+                  self.new_warm_start, self.pair_gap, self.pair_force, self.pair_torque]
+        per_entry = sum(a.capacity for a in arrays if a.shape[0] == self.capacity and a.shape != (1, 1))
+        return int(per_entry * capacity // self.capacity)
 
     def grow_mesh_candidates(self, needed: int) -> None:
         """Reallocate for at least ``needed`` candidate triangles per particle."""

@@ -11,6 +11,7 @@ import warp as wp
 
 from .contact_params import critical_time_step
 from .errors import NumericalSafetyWarning, SimulationError, check_choice, check_positive, check_range
+from .contact_table import ContactTableWatch
 from .safety import EnergyWatch, SafetyReport, safety_report, warn_findings
 from .model import build_model, particle_masses, particle_sizes, principal_inertia, rotation_matrices
 from .progress import ProgressBar
@@ -149,7 +150,7 @@ class Simulation:
         if not allow_overlap:
             self._check_initial_overlaps()
         self._energy_watch = EnergyWatch(self)
-        self._warned_regrowth = False
+        self._contact_table = ContactTableWatch(self.model.config.friction)
         self._warned_escape = False
         if safety_warnings:
             warn_findings(self.safety_report())
@@ -626,7 +627,7 @@ class Simulation:
         if warn:
             x = self.positions()
             self._energy_watch.check(self, mon.kinetic_energy, x)
-            self._check_regrowth()
+            self._contact_table.check(self, c)
             self._check_escapes(x)
         return mon
 
@@ -671,19 +672,6 @@ class Simulation:
         warnings.warn(message, NumericalSafetyWarning, stacklevel=stacklevel + 1)
         return True
 
-    def _check_regrowth(self) -> None:
-        """Warn once when the neighbour list had to regrow often (each regrowth re-records the graphs)."""
-        solver = self.solver
-        if self._warned_regrowth or solver.regrowths <= REGROWTH_WARNING:
-            return
-        self._warned_regrowth = True
-        warnings.warn(
-            f"step {self.step_count}: the neighbour list regrew {solver.regrowths} times, now "
-            f"{solver.neighbors.capacity} entries per particle ({solver.bytes_per_particle:.0f} B/particle): start "
-            f"with Simulation(..., neighbor_capacity={solver.neighbors.capacity}); a count this high for spheres of "
-            "one size means overlaps far beyond the contact range (a compacting or exploding packing)",
-            NumericalSafetyWarning, stacklevel=3)
-
     def max_overlap_ratio(self, c: dict) -> float:
         """The largest overlap over the smaller size among the contacts ``c`` (0 without any)."""
         ratios = self._overlap_ratios(c)
@@ -711,7 +699,6 @@ class Simulation:
             )
 
 
-REGROWTH_WARNING = 2  # regrowths of the neighbour list (more than these) before the monitor says so
 
 
 class _StopRequest:

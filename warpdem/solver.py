@@ -13,6 +13,7 @@ import numpy as np
 import warp as wp
 
 from . import status as st
+from .contact_table import available_memory, check_list_growth
 from .detection import NeighborList
 from .errors import SimulationError
 from .model import Model, State
@@ -266,6 +267,8 @@ class Solver:
         self.regrowths += 1
         nl = self.neighbors
         if s[st.OVERFLOW_NEED] > nl.capacity:
+            m = self.model
+            check_list_growth(nl, int(s[st.OVERFLOW_NEED]), m.radius_max / m.radius_min, available_memory(m.device))
             nl.grow(int(s[st.OVERFLOW_NEED]))
         if s[st.MESH_OVERFLOW_NEED] > nl.mesh_capacity:
             nl.grow_mesh_candidates(int(s[st.MESH_OVERFLOW_NEED]))
