@@ -87,3 +87,48 @@ def test_tuning_from_the_environment(monkeypatch):
         StepTuning.parse("packd=1")
     with pytest.raises(ValueError, match="use 0 or 1"):
         StepTuning.parse("packed_gather=yes")
+
+
+def _mixed_pile(order=None):
+    """The walled pile of two sizes in float64, its particles added in ``order`` (default: as made)."""
+    scene = _walled_pile(2)
+    p = scene.particles
+    order = np.arange(p.count) if order is None else order
+    x, r, v, m = p.position[order], p.radius[order], p.velocity[order], p.material[order]
+    out = wd.Scene(gravity=(0, 0, -9.81), precision="float64")
+    for name, material in scene.materials.items():
+        out.materials[name] = material
+    names = scene.material_names()
+    for k in range(len(order)):
+        out.add_spheres(x[k:k + 1], r[k:k + 1], names[m[k]], velocities=v[k:k + 1])
+    out.planes = scene.planes
+    return out
+
+
+def test_rows_by_id_make_the_force_sums_independent_of_the_particle_order(monkeypatch):
+    """With rows sorted by particle id, the pile with its particles given in another order (the
+    ids passed as global_ids, as one MPI rank's local Simulation does) and binned on another cell
+    grid (a larger domain) follows the original bitwise; with the default rows the cells are
+    visited in another order, a particle with three or more contacts sums them in another order,
+    and the round-off grows through the collisions. After a rebuild every row is sorted by the
+    partners' keys."""
+    order = np.random.default_rng(8).permutation(_walled_pile(2).particles.count)
+    results = {}
+    for tuning in ("rows_by_id=1", ""):
+        monkeypatch.setenv(ENVIRONMENT_VARIABLE, tuning)
+        original = wd.Simulation(_mixed_pile(), device="cpu", safety_warnings=False)
+        moved = _mixed_pile(order)
+        moved.set_domain((-0.0173, -0.0091, -0.0127), (0.031, 0.029, 0.05))  # another cell grid
+        shuffled = wd.Simulation(moved, device="cpu", safety_warnings=False, global_ids=order)
+        original.step(4000)
+        shuffled.step(4000)
+        assert original.solver.rebuild_count > 3 and len(original.contacts()["i"]) > 50
+        results[tuning] = max(np.abs(getattr(shuffled, name)() - getattr(original, name)()[order]).max()
+                              for name in ("positions", "velocities", "angular_velocities"))
+        if tuning:
+            nl, state = shuffled.solver.neighbors, shuffled.solver.state
+            key = order[state.particle_id.numpy()]  # the key of each particle in memory order
+            count, neighbor = nl.count.numpy(), nl.neighbor.numpy()
+            assert all((np.diff(key[neighbor[:count[i], i]]) > 0).all() for i in range(len(count)))
+    assert results["rows_by_id=1"] == 0.0
+    assert results[""] > 0.0

@@ -77,12 +77,13 @@ class NeighborList:
     centre of the pair's lower-id particle [m] (0: none).
     """
 
-    def __init__(self, model: Model, skin: float, capacity: int = INITIAL_CAPACITY, touching_first: bool = False):
+    def __init__(self, model: Model, skin: float, capacity: int = INITIAL_CAPACITY, touching_first: bool = False,
+                 rows_by_id: bool = False):
         self.model = model
         self.skin = float(skin)
         self.grid = CellGrid.build(model, self.skin)
         self.kernels = detection_kernels(model.config.float_type, model.periodic, model.config.superquadrics,
-                                         model.config.deforming_cell, touching_first)
+                                         model.config.deforming_cell, touching_first, rows_by_id)
         n, dev, v3 = model.particle_count, model.device, model.vec3
         self.keep_springs = model.config.friction
         self.count = wp.zeros(n, dtype=wp.int32, device=dev)
@@ -103,12 +104,21 @@ class NeighborList:
         self.key_bits = max(1, int(self.grid.cell_count - 1).bit_length())
         self.capacity = 0
         self._allocate_lists(capacity)
+        # rows_by_id: the key each particle (scene order) is sorted by in its partners' rows
+        self.rows_by_id = bool(rows_by_id)
+        self.row_key = wp.array(np.arange(n if rows_by_id else 1, dtype=np.int32), device=dev)
         # mesh walls: candidate triangles per particle, the time of the last rebuild [s]
         self.mesh_kernel = mesh_candidate_kernel(model.config.float_type, model.config.moving_meshes)
         self.mesh_rebuild_time = wp.zeros(1, dtype=wp.float64, device=dev)
         self.mesh_candidate_count = wp.zeros(n if model.config.meshes else 1, dtype=wp.int32, device=dev)
         self.allocate_mesh_candidates(INITIAL_MESH_CAPACITY if model.config.meshes else 0)
         self.clock, self.dt = None, 0.0  # the solver's step clock and time step (the mesh poses at a rebuild)
+
+    def set_row_keys(self, keys) -> None:
+        """The keys (scene order, distinct ints) rows are sorted by with ``rows_by_id``: the
+        particles' ids in the whole scene when this list is one rank's (default: the scene index)."""
+        if self.rows_by_id:
+            self.row_key.assign(np.asarray(keys, dtype=np.int32))
 
     def regrid(self, radius_max: float) -> None:
         """Rebuild the cell grid for particles up to ``radius_max`` [m] (after radii grew); the
@@ -214,7 +224,8 @@ class NeighborList:
             n,
             inputs=[scratch.position, scratch.radius, scratch.particle_id, self.cell_start, self.cell_end, lo, inv_cell,
                     dims, v3(*m.box_length), m.cell, m.config.float_type(self.skin), self.order, self.count, self.neighbor,
-                    self.spring, self.warm_start, state.particle_id, self.keep_springs, block_step, status],
+                    self.spring, self.warm_start, state.particle_id, self.row_key, self.keep_springs, block_step,
+                    status],
             outputs=[self.new_count, self.new_neighbor, self.new_spring, self.new_warm_start, self.new_contact_mask],
             device=dev,
         )

@@ -18,13 +18,17 @@ from .contact_masks import mask_bit
 
 @functools.cache
 def detection_kernels(ft, periodic: tuple, superquadrics: bool = False, deforming: bool = False,
-                      touching_first: bool = False):
+                      touching_first: bool = False, rows_by_id: bool = False):
     """Kernels for one precision ``ft`` (wp.float32/64), periodicity (three bools), whether
     superquadric arrays (orientation, angular momentum, shape, contact warm starts) are carried,
     and whether the periodic cell deforms (its lengths then come from ``cell[0]`` on the device;
     the grid keeps its cell counts, each cell L / dims). ``touching_first``: each row lists the
     pairs touching at the rebuild (bounding spheres overlapping) before the others, so that the
-    lanes of a GPU warp take their contact branches at the same entries (see step_tuning.py)."""
+    lanes of a GPU warp take their contact branches at the same entries (see step_tuning.py).
+    ``rows_by_id`` (instead): each row sorted by the partners' particle ids, so that a particle sums
+    its contact forces in an order that does not depend on where the particles sit in memory."""
+    if rows_by_id:
+        touching_first = False
     vec3 = wp.types.vector(3, ft)
     quat = wp.types.quaternion(ft)
     minimum_image = make_minimum_image(ft, periodic)
@@ -148,6 +152,45 @@ def detection_kernels(ft, periodic: tuple, superquadrics: bool = False, deformin
             out_wall_spring[w, q] = wall_spring[w, p]
         out_wall_contact_mask[q] = wall_contact_mask[p]
 
+    @wp.func
+    def sort_row_by_id(q: int, count: int, particle_id: wp.array(dtype=wp.int32), row_key: wp.array(dtype=wp.int32),
+                       keep_springs: wp.bool,
+                       neighbor: wp.array2d(dtype=wp.int32), spring: wp.array2d(dtype=vec3),
+                       warm_start: wp.array2d(dtype=vec3)):
+        # insertion sort of row q's entries (and their springs, warm starts) by the partners' keys
+        # (row_key[scene id]: the id in the whole scene); returns the row's contact mask for the new
+        # positions (rows are short: ~10-30 entries)
+        for k in range(1, count):
+            j = neighbor[k, q]
+            key = row_key[particle_id[j]]
+            s = vec3(ft(0.0))
+            warm = vec3(ft(0.0))
+            if keep_springs:
+                s = spring[k, q]
+            if wp.static(superquadrics):
+                warm = warm_start[k, q]
+            m = int(k)
+            while m > 0:  # (no `and` here: Warp evaluates both operands, the index would go negative)
+                if row_key[particle_id[neighbor[m - 1, q]]] < key:
+                    break
+                neighbor[m, q] = neighbor[m - 1, q]
+                if keep_springs:
+                    spring[m, q] = spring[m - 1, q]
+                if wp.static(superquadrics):
+                    warm_start[m, q] = warm_start[m - 1, q]
+                m -= 1
+            neighbor[m, q] = j
+            if keep_springs:
+                spring[m, q] = s
+            if wp.static(superquadrics):
+                warm_start[m, q] = warm
+        mask = wp.uint32(0)
+        if keep_springs:
+            for k in range(count):
+                if wp.length_sq(spring[k, q]) > ft(0.0):
+                    mask = mask | mask_bit(k)
+        return mask
+
     @wp.kernel(module="unique", enable_backward=False)
     def build_neighbors(
         position: wp.array(dtype=vec3),  # sorted order (output of gather_particles)
@@ -167,6 +210,7 @@ def detection_kernels(ft, periodic: tuple, superquadrics: bool = False, deformin
         old_spring: wp.array2d(dtype=vec3),
         old_warm_start: wp.array2d(dtype=vec3),
         old_particle_id: wp.array(dtype=wp.int32),
+        row_key: wp.array(dtype=wp.int32),
         keep_springs: wp.bool,
         block_step: int,
         status: wp.array(dtype=wp.int32),
@@ -238,6 +282,10 @@ def detection_kernels(ft, periodic: tuple, superquadrics: bool = False, deformin
                                         if wp.static(superquadrics):
                                             new_warm_start[count, q] = warm
                                 count += 1
+        if wp.static(rows_by_id):
+            if count <= capacity:
+                mask = sort_row_by_id(q, count, particle_id, row_key, keep_springs, new_neighbor, new_spring,
+                                      new_warm_start)
         new_count[q] = count
         new_contact_mask[q] = mask
         if count > capacity:

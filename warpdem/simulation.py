@@ -93,6 +93,9 @@ class Simulation:
             contacts, but they are partners in the other particles' contacts; set them with
             :meth:`set_ghost_states` after each step. Reports (energies, contacts, monitors)
             still count them.
+        global_ids: the particles' ids in the whole scene (scene order) when this Simulation is one
+            rank's part of it: the order contact forces are summed in under the ``rows_by_id``
+            tuning (warpdem.step_tuning), so that such a run equals one rank's bitwise.
     """
 
     def __init__(
@@ -111,6 +114,7 @@ class Simulation:
         graph: bool = True,
         safety_warnings: bool = True,
         ghosts: int = 0,
+        global_ids=None,
     ):
         self.scene = scene
         self.model, state = build_model(scene, device, ghosts)
@@ -133,6 +137,8 @@ class Simulation:
         self.solver = Solver(self.model, state, self.dt, self.skin, block_steps=block_steps,
                              rebuild_every_step=rebuild_every_step, neighbor_capacity=neighbor_capacity,
                              use_graph=graph)
+        if global_ids is not None:
+            self.solver.neighbors.set_row_keys(global_ids)
         self.solver.rebuild_now()
         self._contact_buffers = None
         # the element-test controls of a specimen box (None without one)

@@ -51,7 +51,8 @@ class Solver:
         dev = model.device
         self.use_graph = bool(use_graph)
         self.tuning = StepTuning.from_environment() if tuning is None else tuning
-        self.neighbors = NeighborList(model, skin, capacity=neighbor_capacity, touching_first=self.tuning.touching_first)
+        self.neighbors = NeighborList(model, skin, capacity=neighbor_capacity, touching_first=self.tuning.touching_first,
+                                      rows_by_id=self.tuning.rows_by_id)
         other = State.allocate(model)
         scratch = State.allocate(model)
         # views: (current, scratch-for-rebuild) for each parity of the step counter; the attribute

@@ -5,6 +5,10 @@ each against the plain kernel). ``touching_first`` orders each neighbour-list ro
 pairs touching at the rebuild first, so the lanes of a GPU warp take their (expensive) contact
 branch at the same entries instead of one lane at a time; it changes the order in which a
 particle sums its contact forces, so results differ by round-off (tested to agree to it).
+``rows_by_id`` sorts each row by the partners' particle ids instead: the force sums then do not
+depend on the particles' order in memory, which differs between one Simulation and the local
+ones of a run over several MPI ranks - with it on everywhere, the two runs agree bitwise
+(``WARPDEM_STEP_TUNING=rows_by_id=1``; tests/test_mpi.py).
 ``fast_math`` (CUDA's approximate square root and division) is for measurement only. The options
 exist so that ``examples/benchmarks/step_variants.py`` can measure what each buys on a GPU; the
 defaults are the measured best (docs/performance.md).
@@ -40,6 +44,9 @@ class StepTuning:
     max_registers: int = -1
     fast_math: bool = False  # CUDA fast math: approximate sqrt and division - CHANGES results; measurement only
     touching_first: bool = True  # list rows: pairs touching at the rebuild first - changes the force sums' order
+    # list rows sorted by partner id (overrides touching_first): each force sum in an order independent of memory
+    # order, so runs on any number of MPI ranks equal one rank's bitwise; costs the warp coherence touching_first buys
+    rows_by_id: bool = False
 
     @classmethod
     def from_environment(cls) -> "StepTuning":

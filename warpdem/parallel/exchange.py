@@ -38,23 +38,25 @@ def send_lists(decomposition: SlabDecomposition, rank: int, positions) -> list:
     return lists
 
 
-def exchange_ghosts(comm, decomposition: SlabDecomposition, owned: dict, lists=None) -> dict:
+def exchange_ghosts(comm, decomposition: SlabDecomposition, owned: dict, lists=None, shift: bool = True) -> dict:
     """The ghosts this rank needs from the others: the same fields as ``owned`` plus ``image``
     (-1, 0, +1: the periodic image, position shifted by image x length to lie next to this
-    slab), ordered by (id, image). ``lists``: :func:`send_lists` of ``owned`` (computed if None;
-    pass the same lists to refresh the same ghosts with new states: they then arrive in the
-    same order)."""
+    slab; ``shift=False``: left as the owner has it, for a receiver whose own minimum image
+    finds the copy - the bits then stay the owner's), ordered by (id, image). ``lists``:
+    :func:`send_lists` of ``owned`` (computed if None; pass the same lists to refresh the same
+    ghosts with new states: they then arrive in the same order)."""
     size = comm.Get_size()
     if size != decomposition.ranks:
         raise ValueError(f"{size} MPI ranks for a decomposition into {decomposition.ranks} slabs")
     if lists is None:
         lists = send_lists(decomposition, comm.Get_rank(), owned["position"])
     outgoing = []
-    for index, shift in lists:
+    for index, offset in lists:
         part = _select(owned, index)
-        part["position"] = part["position"].copy()
-        part["position"][:, decomposition.axis] += shift
-        part["image"] = np.round(shift / decomposition.length).astype(np.int64)
+        if shift:
+            part["position"] = part["position"].copy()
+            part["position"][:, decomposition.axis] += offset
+        part["image"] = np.round(offset / decomposition.length).astype(np.int64)
         outgoing.append(part)
     received = comm.alltoall(outgoing)
     ghosts = _concatenate(received, {**owned, "image": np.zeros(0, np.int64)})
