@@ -39,3 +39,126 @@ def test_runs_on_several_ranks_are_the_single_rank_runs(ranks):
     (slabs, re-decomposed at every list rebuild, particles migrating with their contact history)
     against one Simulation: the same to round-off (tests/mpi_runner_check.py)."""
     _run("mpi_runner_check.py", ranks)
+
+
+PILE = """# 200 spheres falling into a box (the MPI command-line tests)
+gravity = [0.0, 0.0, -9.81]
+precision = "float64"
+
+[materials.glass]
+density = 2500.0
+young = 5.0e7
+poisson = 0.25
+friction = 0.5
+restitution = 0.5
+
+[[spheres]]
+material = "glass"
+lattice = { lo = [0.0, 0.0, 0.0], hi = [0.012, 0.012, 0.03], spacing = 0.0024, jitter = 0.0002, count = 200 }
+radius_range = [0.0008, 0.0011]
+seed = 3
+
+[[boxes]]
+lo = [-0.0001, -0.0001, -0.0001]
+hi = [0.0121, 0.0121, 0.04]
+material = "glass"
+
+[run]
+steps = 8000
+
+[output]
+interval = 0.002
+"""
+
+STATE = ("position", "velocity", "angular_velocity")
+
+
+def _warpdem(tmp_path, ranks: int, *args, tuning="rows_by_id=1"):
+    import os
+
+    env = {**os.environ, "WARPDEM_STEP_TUNING": tuning, "WARP_CACHE_PATH": os.environ.get("WARP_CACHE_PATH", "")}
+    if not env["WARP_CACHE_PATH"]:
+        env.pop("WARP_CACHE_PATH")
+    command = [sys.executable, "-m", "warpdem.cli", "run", "pile.toml", "--no-progress", *args]
+    if ranks > 1:
+        mpiexec = _mpiexec()
+        if mpiexec is None:
+            pytest.skip("no mpiexec")
+        command = [mpiexec, "-n", str(ranks), *command]
+    result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=600, env=env)
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    return result.stdout
+
+
+def test_mpirun_warpdem_run_equals_one_rank_bitwise_and_restarts_on_other_ranks(tmp_path):
+    """`mpiexec -n 3 warpdem run pile.toml` (the unchanged scene file) writes the results file of
+    one rank's run, state bitwise the same at every snapshot with rows sorted by particle id (the
+    force sums then do not depend on the decomposition); a run stopped half way on 2 ranks and
+    resumed from its checkpoint on 4 ends bitwise where the one-rank run does; `warpdem merge`
+    rebuilds the results file from the parts."""
+    import numpy as np
+
+    import warpdem as wd
+
+    (tmp_path / "pile.toml").write_text(PILE)
+    _warpdem(tmp_path, 1, "--out", "one")
+    out = _warpdem(tmp_path, 3, "--out", "three")
+    assert "3 MPI ranks, slabs along z" in out and "load imbalance" in out
+    one, three = wd.read_results(tmp_path / "one/results.h5"), wd.read_results(tmp_path / "three/results.h5")
+    assert len(one["time"]) == len(three["time"]) == 26 and three["attrs"]["ranks"] == 3  # 0, every 325 steps, 8000
+    assert one["coordination_number"][-1] > 0.5  # landing and piling up: contacts, across the cuts too
+    for name in (*STATE, "time", "step", "kinetic_energy", "coordination_number", "max_overlap_ratio"):
+        np.testing.assert_array_equal(three[name], one[name], err_msg=name)
+    np.testing.assert_allclose(three["wall_force"], one["wall_force"], rtol=0, atol=1e-12 * np.abs(one["wall_force"]).max())
+    np.testing.assert_array_equal(three["radius"], one["radius"])
+
+    # half way on 2 ranks (the checkpoint), the rest on 4
+    half = 4000 * float(one["attrs"]["dt"])
+    _warpdem(tmp_path, 2, "--out", "two", "--duration", repr(half))
+    out = _warpdem(tmp_path, 4, "--out", "two", "--resume", "two/checkpoint.h5")
+    assert "resumed from two/checkpoint.h5 at step 4000" in out and "on 4 ranks" in out
+    resumed = wd.read_results(tmp_path / "two/results_from_step4000.h5")
+    assert resumed["step"][-1] == one["step"][-1] == 8000
+    for name in STATE:
+        np.testing.assert_array_equal(resumed[name][-1], one[name][-1], err_msg=name)
+
+    merged = subprocess.run([sys.executable, "-m", "warpdem.cli", "merge", "three/results.parts.json", "--out",
+                             "again.h5"], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert merged.returncode == 0, merged.stderr
+    again = wd.read_results(tmp_path / "again.h5")
+    for name in (*STATE, "kinetic_energy", "wall_force"):
+        np.testing.assert_array_equal(again[name], three[name], err_msg=name)
+
+
+def test_without_id_sorted_rows_several_ranks_agree_to_round_off(tmp_path):
+    """With the default list order (touching pairs first: memory order decides the force sums'
+    order) 2 ranks and one differ by round-off, which the pile's collisions amplify (from 1e-18 m
+    at step ~4500 by ~100x per 300 steps): not bitwise - what rows_by_id is for - and still far
+    below a physical difference at step 5500 (a missing contact history: 1e-4 m in 600 steps)."""
+    import numpy as np
+
+    import warpdem as wd
+
+    (tmp_path / "pile.toml").write_text(PILE.replace("steps = 8000", "steps = 5500"))
+    _warpdem(tmp_path, 1, "--out", "one", tuning="")
+    _warpdem(tmp_path, 2, "--out", "two", tuning="")
+    one, two = wd.read_results(tmp_path / "one/results.h5"), wd.read_results(tmp_path / "two/results.h5")
+    difference = np.abs(two["position"] - one["position"]).max()
+    print(f"max |dx| {difference:.3e} m")
+    assert 0 < difference < 1e-3 * 0.0008, difference
+
+
+def test_what_the_distributed_runner_refuses_and_how_it_cuts():
+    from warpdem.parallel.run import _refuse_unsupported, decomposition_axis, launched_on_several_ranks
+    from warpdem.scene_toml import scene_from_text
+
+    scene = scene_from_text(PILE, name="pile.toml")
+    assert decomposition_axis(scene) == 2  # the box is tallest along z
+    scene.set_domain((0.0, 0.0, 0.0), (0.1, 0.01, 0.05))
+    assert decomposition_axis(scene) == 0
+    _refuse_unsupported(scene)
+    scene.add_plane((0, 0, 0), (0, 0, 1), "glass")
+    scene.add_mesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], "glass", triangles=[[0, 1, 2]])
+    with pytest.raises(ValueError, match="mesh walls.*run it on one rank"):
+        _refuse_unsupported(scene)
+    assert launched_on_several_ranks() in (False, True)  # (depends on how pytest was started)

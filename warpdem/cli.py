@@ -1,4 +1,4 @@
-"""Command line: ``warpdem run | demo | export | info | bench``."""
+"""Command line: ``warpdem run | demo | export | merge | info | bench``."""
 
 from __future__ import annotations
 
@@ -89,6 +89,15 @@ def cmd_run(args) -> int:
     import warpdem as wd
 
     scene = wd.Scene.from_toml(args.scene)
+    from .parallel.run import launched_on_several_ranks
+
+    if launched_on_several_ranks():  # mpirun -np K with K > 1
+        from .parallel.run import run_distributed
+
+        if args.from_stage:
+            raise ValueError("--from-stage: stages run on one rank")
+        return run_distributed(scene, args.device, Path(args.out), progress=not args.no_progress,
+                               duration=args.duration, resume=args.resume)
     if scene.fluid is not None:
         _prepare_jax(scene)
     if scene.stages:
@@ -170,6 +179,13 @@ def cmd_export(args) -> int:
     return 0
 
 
+def cmd_merge(args) -> int:
+    from .parallel.parts import merge_results
+
+    print(f"wrote {merge_results(Path(args.index), Path(args.out) if args.out else None)}")
+    return 0
+
+
 def cmd_bench(args) -> int:
     _quiet_warp()
     from .bench import main as bench_main
@@ -203,6 +219,10 @@ def main(argv=None) -> int:
     p.add_argument("results", help="results HDF5 file (warpdem run --out DIR writes DIR/results.h5)")
     p.add_argument("--vtu", required=True, metavar="DIR", help="output directory")
     p.set_defaults(func=cmd_export)
+    p = sub.add_parser("merge", help="one results file from the parts of a run on several MPI ranks")
+    p.add_argument("index", help="the parts' index (OUT/results.parts.json)")
+    p.add_argument("--out", default=None, help="results file to write (default: the run's, beside the index)")
+    p.set_defaults(func=cmd_merge)
     p = sub.add_parser("info", help="versions and devices")
     p.set_defaults(func=cmd_info)
     p = sub.add_parser("bench", help="throughput benchmark (particle-steps/s, contacts/s)")

@@ -53,36 +53,21 @@ class HDF5Writer:
 
             self.vtu = VTUWriter(vtu)
 
-    def _open(self, sim) -> None:
-        from . import __version__
-
+    def _open(self, header: dict) -> None:
+        """Create the file from a :func:`results_header`."""
         self.path.parent.mkdir(parents=True, exist_ok=True)
         f = h5py.File(self.path, "w", libver="latest")
-        f.attrs.update(
-            format=FORMAT, format_version=FORMAT_VERSION, warpdem_version=__version__, dt=sim.dt,
-            dt_critical=sim.dt_critical, device=str(sim.device), precision=sim.scene.precision,
-            contact=sim.scene.contact, particle_count=sim.particle_count, scene=self.scene_text or "",
-            material_names=json.dumps(sim.scene.material_names()),
-            periodic=np.array(sim.model.periodic, dtype=bool), box_length=np.asarray(sim.model.box_length, np.float64),
-        )
-        n, w = sim.particle_count, sim.model.wall_count
-        p = f.create_group("particles")
-        p["radius"] = sim.scene.particles.radius
-        p["material"] = sim.scene.particles.material
-        p["shape"] = sim.scene.particles.shape
-        shapes = f.create_group("shapes")
-        shapes["half_axes"] = np.array([q.half_axes for q in sim.scene.shapes], dtype=np.float64).reshape(-1, 3)
-        shapes["exponents"] = np.array([q.exponents for q in sim.scene.shapes], dtype=np.float64).reshape(-1, 2)
-        walls = f.create_group("walls")
-        walls["point"] = np.array([pl.point for pl in sim.scene.planes], dtype=np.float64).reshape(w, 3)
-        walls["normal"] = np.array([pl.normal for pl in sim.scene.planes], dtype=np.float64).reshape(w, 3)
-        walls["velocity"] = np.array([pl.velocity for pl in sim.scene.planes], dtype=np.float64).reshape(w, 3)
+        f.attrs.update(header["attrs"])
+        for group, datasets in header["fixed"].items():
+            g = f.create_group(group)
+            for name, value in datasets.items():
+                g[name] = value
         meshes = f.create_group("meshes")
-        for k, mw in enumerate(sim.scene.meshes):
+        for k, mesh in enumerate(header["meshes"]):
             g = meshes.create_group(str(k))
-            g["vertices"], g["triangles"], g["center"] = mw.vertices, mw.triangles, np.asarray(mw.center)
-            g.attrs["name"] = mw.name
-        mc = len(sim.scene.meshes)
+            g["vertices"], g["triangles"], g["center"] = mesh["vertices"], mesh["triangles"], mesh["center"]
+            g.attrs["name"] = mesh["name"]
+        n, w, mc = header["attrs"]["particle_count"], len(header["fixed"]["walls"]["point"]), len(header["meshes"])
         s = f.create_group("snapshots")
         for name in ("time", "kinetic_energy", "coordination_number", "max_overlap_ratio"):
             s.create_dataset(name, (0,), maxshape=(None,), dtype=np.float64, chunks=(256,))
@@ -95,11 +80,10 @@ class HDF5Writer:
         for name in ("position", "velocity", "angular_velocity"):
             s.create_dataset(name, (0, n, 3), maxshape=(None, n, 3), dtype=np.float64, chunks=(1, n, 3))
         s.create_dataset("orientation", (0, n, 4), maxshape=(None, n, 4), dtype=np.float64, chunks=(1, n, 4))
-        if sim.fluid is not None:  # the fluid grid's fields, cell-centred (coupling.coupled.fields)
+        if header["fluid"] is not None:  # the fluid grid's fields, cell-centred (coupling.coupled.fields)
             grid = f.create_group("fluid")
-            grid.attrs.update(lo=np.asarray(sim.scene.fluid.lo), hi=np.asarray(sim.scene.fluid.hi),
-                              cells=np.asarray(sim.scene.fluid.cells))
-            cells = tuple(sim.scene.fluid.cells)
+            grid.attrs.update(header["fluid"])
+            cells = tuple(header["fluid"]["cells"])
             for name, shape in (("porosity", cells), ("pressure", cells), ("velocity", (*cells, 3))):
                 s.create_dataset(f"fluid_{name}", (0, *shape), maxshape=(None, *shape), dtype=np.float64,
                                  chunks=(1, *shape))
@@ -115,11 +99,10 @@ class HDF5Writer:
     def write(self, sim, monitor=None) -> None:
         """Append the current state of ``sim`` (and its ``monitor``, computed if not given)."""
         if self.file is None:
-            self._open(sim)
-        f = self.file
+            self._open(results_header(sim.scene, dt=sim.dt, dt_critical=sim.dt_critical, device=str(sim.device),
+                                      periodic=sim.model.periodic, box_length=sim.model.box_length,
+                                      scene_text=self.scene_text))
         mon = monitor if monitor is not None else sim.monitor(warn=False)
-        s = f["snapshots"]
-        k = self.snapshots
         row = {
             "time": mon.time, "step": mon.step, "kinetic_energy": mon.kinetic_energy,
             "coordination_number": mon.coordination_number, "max_overlap_ratio": mon.max_overlap_ratio,
@@ -132,9 +115,16 @@ class HDF5Writer:
                    mesh_pivot=np.array([c for _, c in poses]).reshape(-1, 3))
         if sim.fluid is not None:
             row.update({f"fluid_{name}": value for name, value in sim.fluid.fields().items()})
+        self.append(row, sim.contacts() if self.store_contacts else None)
+
+    def append(self, row: dict, contacts: dict | None = None) -> None:
+        """Append one snapshot: ``row`` holds every snapshot dataset's value (the file must be
+        open: :meth:`write` opens it, or ``_open`` with a :func:`results_header`)."""
+        f = self.file
+        s = f["snapshots"]
+        k = self.snapshots
         for name, value in row.items():
             _append(s[name], k, value)
-        contacts = sim.contacts() if self.store_contacts else None
         if self.vtu is not None:
             self.vtu.write(f, row, contacts)
         if self.store_contacts:
@@ -160,6 +150,37 @@ class HDF5Writer:
 
     def __exit__(self, *exc):
         self.close()
+
+
+def results_header(scene, *, dt: float, dt_critical: float, device: str, periodic, box_length,
+                   scene_text: str | None = None) -> dict:
+    """What a results file holds besides its snapshots, for ``scene`` run at ``dt`` on ``device``:
+    ``attrs``, ``fixed`` (groups of datasets), ``meshes`` and ``fluid`` (grid attributes or None)."""
+    from . import __version__
+
+    p = scene.particles
+    w = len(scene.planes)
+    attrs = dict(
+        format=FORMAT, format_version=FORMAT_VERSION, warpdem_version=__version__, dt=dt, dt_critical=dt_critical,
+        device=device, precision=scene.precision, contact=scene.contact, particle_count=p.count,
+        scene=scene_text or "", material_names=json.dumps(scene.material_names()),
+        periodic=np.array(periodic, dtype=bool), box_length=np.asarray(box_length, np.float64),
+    )
+    fixed = {
+        "particles": {"radius": p.radius, "material": p.material, "shape": p.shape},
+        "shapes": {
+            "half_axes": np.array([q.half_axes for q in scene.shapes], dtype=np.float64).reshape(-1, 3),
+            "exponents": np.array([q.exponents for q in scene.shapes], dtype=np.float64).reshape(-1, 2),
+        },
+        "walls": {name: np.array([getattr(pl, name) for pl in scene.planes], dtype=np.float64).reshape(w, 3)
+                  for name in ("point", "normal", "velocity")},
+    }
+    meshes = [{"name": mw.name, "vertices": mw.vertices, "triangles": mw.triangles, "center": np.asarray(mw.center)}
+              for mw in scene.meshes]
+    fluid = None
+    if scene.fluid is not None:
+        fluid = dict(lo=np.asarray(scene.fluid.lo), hi=np.asarray(scene.fluid.hi), cells=np.asarray(scene.fluid.cells))
+    return {"attrs": attrs, "fixed": fixed, "meshes": meshes, "fluid": fluid}
 
 
 def _append(ds, index: int, value) -> None:

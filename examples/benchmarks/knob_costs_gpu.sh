@@ -4,11 +4,13 @@
 # fluid step at grid sizes a 1e6-sphere bed gets from cells of 4, 2 and 1 diameters, and the
 # superquadric solver's tolerance (the study itself, on a GPU bed).
 #   bash examples/benchmarks/knob_costs_gpu.sh [OUT_DIR] [N]
+# BENCH=0 skips the bench rows, SQ=0 the superquadric study (SQ_N grains, SQ_TIMEOUT seconds).
 set -uo pipefail
 out=${1:-/tmp/warpdem-gpu}
 n=${2:-1000000}
 mkdir -p "$out"
 bench="python3 -m warpdem.cli bench --device cuda:0 --steps 1000 --n $n"
+if [ "${BENCH:-1}" = 1 ]; then
 {
   $bench --law hertz_mindlin linear
   $bench --rolling constant_torque
@@ -16,6 +18,7 @@ bench="python3 -m warpdem.cli bench --device cuda:0 --steps 1000 --n $n"
 } 2>&1 | grep -v "^Module" | tee "$out/knob_bench.txt"
 python3 -m warpdem.cli bench --device cuda:0 --fluid-grid 24 48 96 --steps 1600 2>&1 | grep -v "^Module" \
   | tee "$out/knob_fluid_grid.txt"
-timeout ${SQ_TIMEOUT:-300} python3 examples/studies/superquadric_solver.py --device cuda:0 --n ${SQ_N:-100000} \
+fi
+[ "${SQ:-1}" = 1 ] && timeout ${SQ_TIMEOUT:-300} python3 examples/studies/superquadric_solver.py --device cuda:0 --n ${SQ_N:-100000} \
   --settings default midway_tolerance=1e-3 midway_tolerance=1e-4 midway_cap=3 2>&1 | grep -v "^Module" \
   | tee "$out/knob_superquadric.txt"

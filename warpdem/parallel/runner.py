@@ -36,14 +36,19 @@ class DistributedSimulation:
     """``scene`` run on the ranks of ``comm`` (mpi4py), slabs along ``axis``.
 
     ``dt`` / ``dt_factor`` / ``skin`` as for :class:`warpdem.Simulation` (the same on every
-    rank); spheres and plane walls only; no fluid, meshes or specimen controls yet."""
+    rank); spheres and plane walls only; no fluid, meshes or specimen controls yet. A restart
+    passes the contact ``history`` (:mod:`warpdem.parallel.history`, by particle id: each rank
+    keeps the rows of its particles) and the ``step_count`` the scene's state is at."""
 
-    def __init__(self, comm, scene, axis: int = 2, device="cpu", dt=None, dt_factor: float = 0.2, skin=None):
+    def __init__(self, comm, scene, axis: int = 2, device="cpu", dt=None, dt_factor: float = 0.2, skin=None,
+                 history=None, step_count: int = 0):
         p = scene.particles
         if p.is_superquadric.any() or scene.meshes or scene.fluid is not None or scene.specimen_walls is not None:
             raise ValueError("DistributedSimulation: spheres and plane walls only for now")
         self.comm, self.scene, self.axis, self.device = comm, scene, int(axis), device
-        self.dt = float(dt) if dt is not None else dt_factor * critical_time_step(scene)
+        self.dt_critical = critical_time_step(scene)
+        self.dt = float(dt) if dt is not None else dt_factor * self.dt_critical
+        self.particle_count = p.count
         self.skin = 0.5 * float(p.radius.min()) if skin is None else float(skin)
         self.halo = 2.0 * float(p.radius.max()) + self.skin
         domain = scene.domain
@@ -51,7 +56,7 @@ class DistributedSimulation:
         lo = np.min(p.position[:, self.axis]) - self.halo if domain is None else domain.lo[self.axis]
         hi = np.max(p.position[:, self.axis]) + self.halo if domain is None else domain.hi[self.axis]
         self.bounds = (float(lo), float(hi))
-        self.step_count = 0
+        self.step_count = int(step_count)
         self.decompositions = 0
         self.arrivals = 0  # particles this rank took over from another at re-decompositions
         everything = {"id": np.arange(p.count, dtype=np.int64), "position": p.position.astype(np.float64),
@@ -60,7 +65,7 @@ class DistributedSimulation:
                       "radius": p.radius.astype(np.float64), "material": p.material.astype(np.int64)}
         decomposition = self._balanced(everything["position"])
         mine = decomposition.owner(everything["position"]) == comm.Get_rank()
-        self._build({k: v[mine] for k, v in everything.items()}, decomposition, history=None)
+        self._build({k: v[mine] for k, v in everything.items()}, decomposition, history=history)
 
     # ------------------------------------------------------------------ decomposition
     def _balanced(self, owned_positions) -> SlabDecomposition:
@@ -80,7 +85,7 @@ class DistributedSimulation:
         # the send lists stay fixed until the next decomposition: the per-step refresh then
         # delivers the same ghosts in the same (id, image) order as this first exchange
         self._send = send_lists(decomposition, rank, owned["position"])
-        ghosts = self._local_ghosts(exchange_ghosts(self.comm, decomposition, owned, self._send))
+        ghosts = self._exchange(owned)
         local = {k: np.concatenate([owned[k], ghosts[k]]) for k in owned}
         self.owned_count, self.ghost_count = len(owned["id"]), len(ghosts["id"])
         self.ids = local["id"]
@@ -89,7 +94,8 @@ class DistributedSimulation:
         self.sim = None  # a rank whose slab holds no particle (nor ghost) still takes part in the exchanges
         if len(self.ids):
             self.sim = wd.Simulation(self._local_scene(local), device=self.device, dt=self.dt, skin=self.skin,
-                                     allow_overlap=True, ghosts=self.ghost_count, safety_warnings=False)
+                                     allow_overlap=True, ghosts=self.ghost_count, safety_warnings=False,
+                                     global_ids=self.ids)
             self.sim.step_count = self.step_count
             if history is not None:
                 set_contact_history(self.sim, history, ids=self.ids)
@@ -132,22 +138,22 @@ class DistributedSimulation:
             owned = {"id": self.ids[:n], **{k: self.sim._scene_order(getattr(state, k), ids)[:n] for k in FIELDS}}
         return {**owned, **self._fixed} if attributes else owned
 
-    def _local_ghosts(self, ghosts: dict) -> dict:
-        """The received ghosts as the local Simulation holds them. Along a periodic axis the local
-        domain is periodic too, so its minimum image finds the nearest copy: the ghosts are
-        wrapped into the domain and an id that came as two images is kept once."""
+    def _exchange(self, owned: dict) -> dict:
+        """The ghosts as the local Simulation holds them. Along a periodic axis the local domain is
+        periodic too, so its minimum image finds the nearest copy: the ghosts come unshifted (the
+        owner's wrapped coordinates, bit for bit), an id sent as two images is kept once, and
+        images of this rank's own particles (one rank spanning the period) are dropped."""
+        ghosts = exchange_ghosts(self.comm, self.decomposition, owned, self._send, shift=not self.periodic)
         ghosts.pop("image")
         if not self.periodic:
             return ghosts
         _, first = np.unique(ghosts["id"], return_index=True)  # sorted by (id, image): deterministic
-        ghosts = {k: v[first] for k, v in ghosts.items()}
-        ghosts["position"] = ghosts["position"].copy()
-        ghosts["position"][:, self.axis] = self.decomposition.coordinate(ghosts["position"])
-        return ghosts
+        first = first[~np.isin(ghosts["id"][first], owned["id"])]
+        return {k: v[first] for k, v in ghosts.items()}
 
     def _refresh_ghosts(self) -> None:
         state = self._owned_state(attributes=False)
-        ghosts = self._local_ghosts(exchange_ghosts(self.comm, self.decomposition, state, self._send))
+        ghosts = self._exchange(state)
         if self.ghost_count:
             self.sim.set_ghost_states(ghosts["position"], ghosts["velocity"], ghosts["angular_velocity"])
 
@@ -166,6 +172,38 @@ class DistributedSimulation:
         self._build(owned, decomposition, merged)
 
     # ------------------------------------------------------------------ reports
+    @property
+    def time(self) -> float:
+        return self.step_count * self.dt
+
+    def _owned_contacts_local(self) -> dict:
+        # the local Simulation's contacts (local indices) this rank answers for
+        c = self.sim.contacts()
+        pair, owned_i, owned_j = c["j"] >= 0, c["i"] < self.owned_count, c["j"] < self.owned_count
+        smaller_is_i = self.ids[c["i"]] < self.ids[np.maximum(c["j"], 0)]
+        keep = np.where(pair, np.where(smaller_is_i, owned_i, owned_j), owned_i)
+        return {k: v[keep] for k, v in c.items()}
+
+    def owned_contacts(self) -> dict | None:
+        """This rank's share of the contacts (``Simulation.contacts`` fields, global ids; None on
+        a rank without particles): the pairs whose smaller id it owns and its particles' wall
+        contacts, so that every contact of the scene is on exactly one rank."""
+        if self.sim is None:
+            return None
+        c = self._owned_contacts_local()
+        c["i"], c["j"] = self.ids[c["i"]], np.where(c["j"] >= 0, self.ids[np.maximum(c["j"], 0)], -1)
+        return c
+
+    def local_monitor(self) -> dict:
+        """This rank's part of a snapshot's monitors: the count of its contacts
+        (``owned_contacts``) with particles, their largest overlap ratio and their forces on the
+        walls [N] (W, 3); sums (max for the ratio) over the ranks give the scene's."""
+        if self.sim is None:
+            return {"contact_count": 0, "max_overlap_ratio": 0.0, "wall_force": np.zeros((len(self.scene.planes), 3))}
+        c = self._owned_contacts_local()
+        return {"contact_count": int((c["j"] >= 0).sum()), "max_overlap_ratio": self.sim.max_overlap_ratio(c),
+                "wall_force": self.sim._wall_forces(c)}
+
     def imbalance(self) -> float:
         """Load imbalance now: max / mean - 1 of the particles each rank owns (0: balanced)."""
         counts = np.array(self.comm.allgather(self.owned_count), dtype=np.float64)

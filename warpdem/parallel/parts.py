@@ -1,0 +1,235 @@
+"""Output and restart of a run over several ranks: one file per rank plus an index.
+
+Results: every rank appends to its own part (``results.rank<r>.h5``) the particles it owns at
+each snapshot (ids and state, a variable number of rows since particles migrate) and its share
+of the monitors (:meth:`DistributedSimulation.local_monitor`); rank 0 writes the index
+(``results.parts.json``: the scene, dt, the parts). :func:`merge_results` turns the index into
+the ordinary results file (``docs/output.md``), snapshot by snapshot, so no rank ever holds the
+whole history; the run merges at its end and ``warpdem merge INDEX`` does it for a killed run.
+
+Checkpoints: every rank writes the state of its particles and their contact history
+(``checkpoint.rank<r>.h5``), rank 0 the index (``checkpoint.h5``: the step, dt, skin, the parts).
+:func:`read_checkpoint` gathers all parts into the whole scene's state by particle id, which any
+number of ranks can restart from (N ranks onto M).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from ..output import HDF5Writer, results_header
+
+RESULTS_INDEX_FORMAT = "warpdem-results-parts"
+CHECKPOINT_FORMAT = "warpdem-distributed-checkpoint"
+STATE_FIELDS = ("position", "velocity", "angular_velocity")
+
+
+def part_path(path: Path, rank: int) -> Path:
+    """``results.h5`` -> ``results.rank3.h5``."""
+    return path.with_name(f"{path.stem}.rank{rank}{path.suffix}")
+
+
+def index_path(path: Path) -> Path:
+    """``results.h5`` -> ``results.parts.json``."""
+    return path.with_name(f"{path.stem}.parts.json")
+
+
+class ResultsPart:
+    """One rank's results part: append :meth:`write` snapshots, flushed as they come."""
+
+    def __init__(self, path: Path, rank: int, ranks: int, walls: int):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.file = h5py.File(path, "w", libver="latest")
+        self.file.attrs.update(rank=rank, ranks=ranks)
+        s = self.file.create_group("snapshots")
+        for name, dtype in (("time", np.float64), ("step", np.int64), ("first", np.int64), ("count", np.int64),
+                            ("contact_count", np.int64),
+                            ("max_overlap_ratio", np.float64)):
+            s.create_dataset(name, (0,), maxshape=(None,), dtype=dtype, chunks=(256,))
+        s.create_dataset("wall_force", (0, walls, 3), maxshape=(None, walls, 3), dtype=np.float64, chunks=True)
+        rows = self.file.create_group("rows")
+        rows.create_dataset("id", (0,), maxshape=(None,), dtype=np.int64, chunks=(4096,))
+        for name in STATE_FIELDS:
+            rows.create_dataset(name, (0, 3), maxshape=(None, 3), dtype=np.float64, chunks=(4096, 3))
+        self.file.swmr_mode = True
+        self.snapshots = 0
+
+    def write(self, run) -> None:
+        """Append the owned particles and the local monitors of ``run`` (a DistributedSimulation)."""
+        state = run._owned_state(attributes=False)
+        rows, s = self.file["rows"], self.file["snapshots"]
+        first, count = rows["id"].shape[0], len(state["id"])
+        for name in ("id", *STATE_FIELDS):
+            ds = rows[name]
+            ds.resize(first + count, axis=0)
+            ds[first:] = state[name]
+            ds.flush()
+        values = {"time": run.time, "step": run.step_count, "first": first, "count": count, **run.local_monitor()}
+        for name, value in values.items():
+            ds = s[name]
+            ds.resize(self.snapshots + 1, axis=0)
+            ds[self.snapshots] = value
+            ds.flush()
+        self.snapshots += 1
+
+    def close(self) -> None:
+        self.file.close()
+
+
+def write_results_index(path: Path, scene_text: str, dt: float, dt_critical: float, device: str, ranks: int) -> Path:
+    """Rank 0: the index of the parts of results file ``path``; returns its path."""
+    index = index_path(path)
+    index.write_text(json.dumps({
+        "format": RESULTS_INDEX_FORMAT, "scene": scene_text, "dt": dt, "dt_critical": dt_critical, "device": device,
+        "parts": [part_path(path, r).name for r in range(ranks)], "results": path.name,
+    }, indent=1))
+    return index
+
+
+def merge_results(index: Path, out: Path | None = None) -> Path:
+    """The ordinary results file from an index and its parts (the snapshots every part has);
+    returns its path (default: the index's ``results`` name beside it)."""
+    from ..scene_toml import scene_from_text
+
+    index = Path(index)
+    meta = json.loads(index.read_text())
+    if meta.get("format") != RESULTS_INDEX_FORMAT:
+        raise ValueError(f"{index}: not a warpdem results index (format {meta.get('format')!r})")
+    scene = scene_from_text(meta["scene"], name=index.name)
+    out = Path(out) if out is not None else index.with_name(meta["results"])
+    n = scene.particles.count
+    domain = scene.domain
+    periodic = domain.periodic if domain is not None else (False, False, False)
+    box = np.where(periodic, np.asarray(domain.hi) - np.asarray(domain.lo), 1.0) if domain is not None else np.ones(3)
+    header = results_header(scene, dt=meta["dt"], dt_critical=meta["dt_critical"], device=meta["device"],
+                            periodic=periodic, box_length=box, scene_text=meta["scene"])
+    header["attrs"]["ranks"] = len(meta["parts"])
+    files = [h5py.File(index.with_name(name), "r", libver="latest", swmr=True) for name in meta["parts"]]
+    try:
+        snapshots = min(_complete_snapshots(f) for f in files)
+        writer = HDF5Writer(out, scene_text=meta["scene"])
+        writer._open(header)
+        with writer:
+            for k in range(snapshots):
+                writer.append(_merged_row(files, k, n, scene))
+    finally:
+        for f in files:
+            f.close()
+    return out
+
+
+def _complete_snapshots(f) -> int:
+    s = f["snapshots"]
+    complete = min(s[name].shape[0] for name in s)
+    rows = f["rows/id"].shape[0]
+    while complete and s["first"][complete - 1] + s["count"][complete - 1] > rows:  # killed mid-append
+        complete -= 1
+    return complete
+
+
+def _kinetic_energy(scene, v, w) -> float:
+    # as Simulation.kinetic_energy (spheres), on the merged state: the same sum in the same order
+    from ..model import particle_masses, principal_inertia
+
+    return float(0.5 * (particle_masses(scene) * (v * v).sum(axis=1)).sum()
+                 + 0.5 * (principal_inertia(scene) * w * w).sum())
+
+
+def _merged_row(files, k: int, n: int, scene) -> dict:
+    state = {name: np.full((n, 3), np.nan) for name in STATE_FIELDS}
+    seen = np.zeros(n, dtype=np.int64)
+    monitors = {"contact_count": 0, "max_overlap_ratio": 0.0,
+                "wall_force": np.zeros((len(scene.planes), 3))}
+    times = set()
+    for f in files:
+        s = f["snapshots"]
+        first, count = int(s["first"][k]), int(s["count"][k])
+        ids = f["rows/id"][first:first + count]
+        for name in STATE_FIELDS:
+            state[name][ids] = f[f"rows/{name}"][first:first + count]
+        seen[ids] += 1
+        times.add((float(s["time"][k]), int(s["step"][k])))
+        monitors["contact_count"] += int(s["contact_count"][k])
+        monitors["max_overlap_ratio"] = max(monitors["max_overlap_ratio"], float(s["max_overlap_ratio"][k]))
+        monitors["wall_force"] += s["wall_force"][k]
+    if len(times) != 1 or not (seen == 1).all():
+        raise ValueError(f"snapshot {k}: the parts disagree (times {sorted(times)}; "
+                         f"{int((seen == 0).sum())} particles missing, {int((seen > 1).sum())} doubled)")
+    time, step = times.pop()
+    planes = scene.planes
+    walls = np.array([np.asarray(pl.point) + time * np.asarray(pl.velocity) for pl in planes]).reshape(-1, 3)
+    orientation = np.zeros((n, 4))
+    orientation[:, 0] = 1.0
+    return {
+        "time": time, "step": step, "kinetic_energy": _kinetic_energy(scene, state["velocity"], state["angular_velocity"]),
+        "coordination_number": 2.0 * monitors["contact_count"] / n, "max_overlap_ratio": monitors["max_overlap_ratio"],
+        "wall_force": monitors["wall_force"], "wall_point": walls, **state, "orientation": orientation,
+        "mesh_force": np.zeros((0, 3)), "mesh_torque": np.zeros((0, 3)), "mesh_pivot": np.zeros((0, 3)),
+        "mesh_rotation": np.zeros((0, 3, 3)),
+    }
+
+
+# ---------------------------------------------------------------------- checkpoints
+def write_checkpoint(run, path: Path, scene_text: str) -> None:
+    """Every rank: its part of a checkpoint of ``run`` (a DistributedSimulation) at ``path``
+    (rank 0 also writes the index ``path``)."""
+    from .history import contact_history, empty_history
+
+    comm, rank = run.comm, run.comm.Get_rank()
+    state = run._owned_state()
+    history = contact_history(run.sim, ids=run.ids) if run.sim is not None else empty_history()
+    pairs, walls = np.isin(history["pair_i"], state["id"]), np.isin(history["wall_i"], state["id"])
+    with h5py.File(part_path(path, rank), "w") as f:
+        f.attrs.update(rank=rank, step=run.step_count)
+        for name, value in state.items():
+            f[f"particles/{name}"] = value
+        for name, value in history.items():
+            f[f"history/{name}"] = value[walls if name.startswith("wall") else pairs]
+    comm.Barrier()  # every part is on disk before the index says the checkpoint exists
+    if rank == 0:
+        tmp = path.with_name(path.name + ".tmp")
+        with h5py.File(tmp, "w") as f:
+            f.attrs.update(format=CHECKPOINT_FORMAT, step=run.step_count, dt=run.dt, skin=run.skin,
+                           axis=run.axis, scene=scene_text,
+                           parts=json.dumps([part_path(path, r).name for r in range(comm.Get_size())]))
+        tmp.replace(path)
+    comm.Barrier()
+
+
+def read_checkpoint(path: Path) -> dict:
+    """The whole scene's state from a distributed checkpoint: ``step``, ``dt``, ``skin``,
+    ``axis``, ``scene`` (text), ``state`` (fields by particle id) and ``history`` (every part's
+    rows)."""
+    with h5py.File(path, "r") as f:
+        if f.attrs.get("format") != CHECKPOINT_FORMAT:
+            raise ValueError(f"{path}: not a distributed warpdem checkpoint (format {f.attrs.get('format')!r}); "
+                             "a one-rank checkpoint restarts with `warpdem run --resume` without mpirun")
+        meta = {k: f.attrs[k] for k in ("step", "dt", "skin", "axis", "scene")}
+        parts = json.loads(f.attrs["parts"])
+    pieces, histories = [], []
+    for name in parts:
+        with h5py.File(path.with_name(name), "r") as f:
+            if int(f.attrs["step"]) != int(meta["step"]):
+                raise ValueError(f"{name}: a part of step {int(f.attrs['step'])}, the index is at {int(meta['step'])}")
+            pieces.append({k: v[()] for k, v in f["particles"].items()})
+            histories.append({k: v[()] for k, v in f["history"].items()})
+    ids = np.concatenate([p["id"] for p in pieces])
+    n = len(ids)
+    if not np.array_equal(np.sort(ids), np.arange(n)):
+        raise ValueError(f"{path}: the parts do not hold every particle once")
+    state = {}
+    for name in pieces[0]:
+        values = np.concatenate([p[name] for p in pieces])
+        out = np.empty_like(values)
+        out[ids] = values
+        state[name] = out
+    history = {k: np.concatenate([h[k] for h in histories]) for k in histories[0]}
+    return {"step": int(meta["step"]), "dt": float(meta["dt"]), "skin": float(meta["skin"]), "axis": int(meta["axis"]),
+            "scene": str(meta["scene"]), "state": state, "history": history}
+
+
+__all__ = ["ResultsPart", "merge_results", "read_checkpoint", "write_checkpoint", "write_results_index"]

@@ -1,0 +1,154 @@
+"""``warpdem run scene.toml`` under ``mpirun -np K`` (K > 1): the same scene file, on K ranks.
+
+Every rank reads the scene; the run goes through :class:`DistributedSimulation` with slabs along
+the scene's longest axis (its domain, else its particles' extent). Results go to one part per
+rank plus an index, merged into the ordinary results file at the end (:mod:`.parts`); the
+checkpoint is one part per rank plus an index, and ``--resume`` restarts from it on any number
+of ranks. Scenes the runner does not cover yet (superquadrics, meshes, specimen walls, a fluid,
+stages) are refused with the reason.
+"""
+
+from __future__ import annotations
+
+import os
+import time as _time
+from pathlib import Path
+
+import numpy as np
+
+from ..progress import ProgressBar
+from .parts import ResultsPart, merge_results, part_path, read_checkpoint, write_checkpoint, write_results_index
+
+# [run] keys the distributed run honours; the others are refused (they name single-rank machinery)
+RUN_KEYS = ("duration", "steps", "dt", "dt_factor", "skin", "device")
+_SIZE_VARIABLES = ("PMI_SIZE", "OMPI_COMM_WORLD_SIZE", "MV2_COMM_WORLD_SIZE", "SLURM_NTASKS")
+
+
+def launched_on_several_ranks() -> bool:
+    """Whether this process was started by mpirun/mpiexec among several (from the launcher's
+    environment, so that a plain run never imports MPI)."""
+    for name in _SIZE_VARIABLES[:3]:
+        if int(os.environ.get(name, "1") or 1) > 1:
+            return True
+    return False
+
+
+def decomposition_axis(scene) -> int:
+    """The axis along which the slabs are cut: the longest of the domain, else of the particles."""
+    if scene.domain is not None:
+        extent = np.asarray(scene.domain.hi) - np.asarray(scene.domain.lo)
+    else:
+        x = scene.particles.position
+        extent = x.max(axis=0) - x.min(axis=0)
+    return int(np.argmax(extent))
+
+
+def _refuse_unsupported(scene) -> None:
+    reasons = []
+    if scene.particles.is_superquadric.any():
+        reasons.append("superquadrics")
+    if scene.meshes:
+        reasons.append("mesh walls")
+    if scene.fluid is not None:
+        reasons.append("a pore fluid")
+    if scene.specimen_walls is not None:
+        reasons.append("specimen walls")
+    if scene.stages:
+        reasons.append("[[stages]]")
+    if reasons:
+        raise ValueError(f"mpirun: the scene has {', '.join(reasons)}, which the distributed runner does not cover "
+                         "yet (spheres and plane walls, periodic or not; docs/parallel.md); run it on one rank")
+
+
+def run_distributed(scene, device, out_dir: Path, progress: bool = True, duration=None, resume=None) -> int:
+    """The distributed counterpart of ``cli.run_scene`` (same arguments, same files merged)."""
+    from mpi4py import MPI
+
+    from .runner import DistributedSimulation
+
+    comm = MPI.COMM_WORLD
+    rank, ranks = comm.Get_rank(), comm.Get_size()
+    say = print if rank == 0 else (lambda *a, **k: None)
+    _refuse_unsupported(scene)
+    run = dict(scene.run_settings)
+    unknown = sorted(set(run) - set(RUN_KEYS))
+    if unknown:
+        raise ValueError(f"mpirun: [run] {', '.join(unknown)} not supported on several ranks (known: {', '.join(RUN_KEYS)})")
+    device = device or run.get("device") or "cpu"
+    steps = run.get("steps")
+    if duration is None:
+        duration = run.get("duration")
+    else:
+        steps = None
+    if duration is None and steps is None:
+        raise ValueError("[run]: give duration [s] or steps")
+    out = scene.output_settings
+    if out.get("contacts") or out.get("vtu"):
+        raise ValueError("mpirun: [output] contacts and vtu are not written on several ranks yet "
+                         "(merge the results, then `warpdem export`)")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / out.get("file", "results.h5")
+    checkpoint = out_dir / out.get("checkpoint", "checkpoint.h5")
+    if resume is None:
+        dist = DistributedSimulation(comm, scene, axis=decomposition_axis(scene), device=device, dt=run.get("dt"),
+                                     dt_factor=run.get("dt_factor", 0.2), skin=run.get("skin"))
+    else:
+        saved = read_checkpoint(Path(resume))
+        for name in ("position", "velocity", "angular_velocity"):
+            getattr(scene.particles, name)[:] = saved["state"][name]
+        dist = DistributedSimulation(comm, scene, axis=saved["axis"], device=device, dt=saved["dt"],
+                                     skin=saved["skin"], history=saved["history"], step_count=saved["step"])
+        say(f"resumed from {resume} at step {dist.step_count} (t = {dist.time:.6g} s) on {ranks} ranks")
+        path = path.with_name(f"{path.stem}_from_step{dist.step_count}{path.suffix}")
+    total = steps if steps is not None else int(round(duration / dist.dt))
+    remaining = total - dist.step_count
+    say(f"warpdem: {scene.summary()}\n{ranks} MPI ranks, slabs along {'xyz'[dist.axis]}, device {device}, "
+        f"dt = {dist.dt:.4e} s, skin = {dist.skin:.3e} m (the distributed runner moves every step through the host: "
+        "a correctness layer, not yet a fast one)")
+    if remaining <= 0:
+        say(f"nothing to run: the checkpoint is at step {dist.step_count}, the run ends at step {total}")
+        return 0
+    interval_time = out.get("interval")
+    interval = max(1, int(round(interval_time / dist.dt))) if interval_time else max(1, remaining // 20)
+    every = remaining if out.get("checkpoint_interval") is None else max(
+        1, int(round(out["checkpoint_interval"] / dist.dt)))
+    part = ResultsPart(part_path(path, rank), rank, ranks, len(scene.planes))
+    if rank == 0:
+        write_results_index(path, scene.source_text or "", dist.dt, dist.dt_critical, str(device), ranks)
+    bar = ProgressBar(remaining, enabled=progress and rank == 0)
+    t0 = _time.perf_counter()
+    done, next_snapshot, next_checkpoint = 0, interval, every
+    try:
+        part.write(dist)
+        while done < remaining:
+            n = min(next_snapshot - done, next_checkpoint - done, remaining - done)
+            dist.step(n)
+            done += n
+            bar.update(done, dist.time)
+            if done == next_checkpoint or done == remaining:
+                write_checkpoint(dist, checkpoint, scene.source_text or "")
+                next_checkpoint += every
+            if done == next_snapshot or done == remaining:
+                part.write(dist)
+                next_snapshot += interval
+    finally:
+        bar.close()
+        part.close()
+    wall = comm.allreduce(_time.perf_counter() - t0, op=MPI.MAX)
+    comm.Barrier()
+    if rank == 0:
+        from ..output import read_results
+
+        merged = merge_results(path.with_name(f"{path.stem}.parts.json"), path)
+        last = read_results(merged)
+        print(f"{remaining} steps in {wall:.1f} s ({dist.particle_count * remaining / wall:.3g} particle-steps/s on "
+              f"{ranks} ranks), {dist.decompositions} decompositions, load imbalance {dist.imbalance():.3f}\n"
+              f"final kinetic energy {last['kinetic_energy'][-1]:.4e} J, coordination {last['coordination_number'][-1]:.3f}")
+        print(f"results               {merged}  (parts: {path.stem}.rank*.h5)")
+        print(f"checkpoint            {checkpoint}  (parts: {checkpoint.stem}.rank*.h5)")
+    else:
+        dist.imbalance()  # collective
+    return 0
+
+
+__all__ = ["decomposition_axis", "launched_on_several_ranks", "run_distributed"]
