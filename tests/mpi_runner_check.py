@@ -1,6 +1,7 @@
 """Run under ``mpiexec -n K``: a falling pile on K ranks (warpdem.parallel.DistributedSimulation)
 against the same pile on one Simulation, float64, to round-off (tests/test_mpi.py starts it)."""
 
+import os
 import sys
 import warnings
 
@@ -15,8 +16,11 @@ from helpers import periodic_gas  # noqa: E402
 from test_ghosts import R, _pile_arrays, _scene  # noqa: E402
 
 
-def compare(comm, make_scene, steps: int, axis: int, length: float, migrates: bool = True) -> tuple:
-    """(problems, report) of one scene on all ranks against one Simulation."""
+def compare(comm, make_scene, steps: int, axis: int, length: float, migrates: bool = True,
+            bitwise: bool = False) -> tuple:
+    """(problems, report) of one scene on all ranks against one Simulation: to round-off, or
+    with ``bitwise`` (rows sorted by particle id in both) to the last bit."""
+    os.environ["WARPDEM_STEP_TUNING"] = "rows_by_id=1" if bitwise else ""
     single = wd.Simulation(make_scene(), device="cpu", safety_warnings=False)
     single.step(steps)
     spread = DistributedSimulation(comm, make_scene(), axis=axis, dt=single.dt, skin=single.skin)
@@ -27,10 +31,10 @@ def compare(comm, make_scene, steps: int, axis: int, length: float, migrates: bo
     if length:
         d -= length * np.round(d / length)  # the same particle, perhaps wrapped differently
     error = float(np.abs(d).max())
-    if not error < 1e-12 * R:
+    if not error < 1e-12 * R or (bitwise and error != 0.0):
         problems.append(f"positions differ from one rank's by {error:.3e} m")
     spin = float(np.abs(w - single.angular_velocities()).max())
-    if not spin < 1e-8:
+    if not spin < 1e-8 or (bitwise and spin != 0.0):
         problems.append(f"angular velocities differ by {spin:.3e} rad/s")
     counts = comm.allgather(spread.owned_count)
     imbalance = spread.imbalance()
@@ -57,6 +61,30 @@ def oblique_impact():
     return scene
 
 
+def chung_ooi_set():
+    """Chung & Ooi's cases in one scene, spread over the slabs along x: T1 head-on pairs (glass,
+    limestone; R = 10 mm, +-10 m/s) meeting on the cut at x = 0 and off it, T3 alumina spheres
+    (R = 2.5 mm, 3.9 m/s, e = 0.1 / 0.5 / 0.9, the plane's 0.9) onto a plane, one on each slab,
+    and an oblique frictional pair across a cut; 600 steps take every contact through to its end."""
+    scene = wd.Scene(gravity=(0, 0, 0), precision="float64")
+    scene.set_domain((-0.1, -0.05, -0.01), (0.1, 0.05, 0.05))
+    scene.add_material("glass", density=2800.0, young=48e9, poisson=0.2, friction=0.0, restitution=1.0)
+    scene.add_material("limestone", density=2500.0, young=20e9, poisson=0.25, friction=0.0, restitution=1.0)
+    for e in (0.1, 0.5, 0.9):
+        scene.add_material(f"alumina{e}", density=4000.0, young=380e9, poisson=0.23, friction=0.3, restitution=e)
+    scene.add_plane((0, 0, 0), (0, 0, 1), "alumina0.9")
+    r, gap = 0.01, 2e-5
+    scene.add_spheres([[-r - gap, -0.03, 0.03], [r + gap, -0.03, 0.03]], r, "glass",
+                      velocities=[[10.0, 0, 0], [-10.0, 0, 0]])
+    scene.add_spheres([[0.05 - r - gap, 0.03, 0.03], [0.05 + r + gap, 0.03, 0.03]], r, "limestone",
+                      velocities=[[10.0, 0, 0], [-10.0, 0, 0]])
+    for x, e in zip((-0.07, 0.0, 0.07), (0.1, 0.5, 0.9)):
+        scene.add_spheres([[x, 0.0, 0.0025 + 1e-6]], 0.0025, f"alumina{e}", velocities=[[0.0, 0.0, -3.9]])
+    scene.add_spheres([[-0.05 - r - gap, 0.0, 0.03], [-0.05 + r + gap, 0.0, 0.03]], r, "alumina0.5",
+                      velocities=[[3.0, 2.0, 0], [-3.0, -2.0, 0]], angular_velocities=[[0, 0, 100.0], [0, 0, 0]])
+    return scene
+
+
 def main() -> int:
     warnings.simplefilter("ignore")
     comm = MPI.COMM_WORLD
@@ -65,9 +93,12 @@ def main() -> int:
     gas = lambda: periodic_gas(precision="float64", friction=0.5, restitution=0.5, speed=0.5)  # noqa: E731
     more, report_gas = compare(comm, gas, 400, axis=0, length=0.04)
     impact, report_impact = compare(comm, oblique_impact, 3000, axis=0, length=0.0, migrates=False)
-    problems = [p for part in comm.gather(problems + more + impact, root=0) or [] for p in part]
+    chung_ooi, report_chung_ooi = compare(comm, chung_ooi_set, 600, axis=0, length=0.0, migrates=False, bitwise=True)
+    gas_bits, report_gas_bits = compare(comm, gas, 400, axis=0, length=0.04, bitwise=True)
+    problems = [p for part in comm.gather(problems + more + impact + chung_ooi + gas_bits, root=0) or [] for p in part]
     if comm.Get_rank() == 0:
-        print(f"walled pile: {report}\nperiodic gas: {report_gas}\noblique impact: {report_impact}")
+        print(f"walled pile: {report}\nperiodic gas: {report_gas}\noblique impact: {report_impact}\n"
+              f"Chung & Ooi set (rows by id): {report_chung_ooi}\nperiodic gas (rows by id): {report_gas_bits}")
         print("\n".join(problems) if problems else f"ok on {comm.Get_size()} ranks")
         return 1 if problems else 0
     return 0

@@ -35,9 +35,11 @@ def test_ghost_exchange_and_migration_over_mpi(ranks):
 
 @pytest.mark.parametrize("ranks", [2, 3, 4])
 def test_runs_on_several_ranks_are_the_single_rank_runs(ranks):
-    """A falling pile with friction and walls, and a periodic gas across its seam, on K ranks
-    (slabs, re-decomposed at every list rebuild, particles migrating with their contact history)
-    against one Simulation: the same to round-off (tests/mpi_runner_check.py)."""
+    """A falling pile with friction and walls, a periodic gas across its seam and an oblique
+    impact, on K ranks (slabs, re-decomposed at every list rebuild, particles migrating with
+    their contact history) against one Simulation: the same to round-off; Chung & Ooi's T1 and
+    T3 impacts spread over the slabs, and the gas again, with rows sorted by id: bitwise
+    (tests/mpi_runner_check.py)."""
     _run("mpi_runner_check.py", ranks)
 
 
