@@ -1,14 +1,15 @@
 """float32 against float64 (accuracy-versus-speed issue): what single precision costs in accuracy
 and saves in time, on cases with known answers.
 
-    python examples/studies/precision.py [--count N]
+    python examples/studies/precision.py [--count N] [--out docs/img]
 
 - restitution of a damped head-on collision (e = 0.5, unclipped; mean over 8 touch phases);
 - energy of elastic, frictionless spheres in a closed box over 2e5 steps (between collisions);
 - the resting overlap of a sphere on a wall against Hertz's, at height 0 and 1 m (float32's
   spacing grows with the coordinate);
 - a deposition's bulk packing fraction (N spheres, the demo's materials) and its wall time.
-Prints a table (docs/accuracy.md).
+Prints a table (docs/accuracy.md) and, with --out, precision.png: each error against the
+deposition's cost for both precisions (float32, the default, starred).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ import warpdem as wd
 from warpdem.packing import lattice_positions, uniform_radii
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from plotting import figure  # noqa: E402
 from timestep import E, NU, PHASES, RHO, head_on, resting_overlap_error  # noqa: E402  (the same reference cases)
 
 
@@ -73,6 +75,7 @@ def deposition(precision: str, count: int):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--count", type=int, default=2000)
+    parser.add_argument("--out", default=None, help="folder for precision.png")
     args = parser.parse_args()
     warnings.simplefilter("ignore", wd.NumericalSafetyWarning)
     rows = {}
@@ -86,6 +89,32 @@ def main():
     print("|---|---|---|---|---|---|---|---|")
     for precision, (rest, drift, near, far, packing, cost, kinetic) in rows.items():
         print(f"| {precision} | {rest:.2e} | {drift:.2e} | {near:.2e} | {far:.2e} | {packing:.4f} | {cost:.1f} | {kinetic:.2e} |")
+    if args.out:
+        plot(rows, Path(args.out) / "precision.png")
+
+
+def plot(rows: dict, path) -> None:
+    reference = rows["float64"][4]
+    errors = {"restitution (e = 0.5)": 0, "elastic energy drift": 1, "resting overlap, contact at 0": 2,
+              "resting overlap, contact at 1 m": 3, "packing fraction vs float64": 4}
+    with figure(path, size=(6.0, 4.0)) as (fig, ax):
+        for k, (label, column) in enumerate(errors.items()):
+            costs, values = [], []
+            for precision in ("float32", "float64"):
+                row = rows[precision]
+                value = abs(row[4] - reference) if column == 4 else row[column]
+                if column == 4 and precision == "float64":
+                    continue  # the reference itself
+                costs.append(row[5])
+                values.append(max(value, 1e-12))
+            ax.loglog(costs, values, "-", color=f"C{k}", label=label)
+            ax.loglog(costs[0], values[0], "*", color=f"C{k}", ms=12)  # float32, the default
+            if len(costs) > 1:
+                ax.loglog(costs[1], values[1], "o", color=f"C{k}")
+        ax.set_xlabel("cost: wall seconds per simulated second of the deposition (CPU)")
+        ax.set_ylabel("relative error (packing: absolute)")
+        ax.set_title("precision: star float32 (default), circle float64", fontsize=9)
+        ax.legend(fontsize=7)
 
 
 if __name__ == "__main__":

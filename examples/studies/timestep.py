@@ -26,6 +26,8 @@ import numpy as np
 
 import warpdem as wd
 
+from plotting import figure, mark_default  # examples/studies/plotting.py
+
 FRACTIONS = (0.02, 0.05, 0.1, 0.2, 0.3, 0.5)
 R, E, NU, RHO, V = 0.002, 1e7, 0.3, 2500.0, 0.5
 
@@ -104,33 +106,19 @@ def main():
     print("|---|---|---|---|---|")
     for f, cost, energy, restitution, resting in rows:
         print(f"| {f:g}{' (default)' if f == 0.2 else ''} | {cost:.3g} | {energy:.2e} | {restitution:.2e} | {resting:.2e} |")
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        return
     rows = np.array(rows)
-    fig, ax = plt.subplots(figsize=(5.5, 3.8))
-    for column, label in ((2, "elastic collision: energy error"), (3, "restitution error (e = 0.5)"),
-                          (4, "resting overlap error")):
-        ax.loglog(rows[:, 1], np.maximum(rows[:, column], 1e-16), "o-", label=label)
-    default = int(np.flatnonzero(rows[:, 0] == 0.2)[0])
-    ax.axvline(rows[default, 1], color="gray", ls="--", lw=0.8)
-    axis_y = ax.get_xaxis_transform()  # x in data, y in axes fraction
-    ax.text(rows[default, 1] * 1.04, 0.3, "default dt = 0.2 dt_R", rotation=90, fontsize=8, color="gray",
-            transform=axis_y)
-    for f, cost in rows[:, :2]:
-        ax.text(cost, 0.02, f"{f:g}", fontsize=7, ha="center", transform=axis_y)
-    ax.set_xlabel("cost: steps per simulated second (dt / dt_R marked below)")
-    ax.set_ylabel("relative error")
-    ax.set_title("time step: error against cost (r = 2 mm, E = 10 MPa, 0.5 m/s)", fontsize=9)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    args.out.mkdir(parents=True, exist_ok=True)
-    fig.savefig(args.out / "timestep.png", dpi=130)
-    print(f"wrote {args.out / 'timestep.png'}")
+    with figure(args.out / "timestep.png") as (fig, ax):
+        for column, label in ((2, "elastic collision: energy error"), (3, "restitution error (e = 0.5)"),
+                              (4, "resting overlap error")):
+            ax.loglog(rows[:, 1], np.maximum(rows[:, column], 1e-16), "o-", label=label)
+        default = int(np.flatnonzero(rows[:, 0] == 0.2)[0])
+        mark_default(ax, rows[default, 1], "default dt = 0.2 dt_R")
+        for f, cost in rows[:, :2]:
+            ax.text(cost, 0.02, f"{f:g}", fontsize=7, ha="center", transform=ax.get_xaxis_transform())
+        ax.set_xlabel("cost: steps per simulated second (dt / dt_R marked below)")
+        ax.set_ylabel("relative error")
+        ax.set_title("time step: error against cost (r = 2 mm, E = 10 MPa, 0.5 m/s)", fontsize=9)
+        ax.legend(fontsize=7)
 
 
 if __name__ == "__main__":
