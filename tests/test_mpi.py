@@ -78,9 +78,7 @@ STATE = ("position", "velocity", "angular_velocity")
 def _warpdem(tmp_path, ranks: int, *args, tuning="rows_by_id=1"):
     import os
 
-    env = {**os.environ, "WARPDEM_STEP_TUNING": tuning, "WARP_CACHE_PATH": os.environ.get("WARP_CACHE_PATH", "")}
-    if not env["WARP_CACHE_PATH"]:
-        env.pop("WARP_CACHE_PATH")
+    env = {**os.environ, "WARPDEM_STEP_TUNING": tuning}
     command = [sys.executable, "-m", "warpdem.cli", "run", "pile.toml", "--no-progress", *args]
     if ranks > 1:
         mpiexec = _mpiexec()
@@ -164,3 +162,42 @@ def test_what_the_distributed_runner_refuses_and_how_it_cuts():
     with pytest.raises(ValueError, match="mesh walls.*run it on one rank"):
         _refuse_unsupported(scene)
     assert launched_on_several_ranks() in (False, True)  # (depends on how pytest was started)
+
+
+def test_a_signal_stops_every_rank_with_a_checkpoint_that_resumes_bitwise(tmp_path):
+    """SIGINT to mpiexec (which forwards it to the ranks): all ranks stop at the same step, write
+    the checkpoint and the merged results, exit 130; resumed on 3 ranks the run ends bitwise where
+    the one-rank run does."""
+    import os
+    import signal
+    import time
+
+    import numpy as np
+
+    import warpdem as wd
+
+    (tmp_path / "pile.toml").write_text(PILE)
+    _warpdem(tmp_path, 1, "--out", "one")
+    mpiexec = _mpiexec()
+    env = {**os.environ, "WARPDEM_STEP_TUNING": "rows_by_id=1"}
+    run = subprocess.Popen([mpiexec, "-n", "2", sys.executable, "-m", "warpdem.cli", "run", "pile.toml", "--out", "two",
+                            "--no-progress"], cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                           text=True)
+    index = tmp_path / "two/results.parts.json"
+    deadline = time.time() + 120
+    while not index.exists() and time.time() < deadline and run.poll() is None:
+        time.sleep(0.2)
+    time.sleep(1.0)  # some steps in
+    run.send_signal(signal.SIGINT)
+    out, err = run.communicate(timeout=300)
+    assert run.returncode == 130, out[-2000:] + err[-2000:]
+    assert "interrupted: SIGINT at step" in err and "checkpoint written to two/checkpoint.h5" in err
+    stopped = wd.read_results(tmp_path / "two/results.h5")
+    one = wd.read_results(tmp_path / "one/results.h5")
+    step = int(stopped["step"][-1])
+    assert 0 < step < 8000
+    out = _warpdem(tmp_path, 3, "--out", "two", "--resume", "two/checkpoint.h5")
+    assert f"resumed from two/checkpoint.h5 at step {step}" in out
+    resumed = wd.read_results(tmp_path / f"two/results_from_step{step}.h5")
+    for name in STATE:
+        np.testing.assert_array_equal(resumed[name][-1], one[name][-1], err_msg=name)

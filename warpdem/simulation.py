@@ -350,7 +350,7 @@ class Simulation:
         next_checkpoint = every
         if output is not None:
             output.write(self, self.monitor())
-        stop = _StopRequest() if checkpoint is not None else None
+        stop = StopRequest() if checkpoint is not None else None
         try:
             while done < total:
                 n = min(chunk, total - done, next_check - done, next_checkpoint - done if checkpoint else chunk)
@@ -707,7 +707,7 @@ class Simulation:
 
 
 
-class _StopRequest:
+class StopRequest:
     """SIGINT/SIGTERM during a checkpointed run: remember it, so that the run writes a checkpoint
     at the next chunk boundary and then stops (the handlers are restored afterwards)."""
 

@@ -3,8 +3,8 @@
 Every rank reads the scene; the run goes through :class:`DistributedSimulation` with slabs along
 the scene's longest axis (its domain, else its particles' extent). Results go to one part per
 rank plus an index, merged into the ordinary results file at the end (:mod:`.parts`); the
-checkpoint is one part per rank plus an index, and ``--resume`` restarts from it on any number
-of ranks. Scenes the runner does not cover yet (superquadrics, meshes, specimen walls, a fluid,
+checkpoint is one part per rank plus an index (at the end, every ``[output] checkpoint_interval``
+and on SIGINT / SIGTERM), and ``--resume`` restarts from it on any number of ranks. Scenes the runner does not cover yet (superquadrics, meshes, specimen walls, a fluid,
 stages) are refused with the reason.
 """
 
@@ -17,10 +17,12 @@ from pathlib import Path
 import numpy as np
 
 from ..progress import ProgressBar
+from ..simulation import StopRequest
 from .parts import ResultsPart, merge_results, part_path, read_checkpoint, write_checkpoint, write_results_index
 
 # [run] keys the distributed run honours; the others are refused (they name single-rank machinery)
 RUN_KEYS = ("duration", "steps", "dt", "dt_factor", "skin", "device")
+STOP_CHECK_STEPS = 256  # the ranks agree on a stop request this often
 _SIZE_VARIABLES = ("PMI_SIZE", "OMPI_COMM_WORLD_SIZE", "MV2_COMM_WORLD_SIZE", "SLURM_NTASKS")
 
 
@@ -118,22 +120,31 @@ def run_distributed(scene, device, out_dir: Path, progress: bool = True, duratio
     bar = ProgressBar(remaining, enabled=progress and rank == 0)
     t0 = _time.perf_counter()
     done, next_snapshot, next_checkpoint = 0, interval, every
+    stop = StopRequest()  # SIGINT / SIGTERM (mpirun forwards them to every rank)
+    interrupted = None
     try:
         part.write(dist)
         while done < remaining:
-            n = min(next_snapshot - done, next_checkpoint - done, remaining - done)
+            n = min(next_snapshot - done, next_checkpoint - done, remaining - done, STOP_CHECK_STEPS)
             dist.step(n)
             done += n
             bar.update(done, dist.time)
-            if done == next_checkpoint or done == remaining:
+            stopping = comm.allreduce(stop.requested is not None, op=MPI.LOR)  # all ranks stop together
+            if done == next_checkpoint or done == remaining or stopping:
                 write_checkpoint(dist, checkpoint, scene.source_text or "")
-                next_checkpoint += every
-            if done == next_snapshot or done == remaining:
+                next_checkpoint += every if done == next_checkpoint else 0
+            if done == next_snapshot or done == remaining or stopping:
                 part.write(dist)
-                next_snapshot += interval
+                next_snapshot += interval if done == next_snapshot else 0
+            if stopping:
+                interrupted = KeyboardInterrupt(f"{stop.requested or 'a signal on another rank'} at step "
+                                                f"{dist.step_count} (t = {dist.time:.6g} s): checkpoint written to "
+                                                f"{checkpoint}, results to {path}")
+                break
     finally:
         bar.close()
         part.close()
+        stop.release()
     wall = comm.allreduce(_time.perf_counter() - t0, op=MPI.MAX)
     comm.Barrier()
     if rank == 0:
@@ -141,13 +152,15 @@ def run_distributed(scene, device, out_dir: Path, progress: bool = True, duratio
 
         merged = merge_results(path.with_name(f"{path.stem}.parts.json"), path)
         last = read_results(merged)
-        print(f"{remaining} steps in {wall:.1f} s ({dist.particle_count * remaining / wall:.3g} particle-steps/s on "
+        print(f"{done} steps in {wall:.1f} s ({dist.particle_count * done / wall:.3g} particle-steps/s on "
               f"{ranks} ranks), {dist.decompositions} decompositions, load imbalance {dist.imbalance():.3f}\n"
               f"final kinetic energy {last['kinetic_energy'][-1]:.4e} J, coordination {last['coordination_number'][-1]:.3f}")
         print(f"results               {merged}  (parts: {path.stem}.rank*.h5)")
         print(f"checkpoint            {checkpoint}  (parts: {checkpoint.stem}.rank*.h5)")
     else:
         dist.imbalance()  # collective
+    if interrupted is not None:
+        raise interrupted
     return 0
 
 
