@@ -111,6 +111,9 @@ def test_mpirun_warpdem_run_equals_one_rank_bitwise_and_restarts_on_other_ranks(
         np.testing.assert_array_equal(three[name], one[name], err_msg=name)
     np.testing.assert_allclose(three["wall_force"], one["wall_force"], rtol=0, atol=1e-12 * np.abs(one["wall_force"]).max())
     np.testing.assert_array_equal(three["radius"], one["radius"])
+    counts = three["rank_particle_count"]  # (snapshots, ranks): the load balance over the run
+    assert counts.shape == (26, 3) and (counts.sum(axis=1) == 200).all()
+    assert (counts.max(axis=1) / counts.mean(axis=1) - 1 < 0.1).all()  # the cuts follow the particles
 
     # half way on 2 ranks (the checkpoint), the rest on 4
     half = 4000 * float(one["attrs"]["dt"])

@@ -116,9 +116,12 @@ def merge_results(index: Path, out: Path | None = None) -> Path:
         with writer:
             for k in range(snapshots):
                 writer.append(_merged_row(files, k, n, scene))
+        counts = np.stack([f["snapshots/count"][:snapshots] for f in files], axis=1)
     finally:
         for f in files:
             f.close()
+    with h5py.File(out, "a") as f:  # the load balance over the run: particles owned by each rank
+        f["snapshots/rank_particle_count"] = counts
     return out
 
 
