@@ -85,6 +85,23 @@ def chung_ooi_set():
     return scene
 
 
+def mesh_floor():
+    """Spheres falling onto a triangle-mesh floor that slides along y under them (friction drags
+    them along: mesh contact history; the moving mesh's pose follows the step clock), a column
+    spread along x across the cuts."""
+    from warpdem.mesh_shapes import rectangle
+    from warpdem.packing import lattice_positions
+
+    scene = wd.Scene(gravity=(0, 0, -9.81), precision="float64")
+    scene.add_material("m", density=2500.0, young=5e7, poisson=0.25, friction=0.5, restitution=0.5)
+    v, t = rectangle((-0.01, -0.03, 0.0), (0.06, 0.0, 0.0), (0.0, 0.06, 0.0), (12, 12))
+    scene.add_mesh(v, "m", triangles=t, velocity=(0.0, 0.2, 0.0))
+    pos = lattice_positions((0.0, 0.0, 0.0012), (0.04, 0.008, 0.006), 2.3 * R, jitter=0.2 * R, seed=7)
+    scene.add_spheres(pos, R, "m")
+    scene.set_domain((-0.01, -0.03, -0.005), (0.05, 0.03, 0.02))
+    return scene
+
+
 def main() -> int:
     warnings.simplefilter("ignore")
     comm = MPI.COMM_WORLD
@@ -95,10 +112,13 @@ def main() -> int:
     impact, report_impact = compare(comm, oblique_impact, 3000, axis=0, length=0.0, migrates=False)
     chung_ooi, report_chung_ooi = compare(comm, chung_ooi_set, 600, axis=0, length=0.0, migrates=False, bitwise=True)
     gas_bits, report_gas_bits = compare(comm, gas, 400, axis=0, length=0.04, bitwise=True)
-    problems = [p for part in comm.gather(problems + more + impact + chung_ooi + gas_bits, root=0) or [] for p in part]
+    mesh, report_mesh = compare(comm, mesh_floor, 5000, axis=0, length=0.0, migrates=False, bitwise=True)
+    problems = [p for part in comm.gather(problems + more + impact + chung_ooi + gas_bits + mesh, root=0) or []
+                for p in part]
     if comm.Get_rank() == 0:
         print(f"walled pile: {report}\nperiodic gas: {report_gas}\noblique impact: {report_impact}\n"
-              f"Chung & Ooi set (rows by id): {report_chung_ooi}\nperiodic gas (rows by id): {report_gas_bits}")
+              f"Chung & Ooi set (rows by id): {report_chung_ooi}\nperiodic gas (rows by id): {report_gas_bits}\n"
+              f"sliding mesh floor (rows by id): {report_mesh}")
         print("\n".join(problems) if problems else f"ok on {comm.Get_size()} ranks")
         return 1 if problems else 0
     return 0

@@ -159,10 +159,10 @@ def test_what_the_distributed_runner_refuses_and_how_it_cuts():
     assert decomposition_axis(scene) == 2  # the box is tallest along z
     scene.set_domain((0.0, 0.0, 0.0), (0.1, 0.01, 0.05))
     assert decomposition_axis(scene) == 0
-    _refuse_unsupported(scene)
-    scene.add_plane((0, 0, 0), (0, 0, 1), "glass")
     scene.add_mesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], "glass", triangles=[[0, 1, 2]])
-    with pytest.raises(ValueError, match="mesh walls.*run it on one rank"):
+    _refuse_unsupported(scene)  # planes and meshes are covered
+    scene.add_superquadrics([[0.05, 0.005, 0.02]], (0.001, 0.0008, 0.0006), exponents=(1.0, 1.0), material="glass")
+    with pytest.raises(ValueError, match="superquadrics.*run it on one rank"):
         _refuse_unsupported(scene)
     assert launched_on_several_ranks() in (False, True)  # (depends on how pytest was started)
 

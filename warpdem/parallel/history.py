@@ -5,16 +5,18 @@ the new Simulation's neighbour list is built from scratch, and the tangential sp
 contacts must come along. :func:`contact_history` lists them keyed by particle ids - (id_i,
 id_j, spring) for list entries, (id_i, wall, spring) for plane walls - and
 :func:`set_contact_history` writes them into another Simulation's list wherever the same pair
-is an entry (each direction of a pair is its own entry: the two are exact negatives). ``ids``
-maps a Simulation's scene order to global ids (default: the scene index itself).
+is an entry (each direction of a pair is its own entry: the two are exact negatives), and a
+particle's mesh-contact slots (``mesh_kernels.MESH_SLOTS`` springs with the normals that key
+them) as they are. ``ids`` maps a Simulation's scene order to global ids (default: the scene
+index itself).
 
-Spheres and plane walls; springs only (superquadric warm starts and mesh contact slots are not
-carried yet).
+Spheres, plane walls and meshes (superquadric warm starts are not carried yet).
 """
 
 import numpy as np
 
 from ..contact_masks import MASK_BITS
+from ..mesh_kernels import MESH_SLOTS
 
 
 def _global_ids(sim, ids) -> np.ndarray:
@@ -24,20 +26,22 @@ def _global_ids(sim, ids) -> np.ndarray:
 
 
 def _check(sim) -> None:
-    cfg = sim.model.config
-    if cfg.superquadrics or cfg.meshes:
-        raise ValueError("contact history transfer: spheres and plane walls only for now")
+    if sim.model.config.superquadrics:
+        raise ValueError("contact history transfer: spheres only for now (no superquadric warm starts)")
 
 
 def empty_history() -> dict:
     """A history with no springs (the layout of :func:`contact_history`)."""
     return {"pair_i": np.zeros(0, np.int64), "pair_j": np.zeros(0, np.int64), "pair_spring": np.zeros((0, 3)),
-            "wall_i": np.zeros(0, np.int64), "wall": np.zeros(0, np.int64), "wall_spring": np.zeros((0, 3))}
+            "wall_i": np.zeros(0, np.int64), "wall": np.zeros(0, np.int64), "wall_spring": np.zeros((0, 3)),
+            "mesh_i": np.zeros(0, np.int64), "mesh_slots": np.zeros((0, 2 * MESH_SLOTS, 3))}
 
 
 def contact_history(sim, ids=None) -> dict:
     """The non-zero tangential springs [m] of ``sim``'s contacts: ``pair_i``, ``pair_j`` (ids),
-    ``pair_spring`` (K, 3); ``wall_i`` (ids), ``wall`` (wall index), ``wall_spring`` (L, 3)."""
+    ``pair_spring`` (K, 3); ``wall_i`` (ids), ``wall`` (wall index), ``wall_spring`` (L, 3);
+    ``mesh_i`` (ids of particles with a mesh slot in use), ``mesh_slots`` (M, 2 MESH_SLOTS, 3):
+    their slots' springs then the normals that key them."""
     _check(sim)
     nl = sim.solver.neighbors
     if not sim.model.config.friction:
@@ -47,10 +51,22 @@ def contact_history(sim, ids=None) -> dict:
     k, i = np.nonzero(np.arange(nl.capacity)[:, None] < count[None, :])
     s = spring[k, i]
     keep = (s != 0.0).any(axis=1)
-    walls = nl.wall_spring.numpy()[: sim.model.wall_count].astype(np.float64)
+    rows = nl.wall_spring.numpy().astype(np.float64)
+    walls = rows[: sim.model.wall_count]
     w, iw = np.nonzero((walls != 0.0).any(axis=2))
-    return {"pair_i": gid[i[keep]], "pair_j": gid[neighbor[k[keep], i[keep]]], "pair_spring": s[keep],
-            "wall_i": gid[iw], "wall": w.astype(np.int64), "wall_spring": walls[w, iw]}
+    out = {"pair_i": gid[i[keep]], "pair_j": gid[neighbor[k[keep], i[keep]]], "pair_spring": s[keep],
+           "wall_i": gid[iw], "wall": w.astype(np.int64), "wall_spring": walls[w, iw]}
+    slots = rows[sim.model.wall_count:].transpose(1, 0, 2)  # (N, 2 MESH_SLOTS, 3) when there are meshes
+    used = np.flatnonzero((slots != 0.0).any(axis=(1, 2))) if sim.model.config.meshes else np.zeros(0, np.int64)
+    out.update(mesh_i=gid[used], mesh_slots=slots[used] if len(used) else np.zeros((0, 2 * MESH_SLOTS, 3)))
+    return out
+
+
+def rows_of(history: dict, ids) -> dict:
+    """The part of ``history`` that belongs to the particles ``ids`` (the first of each pair)."""
+    keep = {"pair": np.isin(history["pair_i"], ids), "wall": np.isin(history["wall_i"], ids),
+            "mesh": np.isin(history["mesh_i"], ids)}
+    return {k: v[keep[k.split("_")[0]]] for k, v in history.items()}
 
 
 def _lookup(keys: np.ndarray, table_keys: np.ndarray):
@@ -101,7 +117,16 @@ def set_contact_history(sim, history: dict, ids=None) -> int:
         written += int(found.sum())
         nl.wall_spring.assign(walls)
         nl.wall_contact_mask.assign(_masks(walls[:wall_count].astype(np.float64)))
+    mesh_i = history.get("mesh_i", np.zeros(0, np.int64))
+    if sim.model.config.meshes and len(mesh_i):
+        first = sim.model.wall_count
+        slot_of = {int(g): k for k, g in enumerate(mesh_i)}
+        here = np.array([slot_of.get(int(g), -1) for g in gid])
+        mine = np.flatnonzero(here >= 0)
+        walls[first:, mine] = history["mesh_slots"][here[mine]].transpose(1, 0, 2)
+        written += len(mine)
+        nl.wall_spring.assign(walls)
     return written
 
 
-__all__ = ["contact_history", "empty_history", "set_contact_history"]
+__all__ = ["contact_history", "empty_history", "rows_of", "set_contact_history"]

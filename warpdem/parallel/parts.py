@@ -41,7 +41,7 @@ def index_path(path: Path) -> Path:
 class ResultsPart:
     """One rank's results part: append :meth:`write` snapshots, flushed as they come."""
 
-    def __init__(self, path: Path, rank: int, ranks: int, walls: int):
+    def __init__(self, path: Path, rank: int, ranks: int, walls: int, meshes: int = 0):
         path.parent.mkdir(parents=True, exist_ok=True)
         self.file = h5py.File(path, "w", libver="latest")
         self.file.attrs.update(rank=rank, ranks=ranks)
@@ -51,6 +51,8 @@ class ResultsPart:
                             ("max_overlap_ratio", np.float64)):
             s.create_dataset(name, (0,), maxshape=(None,), dtype=dtype, chunks=(256,))
         s.create_dataset("wall_force", (0, walls, 3), maxshape=(None, walls, 3), dtype=np.float64, chunks=True)
+        for name in ("mesh_force", "mesh_torque"):
+            s.create_dataset(name, (0, meshes, 3), maxshape=(None, meshes, 3), dtype=np.float64, chunks=True)
         rows = self.file.create_group("rows")
         rows.create_dataset("id", (0,), maxshape=(None,), dtype=np.int64, chunks=(4096,))
         for name in STATE_FIELDS:
@@ -145,8 +147,8 @@ def _kinetic_energy(scene, v, w) -> float:
 def _merged_row(files, k: int, n: int, scene) -> dict:
     state = {name: np.full((n, 3), np.nan) for name in STATE_FIELDS}
     seen = np.zeros(n, dtype=np.int64)
-    monitors = {"contact_count": 0, "max_overlap_ratio": 0.0,
-                "wall_force": np.zeros((len(scene.planes), 3))}
+    monitors = {"contact_count": 0, "max_overlap_ratio": 0.0, "wall_force": np.zeros((len(scene.planes), 3)),
+                "mesh_force": np.zeros((len(scene.meshes), 3)), "mesh_torque": np.zeros((len(scene.meshes), 3))}
     times = set()
     for f in files:
         s = f["snapshots"]
@@ -158,7 +160,8 @@ def _merged_row(files, k: int, n: int, scene) -> dict:
         times.add((float(s["time"][k]), int(s["step"][k])))
         monitors["contact_count"] += int(s["contact_count"][k])
         monitors["max_overlap_ratio"] = max(monitors["max_overlap_ratio"], float(s["max_overlap_ratio"][k]))
-        monitors["wall_force"] += s["wall_force"][k]
+        for name in ("wall_force", "mesh_force", "mesh_torque"):
+            monitors[name] += s[name][k]
     if len(times) != 1 or not (seen == 1).all():
         raise ValueError(f"snapshot {k}: the parts disagree (times {sorted(times)}; "
                          f"{int((seen == 0).sum())} particles missing, {int((seen > 1).sum())} doubled)")
@@ -167,12 +170,14 @@ def _merged_row(files, k: int, n: int, scene) -> dict:
     walls = np.array([np.asarray(pl.point) + time * np.asarray(pl.velocity) for pl in planes]).reshape(-1, 3)
     orientation = np.zeros((n, 4))
     orientation[:, 0] = 1.0
+    poses = [mw.pose(time) for mw in scene.meshes]
     return {
         "time": time, "step": step, "kinetic_energy": _kinetic_energy(scene, state["velocity"], state["angular_velocity"]),
         "coordination_number": 2.0 * monitors["contact_count"] / n, "max_overlap_ratio": monitors["max_overlap_ratio"],
         "wall_force": monitors["wall_force"], "wall_point": walls, **state, "orientation": orientation,
-        "mesh_force": np.zeros((0, 3)), "mesh_torque": np.zeros((0, 3)), "mesh_pivot": np.zeros((0, 3)),
-        "mesh_rotation": np.zeros((0, 3, 3)),
+        "mesh_force": monitors["mesh_force"], "mesh_torque": monitors["mesh_torque"],
+        "mesh_pivot": np.array([c for _, c in poses]).reshape(-1, 3),
+        "mesh_rotation": np.array([r for r, _ in poses]).reshape(-1, 3, 3),
     }
 
 
@@ -180,18 +185,18 @@ def _merged_row(files, k: int, n: int, scene) -> dict:
 def write_checkpoint(run, path: Path, scene_text: str) -> None:
     """Every rank: its part of a checkpoint of ``run`` (a DistributedSimulation) at ``path``
     (rank 0 also writes the index ``path``)."""
-    from .history import contact_history, empty_history
+    from .history import contact_history, empty_history, rows_of
 
     comm, rank = run.comm, run.comm.Get_rank()
     state = run._owned_state()
     history = contact_history(run.sim, ids=run.ids) if run.sim is not None else empty_history()
-    pairs, walls = np.isin(history["pair_i"], state["id"]), np.isin(history["wall_i"], state["id"])
+    history = rows_of(history, state["id"])
     with h5py.File(part_path(path, rank), "w") as f:
         f.attrs.update(rank=rank, step=run.step_count)
         for name, value in state.items():
             f[f"particles/{name}"] = value
         for name, value in history.items():
-            f[f"history/{name}"] = value[walls if name.startswith("wall") else pairs]
+            f[f"history/{name}"] = value
     comm.Barrier()  # every part is on disk before the index says the checkpoint exists
     if rank == 0:
         tmp = path.with_name(path.name + ".tmp")

@@ -4,8 +4,8 @@ Every rank reads the scene; the run goes through :class:`DistributedSimulation` 
 the scene's longest axis (its domain, else its particles' extent). Results go to one part per
 rank plus an index, merged into the ordinary results file at the end (:mod:`.parts`); the
 checkpoint is one part per rank plus an index (at the end, every ``[output] checkpoint_interval``
-and on SIGINT / SIGTERM), and ``--resume`` restarts from it on any number of ranks. Scenes the runner does not cover yet (superquadrics, meshes, specimen walls, a fluid,
-stages) are refused with the reason.
+and on SIGINT / SIGTERM), and ``--resume`` restarts from it on any number of ranks. Scenes the runner does not cover yet (superquadrics, specimen walls, a fluid, stages)
+are refused with the reason.
 """
 
 from __future__ import annotations
@@ -49,8 +49,6 @@ def _refuse_unsupported(scene) -> None:
     reasons = []
     if scene.particles.is_superquadric.any():
         reasons.append("superquadrics")
-    if scene.meshes:
-        reasons.append("mesh walls")
     if scene.fluid is not None:
         reasons.append("a pore fluid")
     if scene.specimen_walls is not None:
@@ -114,7 +112,7 @@ def run_distributed(scene, device, out_dir: Path, progress: bool = True, duratio
     interval = max(1, int(round(interval_time / dist.dt))) if interval_time else max(1, remaining // 20)
     every = remaining if out.get("checkpoint_interval") is None else max(
         1, int(round(out["checkpoint_interval"] / dist.dt)))
-    part = ResultsPart(part_path(path, rank), rank, ranks, len(scene.planes))
+    part = ResultsPart(part_path(path, rank), rank, ranks, len(scene.planes), len(scene.meshes))
     if rank == 0:
         write_results_index(path, scene.source_text or "", dist.dt, dist.dt_critical, str(device), ranks)
     bar = ProgressBar(remaining, enabled=progress and rank == 0)

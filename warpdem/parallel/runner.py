@@ -27,7 +27,7 @@ import numpy as np
 from ..contact_params import critical_time_step
 from .decomposition import SlabDecomposition
 from .exchange import exchange_ghosts, migrate, send_lists
-from .history import contact_history, empty_history, set_contact_history
+from .history import contact_history, empty_history, rows_of, set_contact_history
 
 FIELDS = ("position", "velocity", "angular_velocity")
 
@@ -36,15 +36,15 @@ class DistributedSimulation:
     """``scene`` run on the ranks of ``comm`` (mpi4py), slabs along ``axis``.
 
     ``dt`` / ``dt_factor`` / ``skin`` as for :class:`warpdem.Simulation` (the same on every
-    rank); spheres and plane walls only; no fluid, meshes or specimen controls yet. A restart
+    rank); spheres, plane walls and mesh walls; no superquadrics, fluid or specimen controls yet. A restart
     passes the contact ``history`` (:mod:`warpdem.parallel.history`, by particle id: each rank
     keeps the rows of its particles) and the ``step_count`` the scene's state is at."""
 
     def __init__(self, comm, scene, axis: int = 2, device="cpu", dt=None, dt_factor: float = 0.2, skin=None,
                  history=None, step_count: int = 0):
         p = scene.particles
-        if p.is_superquadric.any() or scene.meshes or scene.fluid is not None or scene.specimen_walls is not None:
-            raise ValueError("DistributedSimulation: spheres and plane walls only for now")
+        if p.is_superquadric.any() or scene.fluid is not None or scene.specimen_walls is not None:
+            raise ValueError("DistributedSimulation: spheres, plane walls and mesh walls only for now")
         self.comm, self.scene, self.axis, self.device = comm, scene, int(axis), device
         self.dt_critical = critical_time_step(scene)
         self.dt = float(dt) if dt is not None else dt_factor * self.dt_critical
@@ -97,6 +97,8 @@ class DistributedSimulation:
                                      allow_overlap=True, ghosts=self.ghost_count, safety_warnings=False,
                                      global_ids=self.ids)
             self.sim.step_count = self.step_count
+            if self.scene.meshes and self.step_count:
+                self.sim.solver.rebuild_now(self.step_count)  # mesh candidates where the meshes are now
             if history is not None:
                 set_contact_history(self.sim, history, ids=self.ids)
 
@@ -160,9 +162,7 @@ class DistributedSimulation:
     def _redecompose(self) -> None:
         state = self._owned_state()
         history = contact_history(self.sim, ids=self.ids) if self.sim is not None else empty_history()
-        # the rows of this rank's own particles (a ghost's rows are not kept up to date)
-        pairs, walls = np.isin(history["pair_i"], state["id"]), np.isin(history["wall_i"], state["id"])
-        history = {k: v[walls if k.startswith("wall") else pairs] for k, v in history.items()}
+        history = rows_of(history, state["id"])  # this rank's own particles (a ghost's rows are stale)
         decomposition = self._balanced(state["position"])
         owned = migrate(self.comm, decomposition, state)
         self.arrivals += int(np.count_nonzero(~np.isin(owned["id"], state["id"])))
@@ -196,13 +196,25 @@ class DistributedSimulation:
 
     def local_monitor(self) -> dict:
         """This rank's part of a snapshot's monitors: the count of its contacts
-        (``owned_contacts``) with particles, their largest overlap ratio and their forces on the
-        walls [N] (W, 3); sums (max for the ratio) over the ranks give the scene's."""
+        (``owned_contacts``) with particles, their largest overlap ratio, their forces on the
+        walls [N] (W, 3), and on the meshes with the moments about each mesh's pivot [N], [N m]
+        (M, 3); sums (max for the ratio) over the ranks give the scene's."""
+        meshes = len(self.scene.meshes)
         if self.sim is None:
-            return {"contact_count": 0, "max_overlap_ratio": 0.0, "wall_force": np.zeros((len(self.scene.planes), 3))}
+            zero = np.zeros((meshes, 3))
+            return {"contact_count": 0, "max_overlap_ratio": 0.0, "wall_force": np.zeros((len(self.scene.planes), 3)),
+                    "mesh_force": zero, "mesh_torque": zero}
         c = self._owned_contacts_local()
+        force, torque = np.zeros((meshes, 3)), np.zeros((meshes, 3))
+        on_mesh = c["mesh"] >= 0
+        if on_mesh.any():
+            # the force on each mesh and its moment about the mesh's pivot now (sphere contacts)
+            f = c["normal_force"][on_mesh, None] * c["normal"][on_mesh] - c["tangential_force"][on_mesh]
+            pivot = np.array([mw.pose(self.time)[1] for mw in self.scene.meshes])[c["mesh"][on_mesh]]
+            np.add.at(force, c["mesh"][on_mesh], f)
+            np.add.at(torque, c["mesh"][on_mesh], np.cross(c["point"][on_mesh] - pivot, f))
         return {"contact_count": int((c["j"] >= 0).sum()), "max_overlap_ratio": self.sim.max_overlap_ratio(c),
-                "wall_force": self.sim._wall_forces(c)}
+                "wall_force": self.sim._wall_forces(c), "mesh_force": force, "mesh_torque": torque}
 
     def imbalance(self) -> float:
         """Load imbalance now: max / mean - 1 of the particles each rank owns (0: balanced)."""
