@@ -4,8 +4,9 @@ Every rank reads the scene; the run goes through :class:`DistributedSimulation` 
 the scene's longest axis (its domain, else its particles' extent). Results go to one part per
 rank plus an index, merged into the ordinary results file at the end (:mod:`.parts`); the
 checkpoint is one part per rank plus an index (at the end, every ``[output] checkpoint_interval``
-and on SIGINT / SIGTERM), and ``--resume`` restarts from it on any number of ranks. Scenes the runner does not cover yet (superquadrics, specimen walls, a fluid, stages)
-are refused with the reason.
+and on SIGINT / SIGTERM), and ``--resume`` restarts from it on any number of ranks. Scenes the
+runner does not cover yet (superquadrics, specimen walls, a fluid, stages) are refused with the
+reason.
 """
 
 from __future__ import annotations
@@ -23,13 +24,13 @@ from .parts import ResultsPart, merge_results, part_path, read_checkpoint, write
 # [run] keys the distributed run honours; the others are refused (they name single-rank machinery)
 RUN_KEYS = ("duration", "steps", "dt", "dt_factor", "skin", "device")
 STOP_CHECK_STEPS = 256  # the ranks agree on a stop request this often
-_SIZE_VARIABLES = ("PMI_SIZE", "OMPI_COMM_WORLD_SIZE", "MV2_COMM_WORLD_SIZE", "SLURM_NTASKS")
+_SIZE_VARIABLES = ("PMI_SIZE", "OMPI_COMM_WORLD_SIZE", "MV2_COMM_WORLD_SIZE")  # MPICH, Open MPI, MVAPICH
 
 
 def launched_on_several_ranks() -> bool:
     """Whether this process was started by mpirun/mpiexec among several (from the launcher's
     environment, so that a plain run never imports MPI)."""
-    for name in _SIZE_VARIABLES[:3]:
+    for name in _SIZE_VARIABLES:
         if int(os.environ.get(name, "1") or 1) > 1:
             return True
     return False
@@ -57,7 +58,7 @@ def _refuse_unsupported(scene) -> None:
         reasons.append("[[stages]]")
     if reasons:
         raise ValueError(f"mpirun: the scene has {', '.join(reasons)}, which the distributed runner does not cover "
-                         "yet (spheres and plane walls, periodic or not; docs/parallel.md); run it on one rank")
+                         "yet (spheres with plane and mesh walls, periodic or not; docs/parallel.md); run it on one rank")
 
 
 def run_distributed(scene, device, out_dir: Path, progress: bool = True, duration=None, resume=None) -> int:

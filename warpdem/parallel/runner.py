@@ -1,4 +1,4 @@
-"""A scene run over several MPI ranks on a slab decomposition (first runner: spheres, planes).
+"""A scene run over several MPI ranks on a slab decomposition (spheres, plane and mesh walls).
 
 Every rank builds the same global Scene; rank r integrates the particles of its slab (a local
 :class:`warpdem.Simulation` whose last particles are ghosts, see ``Simulation(ghosts=...)``).
@@ -17,7 +17,8 @@ Each step:
 Between two rebuilds no particle moves more than skin / 2, so the ghosts chosen within
 2 r_max + skin of a slab hold every partner its particles can touch before the next one: the
 result is the single-rank run's to round-off (each particle's force sum sees the same partners
-in another order). Host transfers every step: a correctness layer, not yet a fast one.
+in another order), and bitwise with rows sorted by particle id (``rows_by_id`` in
+:mod:`warpdem.step_tuning`). Host transfers every step: a correctness layer, not yet a fast one.
 """
 
 import copy
@@ -36,9 +37,9 @@ class DistributedSimulation:
     """``scene`` run on the ranks of ``comm`` (mpi4py), slabs along ``axis``.
 
     ``dt`` / ``dt_factor`` / ``skin`` as for :class:`warpdem.Simulation` (the same on every
-    rank); spheres, plane walls and mesh walls; no superquadrics, fluid or specimen controls yet. A restart
-    passes the contact ``history`` (:mod:`warpdem.parallel.history`, by particle id: each rank
-    keeps the rows of its particles) and the ``step_count`` the scene's state is at."""
+    rank); spheres, plane walls and mesh walls; no superquadrics, fluid or specimen controls
+    yet. A restart passes the contact ``history`` (:mod:`warpdem.parallel.history`, by particle
+    id: each rank keeps the rows of its particles) and the ``step_count`` the scene's state is at."""
 
     def __init__(self, comm, scene, axis: int = 2, device="cpu", dt=None, dt_factor: float = 0.2, skin=None,
                  history=None, step_count: int = 0):
@@ -97,7 +98,7 @@ class DistributedSimulation:
                                      allow_overlap=True, ghosts=self.ghost_count, safety_warnings=False,
                                      global_ids=self.ids)
             self.sim.step_count = self.step_count
-            if self.scene.meshes and self.step_count:
+            if self.sim.model.config.moving_meshes and self.step_count:
                 self.sim.solver.rebuild_now(self.step_count)  # mesh candidates where the meshes are now
             if history is not None:
                 set_contact_history(self.sim, history, ids=self.ids)
