@@ -246,25 +246,11 @@ class Simulation:
     def set_ghost_states(self, positions, velocities, angular_velocities) -> None:
         """The ghosts' state now (arrays (G, 3) in scene order of the ghosts: [m], [m/s], [rad/s];
         ``ghosts`` of the constructor). Spheres only. Raises the rebuild flag where a ghost moved
-        more than skin / 2 since the last rebuild, as the step does for the others."""
-        m, solver = self.model, self.solver
-        count = m.particle_count - m.ghost_start
-        if not m.config.ghosts:
-            raise ValueError("set_ghost_states: this Simulation has no ghosts (Simulation(..., ghosts=G))")
-        if m.config.superquadrics:
-            raise ValueError("set_ghost_states: ghosts are spheres only for now")
-        values = [np.asarray(a, dtype=np.float64).reshape(count, 3) for a in (positions, velocities, angular_velocities)]
-        state = solver.state
-        rows = state.particle_id.numpy() - m.ghost_start
-        slots = np.flatnonzero(rows >= 0)  # sorted indices of the ghosts
-        for array, value in zip((state.position, state.velocity, state.angular_velocity), values):
-            host = array.numpy()
-            host[slots] = value[rows[slots]]
-            array.assign(host)
-        solver.refresh_packed()
-        moved = self._separation(values[0][rows[slots]], solver.neighbors.reference_position.numpy()[slots])
-        if (moved * moved).sum(axis=1).max(initial=0.0) > solver._trigger:
-            solver.rebuild_flag.fill_(1)
+        more than skin / 2 since the last rebuild, as the step does for the others (on the
+        device: warpdem/ghosts.py)."""
+        from .ghosts import set_ghost_states
+
+        set_ghost_states(self, positions, velocities, angular_velocities)
 
     def scale_radii(self, factor: float) -> None:
         """Multiply every sphere's radius by ``factor`` (radius expansion: a specimen grown in

@@ -1,0 +1,65 @@
+"""Writing the ghosts' state on the device (``Simulation.set_ghost_states``).
+
+A ghost is a read-only copy of a particle another MPI rank integrates (``Simulation(ghosts=G)``:
+the scene's last G particles). After each step its owner's new state arrives on the host in
+scene order; one kernel over the particles writes it into the sorted state (a ghost's sorted
+slot is wherever the last rebuild put it) and raises the rebuild flag when a ghost moved more
+than skin / 2 from where the last rebuild saw it - the step's own trigger for the others. No
+array is read back to the host.
+"""
+
+import functools
+
+import numpy as np
+import warp as wp
+
+from .laws import make_minimum_image
+
+
+@functools.cache
+def make_set_ghosts_kernel(ft, periodic: tuple):
+    vec3 = wp.types.vector(3, ft)
+    minimum_image = make_minimum_image(ft, periodic)
+
+    @wp.kernel(module="unique", enable_backward=False)
+    def set_ghosts(particle_id: wp.array(dtype=wp.int32), ghost_start: int, ghosts: int,
+                   xvw: wp.array(dtype=vec3), reference_position: wp.array(dtype=vec3),
+                   box_length: vec3, trigger: ft, position: wp.array(dtype=vec3), velocity: wp.array(dtype=vec3),
+                   angular_velocity: wp.array(dtype=vec3), rebuild_flag: wp.array(dtype=wp.int32)):
+        # xvw: the ghosts' positions, then velocities, then angular velocities (3 G rows)
+        i = wp.tid()
+        row = particle_id[i] - ghost_start
+        if row < 0:
+            return
+        x = xvw[row]
+        position[i] = x
+        velocity[i] = xvw[ghosts + row]
+        angular_velocity[i] = xvw[2 * ghosts + row]
+        moved = minimum_image(x - reference_position[i], box_length)
+        if wp.dot(moved, moved) > trigger:
+            rebuild_flag[0] = 1
+
+    return set_ghosts
+
+
+def set_ghost_states(sim, positions, velocities, angular_velocities) -> None:
+    """See :meth:`warpdem.Simulation.set_ghost_states`."""
+    m, solver = sim.model, sim.solver
+    if not m.config.ghosts:
+        raise ValueError("set_ghost_states: this Simulation has no ghosts (Simulation(..., ghosts=G))")
+    if m.config.superquadrics:
+        raise ValueError("set_ghost_states: ghosts are spheres only for now")
+    count = m.particle_count - m.ghost_start
+    ft, dev = m.config.float_type, m.device
+    xvw = np.concatenate([np.asarray(a, dtype=np.float64).reshape(count, 3)
+                          for a in (positions, velocities, angular_velocities)])
+    state = solver.state
+    wp.launch(make_set_ghosts_kernel(ft, tuple(m.periodic)), m.particle_count,
+              inputs=[state.particle_id, m.ghost_start, count, wp.array(xvw, dtype=m.vec3, device=dev),
+                      solver.neighbors.reference_position,
+                      m.vec3(*m.box_length), ft(solver._trigger)],
+              outputs=[state.position, state.velocity, state.angular_velocity, solver.rebuild_flag], device=dev)
+    solver.refresh_packed()
+
+
+__all__ = ["set_ghost_states"]
