@@ -7,9 +7,9 @@ the copy is an image across a seam) and returns what this rank received; :func:`
 particles whose centre left this rank's slab to their new owner. Both are collective (every
 rank calls them) and deterministic: received particles are ordered by (id, shift).
 
-The transport is mpi4py's pickle-based ``alltoall`` (simple, fine for CPU ranks and modest
-counts); the buffer-based ``Alltoallv`` and CUDA-aware transfers come with the distributed
-runner. Host arrays only.
+The transport is mpi4py's pickle-based ``alltoall`` at a decomposition and the buffer-based
+``Alltoallv`` for the per-step refresh (:class:`GhostRefresh`); CUDA-aware transfers are still
+to come. Host arrays only.
 """
 
 import numpy as np
@@ -38,13 +38,16 @@ def send_lists(decomposition: SlabDecomposition, rank: int, positions) -> list:
     return lists
 
 
-def exchange_ghosts(comm, decomposition: SlabDecomposition, owned: dict, lists=None, shift: bool = True) -> dict:
+def exchange_ghosts(comm, decomposition: SlabDecomposition, owned: dict, lists=None, shift: bool = True,
+                    details: bool = False):
     """The ghosts this rank needs from the others: the same fields as ``owned`` plus ``image``
     (-1, 0, +1: the periodic image, position shifted by image x length to lie next to this
     slab; ``shift=False``: left as the owner has it, for a receiver whose own minimum image
     finds the copy - the bits then stay the owner's), ordered by (id, image). ``lists``:
     :func:`send_lists` of ``owned`` (computed if None; pass the same lists to refresh the same
-    ghosts with new states: they then arrive in the same order)."""
+    ghosts with new states: they then arrive in the same order). ``details``: also return the
+    count received from each rank and the order applied to their concatenation (what
+    :class:`GhostRefresh` needs)."""
     size = comm.Get_size()
     if size != decomposition.ranks:
         raise ValueError(f"{size} MPI ranks for a decomposition into {decomposition.ranks} slabs")
@@ -61,7 +64,42 @@ def exchange_ghosts(comm, decomposition: SlabDecomposition, owned: dict, lists=N
     received = comm.alltoall(outgoing)
     ghosts = _concatenate(received, {**owned, "image": np.zeros(0, np.int64)})
     order = np.lexsort((ghosts["image"], ghosts["id"]))
+    if details:
+        return _select(ghosts, order), np.array([len(part["id"]) for part in received]), order
     return _select(ghosts, order)
+
+
+class GhostRefresh:
+    """The per-step refresh of a fixed set of ghosts: the owners' new positions, velocities and
+    angular velocities in one buffer-based ``Alltoallv`` (no pickling), delivered in the order a
+    first :func:`exchange_ghosts` gave them (``received``: its counts per source rank; ``pick``:
+    the indices of the ghosts kept, into the concatenation of what arrives). Positions travel
+    unshifted (the receiver's own minimum image finds a periodic copy)."""
+
+    FIELDS = ("position", "velocity", "angular_velocity")
+
+    def __init__(self, comm, lists, received, pick):
+        self.comm = comm
+        self.indices = [index for index, _ in lists]
+        self.send_counts = np.array([len(index) for index in self.indices]) * 9
+        self.receive_counts = np.asarray(received) * 9
+        self.pick = np.asarray(pick)
+
+    def __call__(self, owned: dict) -> dict:
+        """The ghosts' fields from ``owned`` (this rank's particles, the arrays the lists index)."""
+        from mpi4py import MPI
+
+        everything = np.hstack([np.asarray(owned[name], dtype=np.float64) for name in self.FIELDS])
+        send = np.ascontiguousarray(everything[np.concatenate(self.indices).astype(np.int64)])
+        receive = np.empty(int(self.receive_counts.sum()), dtype=np.float64)
+        self.comm.Alltoallv([send, self.send_counts, _displacements(self.send_counts), MPI.DOUBLE],
+                            [receive, self.receive_counts, _displacements(self.receive_counts), MPI.DOUBLE])
+        values = receive.reshape(-1, 9)[self.pick]
+        return {name: values[:, 3 * k:3 * k + 3] for k, name in enumerate(self.FIELDS)}
+
+
+def _displacements(counts: np.ndarray) -> np.ndarray:
+    return np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
 
 
 def migrate(comm, decomposition: SlabDecomposition, owned: dict) -> dict:
@@ -81,4 +119,4 @@ def migrate(comm, decomposition: SlabDecomposition, owned: dict) -> dict:
     return _select(mine, np.argsort(mine["id"], kind="stable"))
 
 
-__all__ = ["exchange_ghosts", "migrate", "send_lists"]
+__all__ = ["GhostRefresh", "exchange_ghosts", "migrate", "send_lists"]

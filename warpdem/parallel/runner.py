@@ -27,7 +27,7 @@ import numpy as np
 
 from ..contact_params import critical_time_step
 from .decomposition import SlabDecomposition
-from .exchange import exchange_ghosts, migrate, send_lists
+from .exchange import GhostRefresh, exchange_ghosts, migrate, send_lists
 from .history import contact_history, empty_history, rows_of, set_contact_history
 
 FIELDS = ("position", "velocity", "angular_velocity")
@@ -142,21 +142,23 @@ class DistributedSimulation:
         return {**owned, **self._fixed} if attributes else owned
 
     def _exchange(self, owned: dict) -> dict:
-        """The ghosts as the local Simulation holds them. Along a periodic axis the local domain is
-        periodic too, so its minimum image finds the nearest copy: the ghosts come unshifted (the
-        owner's wrapped coordinates, bit for bit), an id sent as two images is kept once, and
-        images of this rank's own particles (one rank spanning the period) are dropped."""
-        ghosts = exchange_ghosts(self.comm, self.decomposition, owned, self._send, shift=not self.periodic)
+        """The ghosts as the local Simulation holds them, and the per-step refresh that delivers
+        them again (``self._refresh``). Along a periodic axis the local domain is periodic too,
+        so its minimum image finds the nearest copy: the ghosts come unshifted (the owner's
+        wrapped coordinates, bit for bit), an id sent as two images is kept once, and images of
+        this rank's own particles (one rank spanning the period) are dropped."""
+        ghosts, received, order = exchange_ghosts(self.comm, self.decomposition, owned, self._send,
+                                                  shift=not self.periodic, details=True)
         ghosts.pop("image")
-        if not self.periodic:
-            return ghosts
-        _, first = np.unique(ghosts["id"], return_index=True)  # sorted by (id, image): deterministic
-        first = first[~np.isin(ghosts["id"][first], owned["id"])]
-        return {k: v[first] for k, v in ghosts.items()}
+        keep = np.arange(len(order))
+        if self.periodic:
+            _, keep = np.unique(ghosts["id"], return_index=True)  # sorted by (id, image): deterministic
+            keep = keep[~np.isin(ghosts["id"][keep], owned["id"])]
+        self._refresh = GhostRefresh(self.comm, self._send, received, order[keep])
+        return {k: v[keep] for k, v in ghosts.items()}
 
     def _refresh_ghosts(self) -> None:
-        state = self._owned_state(attributes=False)
-        ghosts = self._exchange(state)
+        ghosts = self._refresh(self._owned_state(attributes=False))
         if self.ghost_count:
             self.sim.set_ghost_states(ghosts["position"], ghosts["velocity"], ghosts["angular_velocity"])
 
