@@ -204,3 +204,50 @@ def test_a_signal_stops_every_rank_with_a_checkpoint_that_resumes_bitwise(tmp_pa
     resumed = wd.read_results(tmp_path / f"two/results_from_step{step}.h5")
     for name in STATE:
         np.testing.assert_array_equal(resumed[name][-1], one[name][-1], err_msg=name)
+
+
+def _snapshots_written(folder) -> int:
+    """The fewest snapshots any results part in ``folder`` holds so far (0 if none is there)."""
+    import h5py
+
+    counts = []
+    for rank in (0, 1):
+        try:
+            with h5py.File(folder / f"results.rank{rank}.h5", "r", libver="latest", swmr=True) as f:
+                counts.append(f["snapshots/step"].shape[0])
+        except (OSError, KeyError):
+            return 0
+    return min(counts)
+
+
+def test_the_parts_of_a_killed_run_merge(tmp_path):
+    """SIGKILL to the ranks of a run: no merge, no final checkpoint; `warpdem merge` then writes
+    the snapshots every part completed, equal to the one-rank run's at the same steps."""
+    import os
+    import signal
+    import time
+
+    import numpy as np
+
+    import warpdem as wd
+
+    (tmp_path / "pile.toml").write_text(PILE)
+    _warpdem(tmp_path, 1, "--out", "one")
+    env = {**os.environ, "WARPDEM_STEP_TUNING": "rows_by_id=1"}
+    run = subprocess.Popen([_mpiexec(), "-n", "2", sys.executable, "-m", "warpdem.cli", "run", "pile.toml", "--out",
+                            "two", "--no-progress"], cwd=tmp_path, env=env, stdout=subprocess.DEVNULL,
+                           stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and run.poll() is None and _snapshots_written(tmp_path / "two") < 3:
+        time.sleep(0.2)
+    os.killpg(run.pid, signal.SIGKILL)  # mpiexec and both ranks at once
+    run.wait(timeout=60)
+    assert not (tmp_path / "two/results.h5").exists()
+    merged = subprocess.run([sys.executable, "-m", "warpdem.cli", "merge", "two/results.parts.json"], cwd=tmp_path,
+                            capture_output=True, text=True, timeout=300)
+    assert merged.returncode == 0, merged.stderr
+    killed, one = wd.read_results(tmp_path / "two/results.h5"), wd.read_results(tmp_path / "one/results.h5")
+    k = len(killed["step"])
+    assert 2 <= k < len(one["step"])
+    np.testing.assert_array_equal(killed["step"], one["step"][:k])
+    np.testing.assert_array_equal(killed["position"], one["position"][:k])
