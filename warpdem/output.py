@@ -53,7 +53,7 @@ class HDF5Writer:
 
             self.vtu = VTUWriter(vtu)
 
-    def _open(self, header: dict) -> None:
+    def start(self, header: dict) -> None:
         """Create the file from a :func:`results_header`."""
         self.path.parent.mkdir(parents=True, exist_ok=True)
         f = h5py.File(self.path, "w", libver="latest")
@@ -99,7 +99,7 @@ class HDF5Writer:
     def write(self, sim, monitor=None) -> None:
         """Append the current state of ``sim`` (and its ``monitor``, computed if not given)."""
         if self.file is None:
-            self._open(results_header(sim.scene, dt=sim.dt, dt_critical=sim.dt_critical, device=str(sim.device),
+            self.start(results_header(sim.scene, dt=sim.dt, dt_critical=sim.dt_critical, device=str(sim.device),
                                       periodic=sim.model.periodic, box_length=sim.model.box_length,
                                       scene_text=self.scene_text))
         mon = monitor if monitor is not None else sim.monitor(warn=False)
@@ -119,7 +119,7 @@ class HDF5Writer:
 
     def append(self, row: dict, contacts: dict | None = None) -> None:
         """Append one snapshot: ``row`` holds every snapshot dataset's value (the file must be
-        open: :meth:`write` opens it, or ``_open`` with a :func:`results_header`)."""
+        open: :meth:`write` opens it, or :meth:`start` with a :func:`results_header`)."""
         f = self.file
         s = f["snapshots"]
         k = self.snapshots

@@ -114,7 +114,7 @@ def merge_results(index: Path, out: Path | None = None) -> Path:
     try:
         snapshots = min(_complete_snapshots(f) for f in files)
         writer = HDF5Writer(out, scene_text=meta["scene"])
-        writer._open(header)
+        writer.start(header)
         with writer:
             for k in range(snapshots):
                 writer.append(_merged_row(files, k, n, scene))
