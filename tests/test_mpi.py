@@ -167,6 +167,15 @@ def test_what_the_distributed_runner_refuses_and_how_it_cuts():
     assert launched_on_several_ranks() in (False, True)  # (depends on how pytest was started)
 
 
+def test_ranks_of_a_host_spread_over_its_gpus():
+    from warpdem.parallel.run import rank_device
+
+    assert [rank_device("cuda", r, 4) for r in range(6)] == ["cuda:0", "cuda:1", "cuda:2", "cuda:3", "cuda:0", "cuda:1"]
+    assert rank_device("cuda:1", 3, 4) == "cuda:1" and rank_device("cpu", 2, 0) == "cpu"
+    with pytest.raises(ValueError, match="no CUDA device"):
+        rank_device("cuda", 0, 0)
+
+
 def test_a_signal_stops_every_rank_with_a_checkpoint_that_resumes_bitwise(tmp_path):
     """SIGINT to mpiexec (which forwards it to the ranks): all ranks stop at the same step, write
     the checkpoint and the merged results, exit 130; resumed on 3 ranks the run ends bitwise where

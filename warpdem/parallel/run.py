@@ -46,6 +46,16 @@ def decomposition_axis(scene) -> int:
     return int(np.argmax(extent))
 
 
+def rank_device(device: str, local_rank: int, cuda_count: int) -> str:
+    """The Warp device of one rank: ``"cuda"`` (no ordinal) spreads the ranks of one host over its
+    GPUs (local rank modulo the GPU count); anything else is taken as given."""
+    if device != "cuda":
+        return device
+    if cuda_count < 1:
+        raise ValueError("--device cuda: this host has no CUDA device")
+    return f"cuda:{local_rank % cuda_count}"
+
+
 def _refuse_unsupported(scene) -> None:
     reasons = []
     if scene.particles.is_superquadric.any():
@@ -76,6 +86,12 @@ def run_distributed(scene, device, out_dir: Path, progress: bool = True, duratio
     if unknown:
         raise ValueError(f"mpirun: [run] {', '.join(unknown)} not supported on several ranks (known: {', '.join(RUN_KEYS)})")
     device = device or run.get("device") or "cpu"
+    if device == "cuda":  # one GPU per rank of a host
+        import warp as wp
+
+        local = comm.Split_type(MPI.COMM_TYPE_SHARED)
+        device = rank_device(device, local.Get_rank(), wp.get_cuda_device_count())
+        local.Free()
     steps = run.get("steps")
     if duration is None:
         duration = run.get("duration")
@@ -163,4 +179,4 @@ def run_distributed(scene, device, out_dir: Path, progress: bool = True, duratio
     return 0
 
 
-__all__ = ["decomposition_axis", "launched_on_several_ranks", "run_distributed"]
+__all__ = ["decomposition_axis", "launched_on_several_ranks", "rank_device", "run_distributed"]
