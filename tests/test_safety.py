@@ -233,6 +233,28 @@ def test_a_list_growing_past_the_free_memory_is_refused(monkeypatch):
         wd.Simulation(_pile(), device="cpu", neighbor_capacity=1, safety_warnings=False)
 
 
+def test_a_mesh_candidate_list_growing_past_the_free_memory_is_refused(monkeypatch):
+    """A large sphere on a floor of 5000 small triangles needs more candidates than the initial
+    8: with 16 B 'free' (its one row of ~60 int32 needs more) the regrowth is refused with the
+    remedy (coarsen the mesh); with the system's figure it regrows."""
+    import warpdem.solver as solver_module
+    from warpdem.mesh_shapes import rectangle
+
+    def scene():
+        s = wd.Scene(precision="float64")
+        s.add_material("glass", density=2500.0, young=1e7, poisson=0.3, friction=0.5, restitution=0.5)
+        s.add_spheres([[0.5, 0.5, 0.05 - 1e-5]], 0.05, "glass")
+        v, t = rectangle((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (50, 50))
+        s.add_mesh(v, "glass", triangles=t)
+        return s
+
+    grown = wd.Simulation(scene(), device="cpu", allow_overlap=True, safety_warnings=False)
+    assert grown.solver.neighbors.mesh_capacity > 8
+    monkeypatch.setattr(solver_module, "available_memory", lambda device: 16)
+    with pytest.raises(wd.SimulationError, match="mesh-candidate list must grow.*coarsen it"):
+        wd.Simulation(scene(), device="cpu", allow_overlap=True, safety_warnings=False)
+
+
 def _funnel(faces, friction=0.5):
     """A sphere (r = 1 cm) dropped on the axis of an inverted pyramid of ``faces`` triangles
     (rim 0.1 m wide and high): at rest it touches every face once."""

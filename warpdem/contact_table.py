@@ -5,7 +5,8 @@ full table never loses a contact; what can go wrong is that
 
 - it grows past the device's memory (the list is N x capacity; one particle with many
   neighbours sets the capacity of all): :func:`check_list_growth` refuses the regrowth with the
-  reason and the remedy before the allocation would fail;
+  reason and the remedy before the allocation would fail, and :func:`check_mesh_candidate_growth`
+  the same for the candidate triangles of mesh walls;
 - it regrows again and again (each regrowth re-records the CUDA graphs): warned once;
 - a particle touches more mesh triangles at once than it has history slots
   (``mesh_kernels.MESH_SLOTS``): the contacts beyond them act without tangential history (their
@@ -59,6 +60,22 @@ def check_list_growth(neighbors, needed: int, radius_ratio: float, free: int | N
         "(Simulation(skin=...)), a narrower size range, fewer particles per device, or float32 instead of float64")
 
 
+def check_mesh_candidate_growth(neighbors, needed: int, free: int | None) -> None:
+    """Raise SimulationError when growing the mesh-candidate list for ``needed`` triangles per
+    particle would not fit in ``free`` bytes (None: no check)."""
+    if free is None:
+        return
+    capacity = neighbors.grown_capacity(needed)
+    extra = 4 * capacity * neighbors.model.particle_count  # int32 triangle indices
+    if extra <= MEMORY_MARGIN * free:
+        return
+    raise SimulationError(
+        f"the mesh-candidate list must grow to {capacity} triangles per particle (a particle has {needed} "
+        f"triangles within reach): {extra / 2**30:.2f} GiB more, with {free / 2**30:.2f} GiB free on "
+        f"{neighbors.model.device}. The mesh is much finer than the particles there: coarsen it (triangles about "
+        "the particles' size or larger), or use plane walls for its flat parts")
+
+
 class ContactTableWatch:
     """The run-time warnings of this module (each once per simulation)."""
 
@@ -101,4 +118,5 @@ class ContactTableWatch:
             "walls there", NumericalSafetyWarning, stacklevel=4)
 
 
-__all__ = ["ContactTableWatch", "available_memory", "check_list_growth", "REGROWTH_WARNING"]
+__all__ = ["ContactTableWatch", "available_memory", "check_list_growth", "check_mesh_candidate_growth",
+           "REGROWTH_WARNING"]

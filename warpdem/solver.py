@@ -13,7 +13,7 @@ import numpy as np
 import warp as wp
 
 from . import status as st
-from .contact_table import available_memory, check_list_growth
+from .contact_table import available_memory, check_list_growth, check_mesh_candidate_growth
 from .detection import NeighborList
 from .errors import SimulationError
 from .model import Model, State
@@ -272,6 +272,7 @@ class Solver:
             check_list_growth(nl, int(s[st.OVERFLOW_NEED]), m.radius_max / m.radius_min, available_memory(m.device))
             nl.grow(int(s[st.OVERFLOW_NEED]))
         if s[st.MESH_OVERFLOW_NEED] > nl.mesh_capacity:
+            check_mesh_candidate_growth(nl, int(s[st.MESH_OVERFLOW_NEED]), available_memory(self.model.device))
             nl.grow_mesh_candidates(int(s[st.MESH_OVERFLOW_NEED]))
         rebuilds = int(s[st.REBUILD_COUNT])
         fresh = st.initial_status()
