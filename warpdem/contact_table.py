@@ -40,7 +40,7 @@ def available_memory(device) -> int | None:
         return None
 
 
-def check_list_growth(neighbors, needed: int, radius_ratio: float, free: int | None) -> None:
+def check_list_growth(neighbors, needed: int, free: int | None) -> None:
     """Raise SimulationError when growing ``neighbors`` (a NeighborList) for ``needed`` entries per
     particle would not fit in ``free`` bytes (None: unknown, no check)."""
     if free is None:
@@ -50,6 +50,7 @@ def check_list_growth(neighbors, needed: int, radius_ratio: float, free: int | N
         return
     causes = ("overlaps far beyond the contact range (a compacting or exploding packing), or a skin of "
               f"{neighbors.skin:.3g} m thick against the particles")
+    radius_ratio = neighbors.model.radius_max / neighbors.model.radius_min
     if radius_ratio > 3.0:
         causes = (f"the size range (radius ratio {radius_ratio:.3g}: the largest particles' rows set every "
                   f"particle's capacity), " + causes)

@@ -161,7 +161,8 @@ class NeighborList:
 
     @staticmethod
     def grown_capacity(needed: int) -> int:
-        """The capacity :meth:`grow` allocates for ``needed`` neighbours per particle (headroom)."""
+        """The capacity :meth:`grow` (and :meth:`grow_mesh_candidates`) allocates for ``needed``
+        entries per particle (headroom)."""
         return int(math.ceil(needed * GROWTH)) + 2
 
     def list_bytes(self, capacity: int) -> int:
@@ -174,7 +175,7 @@ class NeighborList:
 
     def grow_mesh_candidates(self, needed: int) -> None:
         """Reallocate for at least ``needed`` candidate triangles per particle."""
-        self.allocate_mesh_candidates(int(math.ceil(needed * GROWTH)) + 2)
+        self.allocate_mesh_candidates(self.grown_capacity(needed))
 
     def allocate_mesh_candidates(self, capacity: int) -> None:
         """Room for ``capacity`` candidate triangles per particle (the next rebuild fills it)."""

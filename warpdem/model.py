@@ -288,6 +288,16 @@ def principal_inertia(scene: Scene) -> np.ndarray:
     return out
 
 
+def kinetic_energy(masses, inertia, velocities, angular_velocities=None, body_momenta=None) -> float:
+    """Translational plus rotational kinetic energy [J] (float64, host): spheres 1/2 I w^2 from
+    ``angular_velocities``, superquadrics 1/2 pi . I^-1 pi from ``body_momenta`` (body frame)."""
+    if body_momenta is not None:
+        rotational = 0.5 * (body_momenta * body_momenta / inertia).sum()
+    else:
+        rotational = 0.5 * (inertia * angular_velocities * angular_velocities).sum()
+    return float(0.5 * (masses * (velocities * velocities).sum(axis=1)).sum() + rotational)
+
+
 def particle_masses(scene: Scene) -> np.ndarray:
     """Mass of every particle (N,) [kg]."""
     from . import superquadric as sq

@@ -13,7 +13,8 @@ from .contact_params import critical_time_step
 from .errors import NumericalSafetyWarning, SimulationError, check_choice, check_positive, check_range
 from .contact_table import ContactTableWatch
 from .safety import EnergyWatch, SafetyReport, safety_report, warn_findings
-from .model import build_model, particle_masses, particle_sizes, principal_inertia, rotation_matrices
+from .model import (build_model, kinetic_energy, particle_masses, particle_sizes, principal_inertia,
+                    rotation_matrices)
 from .progress import ProgressBar
 from .scene import Scene
 from .solver import Solver
@@ -427,16 +428,11 @@ class Simulation:
         """Translational plus rotational kinetic energy [J] (float64 on the host).
 
         Superquadrics: 1/2 pi . I^-1 pi with the body-frame momentum pi = R^T L."""
-        m = self._masses
         v = self.velocities()
-        inertia = self._inertia
         if self.model.config.superquadrics:
             body = np.einsum("nji,nj->ni", rotation_matrices(self.orientations()), self.angular_momenta())
-            rotational = 0.5 * (body * body / inertia).sum()
-        else:
-            w = self.angular_velocities()
-            rotational = 0.5 * (inertia * w * w).sum()
-        return float(0.5 * (m * (v * v).sum(axis=1)).sum() + rotational)
+            return kinetic_energy(self._masses, self._inertia, v, body_momenta=body)
+        return kinetic_energy(self._masses, self._inertia, v, self.angular_velocities())
 
     def _evaluate_contacts(self):
         """Launch the evaluate kernel; returns host arrays of per-entry, per-wall and per-mesh-candidate results."""
@@ -689,8 +685,6 @@ class Simulation:
                 f"with {other}, overlap {c['overlap'][k]:.4g} m = {ratio[k]:.4g} of the radius. Place particles "
                 "apart (overlap must be 0 m) or pass allow_overlap=True"
             )
-
-
 
 
 class StopRequest:

@@ -268,8 +268,7 @@ class Solver:
         self.regrowths += 1
         nl = self.neighbors
         if s[st.OVERFLOW_NEED] > nl.capacity:
-            m = self.model
-            check_list_growth(nl, int(s[st.OVERFLOW_NEED]), m.radius_max / m.radius_min, available_memory(m.device))
+            check_list_growth(nl, int(s[st.OVERFLOW_NEED]), available_memory(self.model.device))
             nl.grow(int(s[st.OVERFLOW_NEED]))
         if s[st.MESH_OVERFLOW_NEED] > nl.mesh_capacity:
             check_mesh_candidate_growth(nl, int(s[st.MESH_OVERFLOW_NEED]), available_memory(self.model.device))

@@ -120,10 +120,10 @@ def set_contact_history(sim, history: dict, ids=None) -> int:
     mesh_i = history.get("mesh_i", np.zeros(0, np.int64))
     if sim.model.config.meshes and len(mesh_i):
         first = sim.model.wall_count
-        slot_of = {int(g): k for k, g in enumerate(mesh_i)}
-        here = np.array([slot_of.get(int(g), -1) for g in gid])
-        mine = np.flatnonzero(here >= 0)
-        walls[first:, mine] = history["mesh_slots"][here[mine]].transpose(1, 0, 2)
+        order = np.argsort(mesh_i, kind="stable")
+        found, at = _lookup(gid, mesh_i[order])
+        mine = np.flatnonzero(found)
+        walls[first:, mine] = history["mesh_slots"][order[at[mine]]].transpose(1, 0, 2)
         written += len(mine)
         nl.wall_spring.assign(walls)
     return written

@@ -21,6 +21,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from ..model import kinetic_energy, particle_masses, principal_inertia
 from ..output import HDF5Writer, results_header
 
 RESULTS_INDEX_FORMAT = "warpdem-results-parts"
@@ -136,14 +137,6 @@ def _complete_snapshots(f) -> int:
     return complete
 
 
-def _kinetic_energy(scene, v, w) -> float:
-    # as Simulation.kinetic_energy (spheres), on the merged state: the same sum in the same order
-    from ..model import particle_masses, principal_inertia
-
-    return float(0.5 * (particle_masses(scene) * (v * v).sum(axis=1)).sum()
-                 + 0.5 * (principal_inertia(scene) * w * w).sum())
-
-
 def _merged_row(files, k: int, n: int, scene) -> dict:
     state = {name: np.full((n, 3), np.nan) for name in STATE_FIELDS}
     seen = np.zeros(n, dtype=np.int64)
@@ -172,7 +165,8 @@ def _merged_row(files, k: int, n: int, scene) -> dict:
     orientation[:, 0] = 1.0
     poses = [mw.pose(time) for mw in scene.meshes]
     return {
-        "time": time, "step": step, "kinetic_energy": _kinetic_energy(scene, state["velocity"], state["angular_velocity"]),
+        "time": time, "step": step, "kinetic_energy": kinetic_energy(particle_masses(scene), principal_inertia(scene), state["velocity"],
+                                         state["angular_velocity"]),
         "coordination_number": 2.0 * monitors["contact_count"] / n, "max_overlap_ratio": monitors["max_overlap_ratio"],
         "wall_force": monitors["wall_force"], "wall_point": walls, **state, "orientation": orientation,
         "mesh_force": monitors["mesh_force"], "mesh_torque": monitors["mesh_torque"],
@@ -185,12 +179,9 @@ def _merged_row(files, k: int, n: int, scene) -> dict:
 def write_checkpoint(run, path: Path, scene_text: str) -> None:
     """Every rank: its part of a checkpoint of ``run`` (a DistributedSimulation) at ``path``
     (rank 0 also writes the index ``path``)."""
-    from .history import contact_history, empty_history, rows_of
-
     comm, rank = run.comm, run.comm.Get_rank()
     state = run._owned_state()
-    history = contact_history(run.sim, ids=run.ids) if run.sim is not None else empty_history()
-    history = rows_of(history, state["id"])
+    history = run.owned_history(state["id"])
     with h5py.File(part_path(path, rank), "w") as f:
         f.attrs.update(rank=rank, step=run.step_count)
         for name, value in state.items():

@@ -162,10 +162,16 @@ class DistributedSimulation:
         if self.ghost_count:
             self.sim.set_ghost_states(ghosts["position"], ghosts["velocity"], ghosts["angular_velocity"])
 
+    def owned_history(self, owned_ids) -> dict:
+        """The contact history of this rank's own particles ``owned_ids`` (a ghost's rows are
+        stale), by particle id."""
+        if self.sim is None:
+            return empty_history()
+        return rows_of(contact_history(self.sim, ids=self.ids), owned_ids)
+
     def _redecompose(self) -> None:
         state = self._owned_state()
-        history = contact_history(self.sim, ids=self.ids) if self.sim is not None else empty_history()
-        history = rows_of(history, state["id"])  # this rank's own particles (a ghost's rows are stale)
+        history = self.owned_history(state["id"])
         decomposition = self._balanced(state["position"])
         owned = migrate(self.comm, decomposition, state)
         self.arrivals += int(np.count_nonzero(~np.isin(owned["id"], state["id"])))
