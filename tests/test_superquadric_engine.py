@@ -267,3 +267,34 @@ def test_superquadric_runs_are_bitwise_reproducible():
         assert np.array_equal(a.positions(), other.positions())
         assert np.array_equal(a.orientations(), other.orientations())
         assert np.array_equal(a.angular_momenta(), other.angular_momenta())
+
+
+@pytest.mark.slow
+def test_solver_study_settings_reach_the_kernels():
+    """The solver study (examples/studies/superquadric_solver.py) sets compile-time constants and
+    rebuilds the kernels: a loose midway tolerance must change the solve (it once timed the default
+    solver under every tolerance, because a cached factory kept the old functions)."""
+    import importlib.util
+    import pathlib
+
+    from warpdem.bench import bench_scene
+
+    path = pathlib.Path(__file__).parents[1] / "examples" / "studies" / "superquadric_solver.py"
+    spec = importlib.util.spec_from_file_location("superquadric_solver_study", path)
+    study = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(study)
+    scene, settle = bench_scene(64, shape="ellipsoid")
+    sim = wd.Simulation(scene, safety_warnings=False)
+    sim.run(duration=settle)
+    bed, dt = sim.current_scene(), sim.dt
+    evaluations = {}
+    try:
+        for tolerance in (1e-5, 1e-1):
+            study.configure(**{**study.DEFAULT, "midway_tolerance": tolerance})
+            run = wd.Simulation(bed, dt=dt, allow_overlap=True, safety_warnings=False)
+            run.step(8)
+            counts = run.contacts()["solver_evaluations"]
+            evaluations[tolerance] = counts[counts > 0].mean()
+    finally:
+        study.configure(**study.DEFAULT)
+    assert evaluations[1e-1] < 0.9 * evaluations[1e-5]

@@ -14,6 +14,7 @@ settings).
 """
 
 import argparse
+import sys
 import time
 import warnings
 
@@ -22,8 +23,7 @@ import warp as wp
 
 import warpdem as wd
 import warpdem.superquadric_contact as sqc
-from warpdem import step_kernels as step_module
-from warpdem import mesh_kernels, superquadric_forces, superquadric_mesh
+from warpdem import superquadric_mesh
 from warpdem.bench import bench_scene
 
 DEFAULT = {"midway_tolerance": 1e-5, "midway_cap": 30, "polish_cap": 12}
@@ -45,10 +45,20 @@ def configure(midway_tolerance=1e-5, midway_cap=30, polish_cap=12, polish_tolera
     sqc.MIDWAY_MAX_EVALUATIONS = midway_cap
     sqc.NEWTON_MAX_EVALUATIONS = polish_cap
     superquadric_mesh.NEWTON_MAX_EVALUATIONS = polish_cap
-    for factory in (sqc.make_superquadric_geometry, superquadric_forces.make_superquadric_forces,
-                    step_module.step_kernels, superquadric_mesh.make_superquadric_triangle,
-                    mesh_kernels.make_mesh_contacts):
-        factory.cache_clear()
+    clear_kernel_factories()
+
+
+def clear_kernel_factories():
+    """Drop every cached kernel factory of warpdem, so the next Simulation rebuilds its kernels
+    from the constants set now. All of them, not a list: a factory that kept functions built
+    with the old constants (make_contact_funcs did, once it was cached) silently makes the study
+    time the default solver under another name."""
+    for name, module in list(sys.modules.items()):
+        if name.split(".")[0] != "warpdem":
+            continue
+        for value in vars(module).values():
+            if callable(getattr(value, "cache_clear", None)) and getattr(value, "__module__", "") == name:
+                value.cache_clear()
 
 
 def parse_setting(text: str) -> dict:
