@@ -29,6 +29,11 @@ PAIRS = [  # (shape A, shape B): (a, b, c, eps1, eps2) or ("sphere", r)
     ((0.015, 0.005, 0.005, 0.7, 1.0), (0.008, 0.008, 0.008, 0.5, 0.5)),  # elongated, superball
     ((0.007, 0.007, 0.007, 0.2, 0.2), (0.007, 0.007, 0.007, 0.2, 0.2)),  # near-cubes
 ]
+ELLIPSOID_PAIRS = [  # a scene of ellipsoids (and spheres) only compiles the closed-form ellipsoid geometry
+    ((0.010, 0.007, 0.005, 1.0, 1.0), (0.009, 0.008, 0.006, 1.0, 1.0)),
+    ((SPHERE, 0.006), (0.015, 0.005, 0.005, 1.0, 1.0)),
+    ((0.012, 0.006, 0.004, 1.0, 1.0), (0.006, 0.006, 0.006, 1.0, 1.0)),
+]
 TARGET_OVERLAP = 0.03  # of the smaller half-axis
 
 
@@ -83,12 +88,13 @@ def _surface(shape, rot, centre):
     return [centre + sq.surface_points(*shape, count=c) @ rot.T for c in (120, 400)]
 
 
-def test_pair_contacts_match_brute_force():
+@pytest.mark.parametrize("pairs", [PAIRS, ELLIPSOID_PAIRS], ids=["superquadrics", "ellipsoids only"])
+def test_pair_contacts_match_brute_force(pairs):
     rng = np.random.default_rng(4)
     scene = wd.Scene(gravity=(0, 0, 0), precision="float64")
     scene.add_material("m", density=2000.0, young=1e7, poisson=0.3, friction=0.0)
     cases = []
-    for k, (shape_a, shape_b) in enumerate(PAIRS * 2):
+    for k, (shape_a, shape_b) in enumerate(pairs * 2):
         qa, qb = random_orientations(2, seed=100 + k)
         ta, tb = _shape_tuple(shape_a), _shape_tuple(shape_b)
         rot_a, rot_b = rotation_matrices(np.array([qa, qb]))
@@ -104,6 +110,7 @@ def test_pair_contacts_match_brute_force():
                 scene.add_superquadrics([centre], shape[:3], exponents=shape[3:], material="m", orientations=[q])
         cases.append((ta, tb, rot_a, rot_b, origin, d))
     sim = wd.Simulation(scene, device="cpu", allow_overlap=True, overlap_warning=1.0)
+    assert sim.model.config.ellipsoids_only == (pairs is ELLIPSOID_PAIRS)
     c = sim.contacts()
     order = np.argsort(c["i"])
     c = {key: value[order] for key, value in c.items()}

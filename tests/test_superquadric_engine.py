@@ -289,7 +289,7 @@ def test_solver_study_settings_reach_the_kernels():
     bed, dt = sim.current_scene(), sim.dt
     evaluations = {}
     try:
-        for tolerance in (1e-5, 1e-1):
+        for tolerance in (1e-5, 1e-3):
             study.configure(**{**study.DEFAULT, "midway_tolerance": tolerance})
             run = wd.Simulation(bed, dt=dt, allow_overlap=True, safety_warnings=False)
             run.step(8)
@@ -297,4 +297,4 @@ def test_solver_study_settings_reach_the_kernels():
             evaluations[tolerance] = counts[counts > 0].mean()
     finally:
         study.configure(**study.DEFAULT)
-    assert evaluations[1e-1] < 0.9 * evaluations[1e-5]
+    assert evaluations[1e-3] < 0.9 * evaluations[1e-5], evaluations

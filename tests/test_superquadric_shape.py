@@ -85,15 +85,16 @@ def test_support_function_sphere_limit():
     assert sq.support_distance(n, 0.2, 0.2, 0.2, 1.0, 1.0) == pytest.approx(np.full(50, 0.2), rel=1e-12)
 
 
+@pytest.mark.parametrize("ellipsoids", [False, True], ids=["general", "ellipsoid closed form"])
 @pytest.mark.parametrize("precision", ["float32", "float64"])
-def test_warp_support_point_matches_numpy(precision):
+def test_warp_support_point_matches_numpy(precision, ellipsoids):
     import warp as wp
 
     from warpdem.superquadric_kernels import make_support_point
 
     ft = wp.float32 if precision == "float32" else wp.float64
     vec3 = wp.types.vector(3, ft)
-    support_point = make_support_point(ft)
+    support_point = make_support_point(ft, ellipsoids)
 
     @wp.kernel(module="unique")
     def evaluate(n: wp.array(dtype=vec3), half_axes: vec3, eps1: ft, eps2: ft, out: wp.array(dtype=vec3)):
@@ -107,6 +108,8 @@ def test_warp_support_point_matches_numpy(precision):
     np_type = np.float32 if precision == "float32" else np.float64
     tolerance = 2e-5 if precision == "float32" else 1e-12
     for a, b, c, e1, e2 in SHAPES:
+        if ellipsoids and (e1, e2) != (1.0, 1.0):
+            continue
         out = wp.zeros(len(n), dtype=vec3, device="cpu")
         wp.launch(evaluate, len(n), inputs=[wp.array(n.astype(np_type), dtype=vec3, device="cpu"), vec3(a, b, c),
                                             ft(e1), ft(e2)], outputs=[out], device="cpu")

@@ -41,6 +41,7 @@ class KernelConfig:
     periodic: tuple  # (bool, bool, bool)
     local_damping: bool = False  # Cundall local damping compiled in
     superquadrics: bool = False  # superquadric particles present: orientation, angular momentum, narrow phase
+    ellipsoids_only: bool = False  # every superquadric is an ellipsoid (eps1 = eps2 = 1): closed-form geometry
     wall_loads: bool = False  # a specimen box: the step sums its walls' loads for the wall servo
     deforming_cell: bool = False  # a deformable periodic cell: lengths and strain rates read from a device array
     external_force: bool = False  # a per-particle force held between coupling steps (the fluid's), scene order

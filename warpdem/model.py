@@ -154,6 +154,7 @@ def build_model(scene: Scene, device, ghosts: int = 0) -> tuple[Model, State]:
         periodic=scene.domain.periodic if scene.domain else (False, False, False),
         local_damping=scene.local_damping > 0.0,
         superquadrics=superquadrics,
+        ellipsoids_only=superquadrics and all(tuple(s.exponents) == (1.0, 1.0) for s in scene.shapes),
         wall_loads=scene.specimen_walls is not None,
         deforming_cell=bool(scene.domain is not None and scene.domain.deformable),
         external_force=scene.fluid is not None,

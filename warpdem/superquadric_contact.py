@@ -60,16 +60,18 @@ SuperquadricGeometry = namedtuple(
 
 
 @functools.cache
-def make_superquadric_geometry(ft):
+def make_superquadric_geometry(ft, ellipsoids: bool = False):
     """Warp functions for one float type, as a ``SuperquadricGeometry``: the tangent basis, the
     support point with its shape operator, the two solve stages, the whole pair solve and the
-    Hertz radius (see the module docstring)."""
+    Hertz radius (see the module docstring). ``ellipsoids``: every superquadric of the scene has
+    eps1 = eps2 = 1; the inside-outside function is then a quadratic form and the gauge its
+    square root, computed without a logarithm or exponential (the same solve, fewer registers)."""
     vec3 = wp.types.vector(3, ft)
     mat33 = wp.types.matrix((3, 3), ft)
     mat44 = wp.types.matrix((4, 4), ft)
     vec4 = wp.types.vector(4, ft)
     quat = wp.types.quaternion(ft)
-    support_point = make_support_point(ft)
+    support_point = make_support_point(ft, ellipsoids)
     midway_tolerance = ft(MIDWAY_TOLERANCE[ft])
     tolerance_delta = ft(NEWTON_TOLERANCE[ft][0])
     tol_turn = ft(NEWTON_TOLERANCE[ft][1])
@@ -92,6 +94,16 @@ def make_superquadric_geometry(ft):
         a = half_axes[0]
         b = half_axes[1]
         c = half_axes[2]
+        if wp.static(ellipsoids):  # F = (x/a)^2 + (y/b)^2 + (z/c)^2
+            u = vec3(x[0] / (a * a), x[1] / (b * b), x[2] / (c * c))
+            hess_e = mat33(ft(0.0))
+            if with_hessian:
+                hess_e = mat33(
+                    ft(2.0) / (a * a), ft(0.0), ft(0.0),
+                    ft(0.0), ft(2.0) / (b * b), ft(0.0),
+                    ft(0.0), ft(0.0), ft(2.0) / (c * c),
+                )
+            return ft(2.0) * u, hess_e, wp.dot(x, u)
         p = ft(2.0) / eps2
         q = ft(2.0) / eps1
         tiny = ft(1.0e-30)
@@ -255,7 +267,12 @@ def make_superquadric_geometry(ft):
         xb = wp.quat_rotate_inv(orientation, x - center)
         grad_f, hess_f, f = implicit_derivatives(xb, half_axes, eps1, eps2, with_hessian)
         q = ft(2.0) / eps1
-        g = wp.exp(wp.log(f) / q)
+        g = ft(0.0)
+        if wp.static(ellipsoids):
+            q = ft(2.0)
+            g = wp.sqrt(f)
+        else:
+            g = wp.exp(wp.log(f) / q)
         k = g / (q * f)  # dg/dF
         grad_g = k * grad_f
         rot = wp.quat_to_matrix(orientation)

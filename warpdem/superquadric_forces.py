@@ -30,7 +30,7 @@ def make_superquadric_forces(cfg: KernelConfig):
     vec3 = wp.types.vector(3, ft)
     quat = wp.types.quaternion(ft)
     params_t = wp.types.vector(PAIR_PARAM_COUNT, ft)
-    geometry = make_superquadric_geometry(ft)
+    geometry = make_superquadric_geometry(ft, cfg.ellipsoids_only)
     pair_geometry = geometry.pair_geometry
     body_support = geometry.body_support
     hertz_radius = geometry.hertz_radius

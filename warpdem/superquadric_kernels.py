@@ -10,9 +10,11 @@ import warp as wp
 
 
 @functools.cache
-def make_support_point(ft):
+def make_support_point(ft, ellipsoids: bool = False):
     """Build ``support_point(n, half_axes, eps1, eps2) -> vec3``: the body-frame surface point
-    farthest along the unit body-frame direction ``n`` (closed form, see superquadric.py)."""
+    farthest along the unit body-frame direction ``n`` (closed form, see superquadric.py).
+    ``ellipsoids``: every body has eps1 = eps2 = 1, where the formula is A^2 n / |A n| (A the
+    diagonal of half-axes): no powers (the exponents are then not read)."""
     vec3 = wp.types.vector(3, ft)
 
     @wp.func
@@ -23,6 +25,9 @@ def make_support_point(ft):
 
     @wp.func
     def support_point(n: vec3, half_axes: vec3, eps1: ft, eps2: ft):
+        if wp.static(ellipsoids):
+            an = wp.cw_mul(half_axes, n)
+            return wp.cw_mul(half_axes, an) / wp.length(an)
         p = ft(2.0) / eps2
         q = ft(2.0) / eps1
         alpha = wp.abs(half_axes[0] * n[0])
