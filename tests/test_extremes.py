@@ -155,6 +155,23 @@ def test_a_particle_leaving_the_domain_is_reported():
         sim.monitor()
 
 
+def test_a_particle_through_a_wall_is_reported():
+    """A sphere fast enough to cross a wall in one step (60 m/s at the critical dt: 5 mm against
+    its 1 mm radius) ends wholly behind it; the monitor says so (and was quiet before)."""
+    scene = wd.Scene(gravity=(0.0, 0.0, 0.0))
+    scene.add_material("m", density=2500.0, young=1e7, poisson=0.3, friction=0.0, restitution=0.5)
+    scene.add_spheres([[0.0, 0.0, 0.003]], 0.001, "m", velocities=[[0.0, 0.0, -60.0]])
+    scene.add_plane((0, 0, 0), (0, 0, 1), "m")
+    sim = wd.Simulation(scene, device="cpu", dt_factor=1.0, safety_warnings=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", wd.NumericalSafetyWarning)
+        sim.monitor()
+    sim.step(1)
+    assert sim.positions()[0, 2] < -0.001
+    with pytest.warns(wd.NumericalSafetyWarning, match="wholly behind wall 0"):
+        sim.monitor()
+
+
 def test_a_soft_packing_under_10_mpa_is_warned():
     """A sand specimen (E = 300 MPa grains) compressed from 50 kPa towards 10 MPa: Hertz overlaps
     at that stress are ~10 % of the radius, beyond small-strain contact theory, and the monitors
