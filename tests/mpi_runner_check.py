@@ -1,5 +1,6 @@
-"""Run under ``mpiexec -n K``: a falling pile on K ranks (warpdem.parallel.DistributedSimulation)
-against the same pile on one Simulation, float64, to round-off (tests/test_mpi.py starts it)."""
+"""Run under ``mpiexec -n K``: scenes on K ranks (warpdem.parallel.DistributedSimulation) against
+the same scenes on one Simulation, float64, to round-off or bitwise, on slabs and on grids of
+boxes (tests/test_mpi.py starts it)."""
 
 import os
 import sys
@@ -9,6 +10,7 @@ import numpy as np
 from mpi4py import MPI
 
 import warpdem as wd
+from warpdem.parallel.decomposition import slabs
 from warpdem.parallel.runner import DistributedSimulation
 
 sys.path.insert(0, __file__.rsplit("/", 1)[0])
@@ -16,14 +18,15 @@ from helpers import periodic_gas  # noqa: E402
 from test_ghosts import R, _pile_arrays, _scene  # noqa: E402
 
 
-def compare(comm, make_scene, steps: int, axis: int, length: float, migrates: bool = True,
+def compare(comm, make_scene, steps: int, grid, length: float, migrates: bool = True,
             bitwise: bool = False) -> tuple:
-    """(problems, report) of one scene on all ranks against one Simulation: to round-off, or
-    with ``bitwise`` (rows sorted by particle id in both) to the last bit."""
+    """(problems, report) of one scene on all ranks (``grid``: the boxes along x, y, z; None: the
+    runner's choice) against one Simulation: to round-off, or with ``bitwise`` (rows sorted by
+    particle id in both) to the last bit."""
     os.environ["WARPDEM_STEP_TUNING"] = "rows_by_id=1" if bitwise else ""
     single = wd.Simulation(make_scene(), device="cpu", safety_warnings=False)
     single.step(steps)
-    spread = DistributedSimulation(comm, make_scene(), axis=axis, dt=single.dt, skin=single.skin)
+    spread = DistributedSimulation(comm, make_scene(), grid=grid, dt=single.dt, skin=single.skin)
     spread.step(steps)
     x, w = spread.gather("position"), spread.gather("angular_velocity")
     problems = []
@@ -44,7 +47,8 @@ def compare(comm, make_scene, steps: int, axis: int, length: float, migrates: bo
     if migrates and arrivals == 0:
         problems.append("no particle changed rank: the run did not test migration")
     decompositions = spread.decompositions
-    report = (f"ranks {comm.Get_size()}: owned {counts} (imbalance {imbalance:.3f}), {decompositions} decompositions, "
+    report = (f"ranks {comm.Get_size()} ({spread.decomposition.describe()}): owned {counts} "
+              f"(imbalance {imbalance:.3f}), {decompositions} decompositions, "
               f"{arrivals} migrations, "
               f"single-rank rebuilds {single.solver.rebuild_count}, max |dx| {error:.3e} m")
     return problems, report
@@ -105,20 +109,29 @@ def mesh_floor():
 def main() -> int:
     warnings.simplefilter("ignore")
     comm = MPI.COMM_WORLD
+    size = comm.Get_size()
+    along_x = slabs(size, 0)
+    boxes = (2, 2, 1) if size == 4 else (1, size, 1)  # a 2D grid where the rank count allows
     pos, v = _pile_arrays()
-    problems, report = compare(comm, lambda: _scene(pos, v), 600, axis=0, length=0.0)
+    pile = lambda: _scene(pos, v)  # noqa: E731
+    problems, report = compare(comm, pile, 600, along_x, length=0.0)
     gas = lambda: periodic_gas(precision="float64", friction=0.5, restitution=0.5, speed=0.5)  # noqa: E731
-    more, report_gas = compare(comm, gas, 400, axis=0, length=0.04)
-    impact, report_impact = compare(comm, oblique_impact, 3000, axis=0, length=0.0, migrates=False)
-    chung_ooi, report_chung_ooi = compare(comm, chung_ooi_set, 600, axis=0, length=0.0, migrates=False, bitwise=True)
-    gas_bits, report_gas_bits = compare(comm, gas, 400, axis=0, length=0.04, bitwise=True)
-    mesh, report_mesh = compare(comm, mesh_floor, 5000, axis=0, length=0.0, migrates=False, bitwise=True)
-    problems = [p for part in comm.gather(problems + more + impact + chung_ooi + gas_bits + mesh, root=0) or []
-                for p in part]
+    more, report_gas = compare(comm, gas, 400, along_x, length=0.04)
+    impact, report_impact = compare(comm, oblique_impact, 3000, along_x, length=0.0, migrates=False)
+    chung_ooi, report_chung_ooi = compare(comm, chung_ooi_set, 600, along_x, length=0.0, migrates=False, bitwise=True)
+    gas_bits, report_gas_bits = compare(comm, gas, 400, along_x, length=0.04, bitwise=True)
+    mesh, report_mesh = compare(comm, mesh_floor, 5000, along_x, length=0.0, migrates=False, bitwise=True)
+    gas_grid, report_gas_grid = compare(comm, gas, 400, boxes, length=0.04, bitwise=True)
+    pile_grid, report_pile_grid = compare(comm, pile, 600, (2, 1, 2) if size == 4 else boxes, length=0.0,
+                                          bitwise=True)
+    problems = [p for part in comm.gather(problems + more + impact + chung_ooi + gas_bits + mesh + gas_grid
+                                          + pile_grid, root=0) or [] for p in part]
     if comm.Get_rank() == 0:
         print(f"walled pile: {report}\nperiodic gas: {report_gas}\noblique impact: {report_impact}\n"
               f"Chung & Ooi set (rows by id): {report_chung_ooi}\nperiodic gas (rows by id): {report_gas_bits}\n"
-              f"sliding mesh floor (rows by id): {report_mesh}")
+              f"sliding mesh floor (rows by id): {report_mesh}\n"
+              f"periodic gas on a grid (rows by id): {report_gas_grid}\n"
+              f"walled pile on a grid (rows by id): {report_pile_grid}")
         print("\n".join(problems) if problems else f"ok on {comm.Get_size()} ranks")
         return 1 if problems else 0
     return 0

@@ -94,7 +94,8 @@ def test_mpirun_warpdem_run_equals_one_rank_bitwise_and_restarts_on_other_ranks(
     """`mpiexec -n 3 warpdem run pile.toml` (the unchanged scene file) writes the results file of
     one rank's run, state bitwise the same at every snapshot with rows sorted by particle id (the
     force sums then do not depend on the decomposition); a run stopped half way on 2 ranks and
-    resumed from its checkpoint on 4 ends bitwise where the one-rank run does; `warpdem merge`
+    resumed from its checkpoint on 4 (a 2 x 1 x 2 grid of boxes) ends bitwise where the one-rank
+    run does; `warpdem merge`
     rebuilds the results file from the parts."""
     import numpy as np
 
@@ -118,8 +119,9 @@ def test_mpirun_warpdem_run_equals_one_rank_bitwise_and_restarts_on_other_ranks(
     # half way on 2 ranks (the checkpoint), the rest on 4
     half = 4000 * float(one["attrs"]["dt"])
     _warpdem(tmp_path, 2, "--out", "two", "--duration", repr(half))
-    out = _warpdem(tmp_path, 4, "--out", "two", "--resume", "two/checkpoint.h5")
+    out = _warpdem(tmp_path, 4, "--out", "two", "--resume", "two/checkpoint.h5", "--grid", "2x1x2")
     assert "resumed from two/checkpoint.h5 at step 4000" in out and "on 4 ranks" in out
+    assert "4 MPI ranks, 2 x 1 x 2 boxes" in out
     resumed = wd.read_results(tmp_path / "two/results_from_step4000.h5")
     assert resumed["step"][-1] == one["step"][-1] == 8000
     for name in STATE:
@@ -152,13 +154,15 @@ def test_without_id_sorted_rows_several_ranks_agree_to_round_off(tmp_path):
 
 
 def test_what_the_distributed_runner_refuses_and_how_it_cuts():
-    from warpdem.parallel.run import _refuse_unsupported, decomposition_axis, launched_on_several_ranks
+    from warpdem.parallel.run import _refuse_unsupported, launched_on_several_ranks, parse_grid
     from warpdem.scene_toml import scene_from_text
 
     scene = scene_from_text(PILE, name="pile.toml")
-    assert decomposition_axis(scene) == 2  # the box is tallest along z
-    scene.set_domain((0.0, 0.0, 0.0), (0.1, 0.01, 0.05))
-    assert decomposition_axis(scene) == 0
+    assert parse_grid("2x1x2", 4) == (2, 1, 2) and parse_grid(None, 4) is None
+    with pytest.raises(ValueError, match="3 boxes for 4 MPI ranks"):
+        parse_grid("3x1x1", 4)
+    with pytest.raises(ValueError, match="KXxKYxKZ"):
+        parse_grid("2x2", 4)
     scene.add_mesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], "glass", triangles=[[0, 1, 2]])
     _refuse_unsupported(scene)  # planes and meshes are covered
     scene.add_superquadrics([[0.05, 0.005, 0.02]], (0.001, 0.0008, 0.0006), exponents=(1.0, 1.0), material="glass")

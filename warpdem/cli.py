@@ -97,7 +97,9 @@ def cmd_run(args) -> int:
         if args.from_stage:
             raise ValueError("--from-stage: stages run on one rank")
         return run_distributed(scene, args.device, Path(args.out), progress=not args.no_progress,
-                               duration=args.duration, resume=args.resume)
+                               duration=args.duration, resume=args.resume, grid=args.grid)
+    if args.grid:
+        raise ValueError("--grid: the sub-domains of a run under mpirun -np K (K > 1)")
     if scene.fluid is not None:
         _prepare_jax(scene)
     if scene.stages:
@@ -209,6 +211,9 @@ def main(argv=None) -> int:
                    help="a scene with [[stages]]: start at stage NAME from the file the stage before it wrote")
     p.add_argument("--resume", default=None, metavar="CHECKPOINT",
                    help="continue from a checkpoint (written to OUT/checkpoint.h5) to the scene's duration")
+    p.add_argument("--grid", default=None, metavar="KXxKYxKZ",
+                   help="under mpirun: the sub-domains along x, y, z (product = ranks; default: the grid that "
+                        "cuts the least area, e.g. slabs across a tall box)")
     common(p)
     p.set_defaults(func=cmd_run)
     p = sub.add_parser("demo", help="run the embedded demo (gravity deposition of 5000 spheres)")

@@ -1,7 +1,7 @@
-"""Runs over several ranks (MPI issue, docs/parallel.md): the slab decomposition, the ghost
-exchange and migration over mpi4py, contact history by particle id, and the first runner."""
+"""Runs over several ranks (MPI issue, docs/parallel.md): the decomposition into a grid of boxes, the
+ghost exchange and migration over mpi4py, contact history by particle id, and the runner."""
 
-from .decomposition import SlabDecomposition
+from .decomposition import GridDecomposition, grid_shape
 from .runner import DistributedSimulation
 
-__all__ = ["DistributedSimulation", "SlabDecomposition"]
+__all__ = ["DistributedSimulation", "GridDecomposition", "grid_shape"]

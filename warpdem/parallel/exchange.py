@@ -1,9 +1,9 @@
-"""Ghost exchange and migration between ranks over MPI (mpi4py), on a :class:`SlabDecomposition`.
+"""Ghost exchange and migration between ranks over MPI (mpi4py), on a :class:`GridDecomposition`.
 
 Every rank holds only its own particles: a dict of per-particle NumPy arrays with at least
 ``"id"`` (global particle ids, int64) and ``"position"`` (N, 3) [m]. :func:`exchange_ghosts`
-sends each neighbour the owned particles inside its halo (shifted by a periodic length where
-the copy is an image across a seam) and returns what this rank received; :func:`migrate` hands
+sends each neighbour the owned particles inside its halo (shifted by a period where the copy is
+an image across a seam) and returns what this rank received; :func:`migrate` hands
 particles whose centre left this rank's slab to their new owner. Both are collective (every
 rank calls them) and deterministic: received particles are ordered by (id, shift).
 
@@ -14,7 +14,7 @@ to come. Host arrays only.
 
 import numpy as np
 
-from .decomposition import SlabDecomposition
+from .decomposition import GridDecomposition
 
 
 def _select(arrays: dict, index: np.ndarray) -> dict:
@@ -25,45 +25,45 @@ def _concatenate(parts: list, template: dict) -> dict:
     return {name: np.concatenate([p[name] for p in parts]) if parts else template[name][:0] for name in template}
 
 
-def send_lists(decomposition: SlabDecomposition, rank: int, positions) -> list:
+def send_lists(decomposition: GridDecomposition, rank: int, positions) -> list:
     """For each rank q, (indices into ``positions`` of this rank's particles that q needs as
-    ghosts, the shift [m] along the axis of each copy)."""
+    ghosts, the shift [m] of each copy, (M, 3))."""
     lists = []
     for q in range(decomposition.ranks):
         index, shift = decomposition.ghosts(q, positions)
         if q == rank:  # only images of one's own particles across a periodic seam
-            keep = shift != 0.0
+            keep = np.any(shift != 0.0, axis=1)
             index, shift = index[keep], shift[keep]
         lists.append((index, shift))
     return lists
 
 
-def exchange_ghosts(comm, decomposition: SlabDecomposition, owned: dict, lists=None, shift: bool = True,
+def exchange_ghosts(comm, decomposition: GridDecomposition, owned: dict, lists=None, shift: bool = True,
                     details: bool = False):
     """The ghosts this rank needs from the others: the same fields as ``owned`` plus ``image``
-    (-1, 0, +1: the periodic image, position shifted by image x length to lie next to this
-    slab; ``shift=False``: left as the owner has it, for a receiver whose own minimum image
-    finds the copy - the bits then stay the owner's), ordered by (id, image). ``lists``:
-    :func:`send_lists` of ``owned`` (computed if None; pass the same lists to refresh the same
-    ghosts with new states: they then arrive in the same order). ``details``: also return the
-    count received from each rank and the order applied to their concatenation (what
+    ((M, 3) of -1, 0, +1: the periodic image along each axis, position shifted by image x period
+    to lie next to this box; ``shift=False``: left as the owner has it, for a receiver whose own
+    minimum image finds the copy - the bits then stay the owner's), ordered by (id, image).
+    ``lists``: :func:`send_lists` of ``owned`` (computed if None; pass the same lists to refresh
+    the same ghosts with new states: they then arrive in the same order). ``details``: also
+    return the count received from each rank and the order applied to their concatenation (what
     :class:`GhostRefresh` needs)."""
     size = comm.Get_size()
     if size != decomposition.ranks:
-        raise ValueError(f"{size} MPI ranks for a decomposition into {decomposition.ranks} slabs")
+        raise ValueError(f"{size} MPI ranks for a decomposition into {decomposition.ranks} boxes")
     if lists is None:
         lists = send_lists(decomposition, comm.Get_rank(), owned["position"])
+    period = np.where(decomposition.length > 0, decomposition.length, 1.0)
     outgoing = []
     for index, offset in lists:
         part = _select(owned, index)
         if shift:
-            part["position"] = part["position"].copy()
-            part["position"][:, decomposition.axis] += offset
-        part["image"] = np.round(offset / decomposition.length).astype(np.int64)
+            part["position"] = part["position"] + offset
+        part["image"] = np.round(offset / period).astype(np.int64).reshape(-1, 3)
         outgoing.append(part)
     received = comm.alltoall(outgoing)
-    ghosts = _concatenate(received, {**owned, "image": np.zeros(0, np.int64)})
-    order = np.lexsort((ghosts["image"], ghosts["id"]))
+    ghosts = _concatenate(received, {**owned, "image": np.zeros((0, 3), np.int64)})
+    order = np.lexsort((*ghosts["image"].T[::-1], ghosts["id"]))
     if details:
         return _select(ghosts, order), np.array([len(part["id"]) for part in received]), order
     return _select(ghosts, order)
@@ -102,18 +102,16 @@ def _displacements(counts: np.ndarray) -> np.ndarray:
     return np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
 
 
-def migrate(comm, decomposition: SlabDecomposition, owned: dict) -> dict:
-    """This rank's particles after each went to the owner of its current position (a periodic
-    axis wraps the position into the domain), ordered by id."""
+def migrate(comm, decomposition: GridDecomposition, owned: dict) -> dict:
+    """This rank's particles after each went to the owner of its current position (periodic axes
+    wrap the position into the domain), ordered by id."""
     size = comm.Get_size()
     if size != decomposition.ranks:
-        raise ValueError(f"{size} MPI ranks for a decomposition into {decomposition.ranks} slabs")
+        raise ValueError(f"{size} MPI ranks for a decomposition into {decomposition.ranks} boxes")
     owners = decomposition.owner(owned["position"])
     owned = dict(owned)
-    if decomposition.periodic:
-        wrapped = owned["position"].copy()
-        wrapped[:, decomposition.axis] = decomposition.coordinate(wrapped)
-        owned["position"] = wrapped
+    if any(decomposition.periodic):
+        owned["position"] = decomposition.wrap(owned["position"])
     received = comm.alltoall([_select(owned, np.flatnonzero(owners == q)) for q in range(size)])
     mine = _concatenate(received, owned)
     return _select(mine, np.argsort(mine["id"], kind="stable"))

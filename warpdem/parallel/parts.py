@@ -193,7 +193,7 @@ def write_checkpoint(run, path: Path, scene_text: str) -> None:
         tmp = path.with_name(path.name + ".tmp")
         with h5py.File(tmp, "w") as f:
             f.attrs.update(format=CHECKPOINT_FORMAT, step=run.step_count, dt=run.dt, skin=run.skin,
-                           axis=run.axis, scene=scene_text,
+                           grid=json.dumps(run.grid), scene=scene_text,
                            parts=json.dumps([part_path(path, r).name for r in range(comm.Get_size())]))
         tmp.replace(path)
     comm.Barrier()
@@ -201,13 +201,14 @@ def write_checkpoint(run, path: Path, scene_text: str) -> None:
 
 def read_checkpoint(path: Path) -> dict:
     """The whole scene's state from a distributed checkpoint: ``step``, ``dt``, ``skin``,
-    ``axis``, ``scene`` (text), ``state`` (fields by particle id) and ``history`` (every part's
+    ``grid`` (the boxes it ran on; a resume on another rank count picks its own), ``scene`` (text), ``state`` (fields by particle id) and ``history`` (every part's
     rows)."""
     with h5py.File(path, "r") as f:
         if f.attrs.get("format") != CHECKPOINT_FORMAT:
             raise ValueError(f"{path}: not a distributed warpdem checkpoint (format {f.attrs.get('format')!r}); "
                              "a one-rank checkpoint restarts with `warpdem run --resume` without mpirun")
-        meta = {k: f.attrs[k] for k in ("step", "dt", "skin", "axis", "scene")}
+        meta = {k: f.attrs[k] for k in ("step", "dt", "skin", "scene")}
+        grid = tuple(json.loads(f.attrs["grid"])) if "grid" in f.attrs else None
         parts = json.loads(f.attrs["parts"])
     pieces, histories = [], []
     for name in parts:
@@ -227,7 +228,7 @@ def read_checkpoint(path: Path) -> dict:
         out[ids] = values
         state[name] = out
     history = {k: np.concatenate([h[k] for h in histories]) for k in histories[0]}
-    return {"step": int(meta["step"]), "dt": float(meta["dt"]), "skin": float(meta["skin"]), "axis": int(meta["axis"]),
+    return {"step": int(meta["step"]), "dt": float(meta["dt"]), "skin": float(meta["skin"]), "grid": grid,
             "scene": str(meta["scene"]), "state": state, "history": history}
 
 

@@ -1,7 +1,9 @@
 """``warpdem run scene.toml`` under ``mpirun -np K`` (K > 1): the same scene file, on K ranks.
 
-Every rank reads the scene; the run goes through :class:`DistributedSimulation` with slabs along
-the scene's longest axis (its domain, else its particles' extent). Results go to one part per
+Every rank reads the scene; the run goes through :class:`DistributedSimulation` on the grid of
+boxes that cuts the least area through the scene (its domain, else its particles' extent):
+slabs across the longest axis, or a 2D or 3D grid where that cuts less; ``--grid KXxKYxKZ``
+chooses it. Results go to one part per
 rank plus an index, merged into the ordinary results file at the end (:mod:`.parts`); the
 checkpoint is one part per rank plus an index (at the end, every ``[output] checkpoint_interval``
 and on SIGINT / SIGTERM), and ``--resume`` restarts from it on any number of ranks. Scenes the
@@ -36,14 +38,20 @@ def launched_on_several_ranks() -> bool:
     return False
 
 
-def decomposition_axis(scene) -> int:
-    """The axis along which the slabs are cut: the longest of the domain, else of the particles."""
-    if scene.domain is not None:
-        extent = np.asarray(scene.domain.hi) - np.asarray(scene.domain.lo)
-    else:
-        x = scene.particles.position
-        extent = x.max(axis=0) - x.min(axis=0)
-    return int(np.argmax(extent))
+def parse_grid(text: str | None, ranks: int):
+    """``"2x1x3"`` -> (2, 1, 3), checked against the rank count; None -> None (the runner picks)."""
+    if text is None:
+        return None
+    try:
+        grid = tuple(int(k) for k in text.lower().split("x"))
+    except ValueError:
+        grid = ()
+    if len(grid) != 3 or min(grid) < 1:
+        raise ValueError(f"--grid {text!r}: three box counts >= 1 as KXxKYxKZ, e.g. 2x2x1")
+    if int(np.prod(grid)) != ranks:
+        raise ValueError(f"--grid {text}: {int(np.prod(grid))} boxes for {ranks} MPI ranks (their product must be the "
+                         "rank count)")
+    return grid
 
 
 def rank_device(device: str, local_rank: int, cuda_count: int) -> str:
@@ -71,8 +79,10 @@ def _refuse_unsupported(scene) -> None:
                          "yet (spheres with plane and mesh walls, periodic or not; docs/parallel.md); run it on one rank")
 
 
-def run_distributed(scene, device, out_dir: Path, progress: bool = True, duration=None, resume=None) -> int:
-    """The distributed counterpart of ``cli.run_scene`` (same arguments, same files merged)."""
+def run_distributed(scene, device, out_dir: Path, progress: bool = True, duration=None, resume=None,
+                    grid: str | None = None) -> int:
+    """The distributed counterpart of ``cli.run_scene`` (same arguments, same files merged);
+    ``grid``: ``"KXxKYxKZ"`` boxes (default: the grid that cuts the least area)."""
     from mpi4py import MPI
 
     from .runner import DistributedSimulation
@@ -81,6 +91,7 @@ def run_distributed(scene, device, out_dir: Path, progress: bool = True, duratio
     rank, ranks = comm.Get_rank(), comm.Get_size()
     say = print if rank == 0 else (lambda *a, **k: None)
     _refuse_unsupported(scene)
+    boxes = parse_grid(grid, ranks)
     run = dict(scene.run_settings)
     unknown = sorted(set(run) - set(RUN_KEYS))
     if unknown:
@@ -107,19 +118,19 @@ def run_distributed(scene, device, out_dir: Path, progress: bool = True, duratio
     path = out_dir / out.get("file", "results.h5")
     checkpoint = out_dir / out.get("checkpoint", "checkpoint.h5")
     if resume is None:
-        dist = DistributedSimulation(comm, scene, axis=decomposition_axis(scene), device=device, dt=run.get("dt"),
+        dist = DistributedSimulation(comm, scene, grid=boxes, device=device, dt=run.get("dt"),
                                      dt_factor=run.get("dt_factor", 0.2), skin=run.get("skin"))
     else:
         saved = read_checkpoint(Path(resume))
         for name in ("position", "velocity", "angular_velocity"):
             getattr(scene.particles, name)[:] = saved["state"][name]
-        dist = DistributedSimulation(comm, scene, axis=saved["axis"], device=device, dt=saved["dt"],
+        dist = DistributedSimulation(comm, scene, grid=boxes, device=device, dt=saved["dt"],
                                      skin=saved["skin"], history=saved["history"], step_count=saved["step"])
         say(f"resumed from {resume} at step {dist.step_count} (t = {dist.time:.6g} s) on {ranks} ranks")
         path = path.with_name(f"{path.stem}_from_step{dist.step_count}{path.suffix}")
     total = steps if steps is not None else int(round(duration / dist.dt))
     remaining = total - dist.step_count
-    say(f"warpdem: {scene.summary()}\n{ranks} MPI ranks, slabs along {'xyz'[dist.axis]}, device {device}, "
+    say(f"warpdem: {scene.summary()}\n{ranks} MPI ranks, {dist.decomposition.describe()}, device {device}, "
         f"dt = {dist.dt:.4e} s, skin = {dist.skin:.3e} m (the distributed runner moves every step through the host: "
         "a correctness layer, not yet a fast one)")
     if remaining <= 0:
@@ -179,4 +190,4 @@ def run_distributed(scene, device, out_dir: Path, progress: bool = True, duratio
     return 0
 
 
-__all__ = ["decomposition_axis", "launched_on_several_ranks", "rank_device", "run_distributed"]
+__all__ = ["launched_on_several_ranks", "parse_grid", "rank_device", "run_distributed"]

@@ -1,6 +1,6 @@
-"""A scene run over several MPI ranks on a slab decomposition (spheres, plane and mesh walls).
+"""A scene run over several MPI ranks on a grid of sub-domains (spheres, plane and mesh walls).
 
-Every rank builds the same global Scene; rank r integrates the particles of its slab (a local
+Every rank builds the same global Scene; rank r integrates the particles of its box (a local
 :class:`warpdem.Simulation` whose last particles are ghosts, see ``Simulation(ghosts=...)``).
 Each step:
 
@@ -9,13 +9,13 @@ Each step:
    fixed at the last decomposition) and each rank writes what it receives
    (``set_ghost_states``);
 3. if any rank's list would now be rebuilt (a particle, owned or ghost, moved past skin / 2),
-   all ranks re-decompose: the cuts are recomputed from the particles' positions (load
-   balance), particles migrate to their new owners with their contact history
+   all ranks re-decompose: the cuts of the grid of boxes are recomputed from the particles'
+   positions (load balance), particles migrate to their new owners with their contact history
    (:mod:`warpdem.parallel.history`), the ghosts are selected anew (halo 2 r_max + skin), and
    each rank builds a fresh local Simulation at the global step count.
 
 Between two rebuilds no particle moves more than skin / 2, so the ghosts chosen within
-2 r_max + skin of a slab hold every partner its particles can touch before the next one: the
+2 r_max + skin of a box hold every partner its particles can touch before the next one: the
 result is the single-rank run's to round-off (each particle's force sum sees the same partners
 in another order), and bitwise with rows sorted by particle id (``rows_by_id`` in
 :mod:`warpdem.step_tuning`). Host transfers every step: a correctness layer, not yet a fast one.
@@ -26,7 +26,7 @@ import copy
 import numpy as np
 
 from ..contact_params import critical_time_step
-from .decomposition import SlabDecomposition
+from .decomposition import GridDecomposition, grid_shape, slabs
 from .exchange import GhostRefresh, exchange_ghosts, migrate, send_lists
 from .history import contact_history, empty_history, rows_of, set_contact_history
 
@@ -34,29 +34,37 @@ FIELDS = ("position", "velocity", "angular_velocity")
 
 
 class DistributedSimulation:
-    """``scene`` run on the ranks of ``comm`` (mpi4py), slabs along ``axis``.
+    """``scene`` run on the ranks of ``comm`` (mpi4py), on a grid of ``grid`` = (k_x, k_y, k_z)
+    boxes (their product the rank count), or slabs along ``axis``; neither: the grid that cuts
+    the least area (:func:`~warpdem.parallel.decomposition.grid_shape`).
 
     ``dt`` / ``dt_factor`` / ``skin`` as for :class:`warpdem.Simulation` (the same on every
     rank); spheres, plane walls and mesh walls; no superquadrics, fluid or specimen controls
     yet. A restart passes the contact ``history`` (:mod:`warpdem.parallel.history`, by particle
     id: each rank keeps the rows of its particles) and the ``step_count`` the scene's state is at."""
 
-    def __init__(self, comm, scene, axis: int = 2, device="cpu", dt=None, dt_factor: float = 0.2, skin=None,
+    def __init__(self, comm, scene, grid=None, axis=None, device="cpu", dt=None, dt_factor: float = 0.2, skin=None,
                  history=None, step_count: int = 0):
         p = scene.particles
         if p.is_superquadric.any() or scene.fluid is not None or scene.specimen_walls is not None:
             raise ValueError("DistributedSimulation: spheres, plane walls and mesh walls only for now")
-        self.comm, self.scene, self.axis, self.device = comm, scene, int(axis), device
+        self.comm, self.scene, self.device = comm, scene, device
         self.dt_critical = critical_time_step(scene)
         self.dt = float(dt) if dt is not None else dt_factor * self.dt_critical
         self.particle_count = p.count
         self.skin = 0.5 * float(p.radius.min()) if skin is None else float(skin)
         self.halo = 2.0 * float(p.radius.max()) + self.skin
         domain = scene.domain
-        self.periodic = bool(domain is not None and domain.periodic[self.axis])
-        lo = np.min(p.position[:, self.axis]) - self.halo if domain is None else domain.lo[self.axis]
-        hi = np.max(p.position[:, self.axis]) + self.halo if domain is None else domain.hi[self.axis]
-        self.bounds = (float(lo), float(hi))
+        self.periodic = tuple(bool(domain is not None and domain.periodic[a]) for a in range(3))
+        lo = p.position.min(axis=0) - self.halo if domain is None else np.asarray(domain.lo, dtype=np.float64)
+        hi = p.position.max(axis=0) + self.halo if domain is None else np.asarray(domain.hi, dtype=np.float64)
+        self.bounds = (lo.astype(np.float64), hi.astype(np.float64))
+        size = comm.Get_size()
+        if grid is None:
+            grid = slabs(size, axis) if axis is not None else grid_shape(size, hi - lo, self.halo)
+        self.grid = tuple(int(k) for k in grid)
+        if int(np.prod(self.grid)) != size:
+            raise ValueError(f"grid {self.grid}: {int(np.prod(self.grid))} boxes for {size} MPI ranks")
         self.step_count = int(step_count)
         self.decompositions = 0
         self.arrivals = 0  # particles this rank took over from another at re-decompositions
@@ -69,14 +77,11 @@ class DistributedSimulation:
         self._build({k: v[mine] for k, v in everything.items()}, decomposition, history=history)
 
     # ------------------------------------------------------------------ decomposition
-    def _balanced(self, owned_positions) -> SlabDecomposition:
-        coordinates = np.concatenate(self.comm.allgather(owned_positions[:, self.axis]))
-        cloud = np.zeros((len(coordinates), 3))
-        cloud[:, self.axis] = coordinates
-        return SlabDecomposition.balanced(cloud, self.comm.Get_size(), self.axis, *self.bounds, self.halo,
-                                          periodic=self.periodic)
+    def _balanced(self, owned_positions) -> GridDecomposition:
+        cloud = np.concatenate(self.comm.allgather(owned_positions))
+        return GridDecomposition.balanced(cloud, self.grid, *self.bounds, self.halo, periodic=self.periodic)
 
-    def _build(self, owned: dict, decomposition: SlabDecomposition, history) -> None:
+    def _build(self, owned: dict, decomposition: GridDecomposition, history) -> None:
         """A fresh local Simulation of ``owned`` plus the ghosts ``decomposition`` gives them."""
         import warpdem as wd
 
@@ -92,7 +97,7 @@ class DistributedSimulation:
         self.ids = local["id"]
         self._fixed = {k: owned[k] for k in ("radius", "material")}  # the owned particles' attributes
         self._empty = {k: v[:0] for k, v in owned.items()}  # a rank without particles
-        self.sim = None  # a rank whose slab holds no particle (nor ghost) still takes part in the exchanges
+        self.sim = None  # a rank whose box holds no particle (nor ghost) still takes part in the exchanges
         if len(self.ids):
             self.sim = wd.Simulation(self._local_scene(local), device=self.device, dt=self.dt, skin=self.skin,
                                      allow_overlap=True, ghosts=self.ghost_count, safety_warnings=False,
@@ -145,13 +150,13 @@ class DistributedSimulation:
         """The ghosts as the local Simulation holds them, and the per-step refresh that delivers
         them again (``self._refresh``). Along a periodic axis the local domain is periodic too,
         so its minimum image finds the nearest copy: the ghosts come unshifted (the owner's
-        wrapped coordinates, bit for bit), an id sent as two images is kept once, and images of
-        this rank's own particles (one rank spanning the period) are dropped."""
+        wrapped coordinates, bit for bit), an id sent as several images is kept once, and images
+        of this rank's own particles are dropped."""
         ghosts, received, order = exchange_ghosts(self.comm, self.decomposition, owned, self._send,
-                                                  shift=not self.periodic, details=True)
+                                                  shift=False, details=True)
         ghosts.pop("image")
         keep = np.arange(len(order))
-        if self.periodic:
+        if any(self.periodic):
             _, keep = np.unique(ghosts["id"], return_index=True)  # sorted by (id, image): deterministic
             keep = keep[~np.isin(ghosts["id"][keep], owned["id"])]
         self._refresh = GhostRefresh(self.comm, self._send, received, order[keep])
