@@ -201,8 +201,8 @@ def write_checkpoint(run, path: Path, scene_text: str) -> None:
 
 def read_checkpoint(path: Path) -> dict:
     """The whole scene's state from a distributed checkpoint: ``step``, ``dt``, ``skin``,
-    ``grid`` (the boxes it ran on; a resume on another rank count picks its own), ``scene`` (text), ``state`` (fields by particle id) and ``history`` (every part's
-    rows)."""
+    ``grid`` (the boxes it ran on, None in older files; a resume picks its own), ``scene`` (text),
+    ``state`` (fields by particle id) and ``history`` (every part's rows)."""
     with h5py.File(path, "r") as f:
         if f.attrs.get("format") != CHECKPOINT_FORMAT:
             raise ValueError(f"{path}: not a distributed warpdem checkpoint (format {f.attrs.get('format')!r}); "
