@@ -264,3 +264,32 @@ def test_the_parts_of_a_killed_run_merge(tmp_path):
     assert 2 <= k < len(one["step"])
     np.testing.assert_array_equal(killed["step"], one["step"][:k])
     np.testing.assert_array_equal(killed["position"], one["position"][:k])
+
+
+def test_contacts_and_paraview_files_of_a_run_on_several_ranks(tmp_path):
+    """`[output] contacts` and `vtu` under mpirun: every contact once in the merged file, the
+    one-rank run's contacts bitwise (rows sorted by id; ordered by (i, j, wall, mesh) in both),
+    the same ParaView files as one rank's; `warpdem export` of the parts' index merges them."""
+    import numpy as np
+
+    import warpdem as wd
+
+    scene = PILE.replace("interval = 0.002",
+                         "interval = 0.004\ncontacts = true\nvtu = \"vtu\"")
+    (tmp_path / "pile.toml").write_text(scene)
+    _warpdem(tmp_path, 1, "--out", "one")
+    _warpdem(tmp_path, 2, "--out", "two")
+    one, two = wd.read_results(tmp_path / "one/results.h5"), wd.read_results(tmp_path / "two/results.h5")
+    assert len(one["contacts"]) == len(two["contacts"]) >= 3
+    assert len(two["contacts"][-1]["i"]) > 100  # the pile has landed: contacts across the cut too
+    for a, b in zip(one["contacts"], two["contacts"]):
+        order = np.lexsort((a["mesh"], a["wall"], a["j"], a["i"]))
+        for name in b:
+            np.testing.assert_array_equal(b[name], a[name][order], err_msg=name)
+    vtu_one, vtu_two = sorted(p.name for p in (tmp_path / "one/vtu").iterdir()), \
+        sorted(p.name for p in (tmp_path / "two/vtu").iterdir())
+    assert vtu_one == vtu_two and "contacts.pvd" in vtu_two and "particles.pvd" in vtu_two
+    exported = subprocess.run([sys.executable, "-m", "warpdem.cli", "export", "two/results.parts.json", "--vtu",
+                               "again"], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert exported.returncode == 0, exported.stderr
+    assert "merged the parts" in exported.stdout and (tmp_path / "again/particles.pvd").exists()

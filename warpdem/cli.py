@@ -174,7 +174,13 @@ def cmd_info(args) -> int:
 def cmd_export(args) -> int:
     from .vtu import export_vtu
 
-    written = export_vtu(args.results, args.vtu)
+    results = Path(args.results)
+    if results.name.endswith(".parts.json"):  # the parts of a run on several MPI ranks: merge them first
+        from .parallel.parts import merge_results
+
+        results = merge_results(results)
+        print(f"merged the parts into {results}")
+    written = export_vtu(results, args.vtu)
     for series, paths in written.items():
         if paths:
             print(f"{series:<10} {len(paths)} VTU files and {Path(args.vtu) / (series + '.pvd')}")
@@ -221,7 +227,8 @@ def main(argv=None) -> int:
     p.add_argument("--write-scene", metavar="PATH", help="write the demo scene file and exit")
     p.set_defaults(func=cmd_demo)
     p = sub.add_parser("export", help="convert a results file for ParaView (VTU snapshots + .pvd)")
-    p.add_argument("results", help="results HDF5 file (warpdem run --out DIR writes DIR/results.h5)")
+    p.add_argument("results", help="results HDF5 file (warpdem run --out DIR writes DIR/results.h5), or the parts' "
+                                   "index of a run on several MPI ranks (DIR/results.parts.json: merged first)")
     p.add_argument("--vtu", required=True, metavar="DIR", help="output directory")
     p.set_defaults(func=cmd_export)
     p = sub.add_parser("merge", help="one results file from the parts of a run on several MPI ranks")

@@ -17,7 +17,7 @@ import numpy as np
 FORMAT = "warpdem-results"
 FORMAT_VERSION = 3
 
-_CONTACT_FIELDS = {
+CONTACT_FIELDS = {  # the stored fields of a contact: (shape of one row, dtype)
     "i": ((), np.int64),
     "j": ((), np.int64),
     "wall": ((), np.int64),
@@ -91,7 +91,7 @@ class HDF5Writer:
             c = f.create_group("contacts")
             c.create_dataset("first", (0,), maxshape=(None,), dtype=np.int64, chunks=(256,))
             c.create_dataset("count", (0,), maxshape=(None,), dtype=np.int64, chunks=(256,))
-            for name, (shape, dtype) in _CONTACT_FIELDS.items():
+            for name, (shape, dtype) in CONTACT_FIELDS.items():
                 c.create_dataset(name, (0, *shape), maxshape=(None, *shape), dtype=dtype, chunks=(4096, *shape))
         f.swmr_mode = True
         self.file = f
@@ -131,7 +131,7 @@ class HDF5Writer:
             c = f["contacts"]
             first = c["i"].shape[0]
             m = len(contacts["i"])
-            for name in _CONTACT_FIELDS:
+            for name in CONTACT_FIELDS:
                 ds = c[name]
                 ds.resize(first + m, axis=0)
                 ds[first:] = contacts[name]
@@ -209,7 +209,7 @@ def read_results(path) -> dict:
         complete = min(lengths)  # a kill between two appends leaves some datasets a row longer
         out = {name: v[:complete] for name, v in out.items()}
         if "contacts" in f:
-            fields = {name: c[name][()] for name in _CONTACT_FIELDS if name in c}  # older files: no "mesh"
+            fields = {name: c[name][()] for name in CONTACT_FIELDS if name in c}  # older files: no "mesh"
             out["contacts"] = [
                 {name: a[first:first + count] for name, a in fields.items()}
                 for first, count in zip(firsts[:complete], counts[:complete])

@@ -96,7 +96,8 @@ class Simulation:
             still count them.
         global_ids: the particles' ids in the whole scene (scene order) when this Simulation is one
             rank's part of it: the order contact forces are summed in under the ``rows_by_id``
-            tuning (warpdem.step_tuning), so that such a run equals one rank's bitwise.
+            tuning (warpdem.step_tuning), so that such a run equals one rank's bitwise; also
+            which side of a pair :meth:`contacts` reports (the smaller id's, as one rank does).
     """
 
     def __init__(
@@ -138,6 +139,7 @@ class Simulation:
         self.solver = Solver(self.model, state, self.dt, self.skin, block_steps=block_steps,
                              rebuild_every_step=rebuild_every_step, neighbor_capacity=neighbor_capacity,
                              use_graph=graph)
+        self._global_ids = None if global_ids is None else np.asarray(global_ids, dtype=np.int64)
         if global_ids is not None:
             self.solver.neighbors.set_row_keys(global_ids)
         self.solver.rebuild_now()
@@ -494,7 +496,8 @@ class Simulation:
         nbr = nl.neighbor.numpy()
         k_idx, i_idx = np.nonzero(np.arange(nbr.shape[0])[:, None] < count[None, :])
         j_idx = nbr[k_idx, i_idx]
-        keep = (ov[k_idx, i_idx] > 0) & (ids[i_idx] < ids[j_idx])
+        order = ids if self._global_ids is None else self._global_ids[ids]  # the side of the smaller id reports
+        keep = (ov[k_idx, i_idx] > 0) & (order[i_idx] < order[j_idx])
         k_idx, i_idx, j_idx = k_idx[keep], i_idx[keep], j_idx[keep]
         w_idx, wi_idx = np.nonzero(w_ov > 0)
         wall_normal = -self.model.wall_normal.numpy().astype(np.float64)

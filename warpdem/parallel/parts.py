@@ -22,7 +22,7 @@ import h5py
 import numpy as np
 
 from ..model import kinetic_energy, particle_masses, principal_inertia
-from ..output import HDF5Writer, results_header
+from ..output import CONTACT_FIELDS, HDF5Writer, results_header
 
 RESULTS_INDEX_FORMAT = "warpdem-results-parts"
 CHECKPOINT_FORMAT = "warpdem-distributed-checkpoint"
@@ -42,7 +42,7 @@ def index_path(path: Path) -> Path:
 class ResultsPart:
     """One rank's results part: append :meth:`write` snapshots, flushed as they come."""
 
-    def __init__(self, path: Path, rank: int, ranks: int, walls: int, meshes: int = 0):
+    def __init__(self, path: Path, rank: int, ranks: int, walls: int, meshes: int = 0, contacts: bool = False):
         path.parent.mkdir(parents=True, exist_ok=True)
         self.file = h5py.File(path, "w", libver="latest")
         self.file.attrs.update(rank=rank, ranks=ranks)
@@ -58,6 +58,13 @@ class ResultsPart:
         rows.create_dataset("id", (0,), maxshape=(None,), dtype=np.int64, chunks=(4096,))
         for name in STATE_FIELDS:
             rows.create_dataset(name, (0, 3), maxshape=(None, 3), dtype=np.float64, chunks=(4096, 3))
+        self.contacts = contacts
+        if contacts:  # the rank's share of the contacts (DistributedSimulation.owned_contacts), per snapshot
+            c = self.file.create_group("contacts")
+            for name in ("first", "count"):
+                c.create_dataset(name, (0,), maxshape=(None,), dtype=np.int64, chunks=(256,))
+            for name, (shape, dtype) in CONTACT_FIELDS.items():
+                c.create_dataset(name, (0, *shape), maxshape=(None, *shape), dtype=dtype, chunks=(4096, *shape))
         self.file.swmr_mode = True
         self.snapshots = 0
 
@@ -65,37 +72,53 @@ class ResultsPart:
         """Append the owned particles and the local monitors of ``run`` (a DistributedSimulation)."""
         state = run._owned_state(attributes=False)
         rows, s = self.file["rows"], self.file["snapshots"]
-        first, count = rows["id"].shape[0], len(state["id"])
+        first = rows["id"].shape[0]
         for name in ("id", *STATE_FIELDS):
-            ds = rows[name]
-            ds.resize(first + count, axis=0)
-            ds[first:] = state[name]
-            ds.flush()
+            _append_rows(rows[name], first, state[name])
+        count = len(state["id"])
+        if self.contacts:  # before the snapshot row: a part killed in between lacks the snapshot, not its contacts
+            contacts = run.owned_contacts() or {name: np.zeros((0, *shape), dtype)
+                                                for name, (shape, dtype) in CONTACT_FIELDS.items()}
+            c = self.file["contacts"]
+            start, m = c["i"].shape[0], len(contacts["i"])
+            for name in CONTACT_FIELDS:
+                _append_rows(c[name], start, contacts[name])
+            _append_rows(c["first"], self.snapshots, [start])
+            _append_rows(c["count"], self.snapshots, [m])
         values = {"time": run.time, "step": run.step_count, "first": first, "count": count, **run.local_monitor()}
         for name, value in values.items():
-            ds = s[name]
-            ds.resize(self.snapshots + 1, axis=0)
-            ds[self.snapshots] = value
-            ds.flush()
+            _append_rows(s[name], self.snapshots, [value])
         self.snapshots += 1
 
     def close(self) -> None:
         self.file.close()
 
 
-def write_results_index(path: Path, scene_text: str, dt: float, dt_critical: float, device: str, ranks: int) -> Path:
-    """Rank 0: the index of the parts of results file ``path``; returns its path."""
+def _append_rows(ds, start: int, values) -> None:
+    """Write ``values`` (rows) at ``start`` of the growable dataset ``ds`` and flush it."""
+    values = np.asarray(values)
+    ds.resize(start + len(values), axis=0)
+    ds[start:] = values
+    ds.flush()
+
+
+def write_results_index(path: Path, scene_text: str, dt: float, dt_critical: float, device: str, ranks: int,
+                        contacts: bool = False) -> Path:
+    """Rank 0: the index of the parts of results file ``path``; returns its path. ``contacts``:
+    the parts hold the contacts too."""
     index = index_path(path)
     index.write_text(json.dumps({
         "format": RESULTS_INDEX_FORMAT, "scene": scene_text, "dt": dt, "dt_critical": dt_critical, "device": device,
-        "parts": [part_path(path, r).name for r in range(ranks)], "results": path.name,
+        "parts": [part_path(path, r).name for r in range(ranks)], "results": path.name, "contacts": bool(contacts),
     }, indent=1))
     return index
 
 
-def merge_results(index: Path, out: Path | None = None) -> Path:
+def merge_results(index: Path, out: Path | None = None, vtu: Path | None = None) -> Path:
     """The ordinary results file from an index and its parts (the snapshots every part has);
-    returns its path (default: the index's ``results`` name beside it)."""
+    returns its path (default: the index's ``results`` name beside it). The contacts are merged
+    too where the parts hold them; ``vtu``: a directory for the ParaView files of each snapshot
+    (as a one-rank run's ``[output] vtu`` writes them)."""
     from ..scene_toml import scene_from_text
 
     index = Path(index)
@@ -114,11 +137,12 @@ def merge_results(index: Path, out: Path | None = None) -> Path:
     files = [h5py.File(index.with_name(name), "r", libver="latest", swmr=True) for name in meta["parts"]]
     try:
         snapshots = min(_complete_snapshots(f) for f in files)
-        writer = HDF5Writer(out, scene_text=meta["scene"])
+        contacts = bool(meta.get("contacts"))
+        writer = HDF5Writer(out, contacts=contacts, scene_text=meta["scene"], vtu=vtu)
         writer.start(header)
         with writer:
             for k in range(snapshots):
-                writer.append(_merged_row(files, k, n, scene))
+                writer.append(_merged_row(files, k, n, scene), _merged_contacts(files, k) if contacts else None)
         counts = np.stack([f["snapshots/count"][:snapshots] for f in files], axis=1)
     finally:
         for f in files:
@@ -126,6 +150,19 @@ def merge_results(index: Path, out: Path | None = None) -> Path:
     with h5py.File(out, "a") as f:  # the load balance over the run: particles owned by each rank
         f["snapshots/rank_particle_count"] = counts
     return out
+
+
+def _merged_contacts(files, k: int) -> dict:
+    """Snapshot ``k``'s contacts from every part, ordered by (i, j, wall, mesh) as one rank's are
+    not (its order is its neighbour list's): a merged file's contact set is one rank's."""
+    parts = []
+    for f in files:
+        c = f["contacts"]
+        first, count = int(c["first"][k]), int(c["count"][k])
+        parts.append({name: c[name][first:first + count] for name in CONTACT_FIELDS})
+    merged = {name: np.concatenate([p[name] for p in parts]) for name in CONTACT_FIELDS}
+    order = np.lexsort((merged["mesh"], merged["wall"], merged["j"], merged["i"]))
+    return {name: value[order] for name, value in merged.items()}
 
 
 def _complete_snapshots(f) -> int:

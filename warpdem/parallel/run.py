@@ -111,9 +111,7 @@ def run_distributed(scene, device, out_dir: Path, progress: bool = True, duratio
     if duration is None and steps is None:
         raise ValueError("[run]: give duration [s] or steps")
     out = scene.output_settings
-    if out.get("contacts") or out.get("vtu"):
-        raise ValueError("mpirun: [output] contacts and vtu are not written on several ranks yet "
-                         "(merge the results, then `warpdem export`)")
+    contacts = bool(out.get("contacts", False))
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / out.get("file", "results.h5")
     checkpoint = out_dir / out.get("checkpoint", "checkpoint.h5")
@@ -140,9 +138,10 @@ def run_distributed(scene, device, out_dir: Path, progress: bool = True, duratio
     interval = max(1, int(round(interval_time / dist.dt))) if interval_time else max(1, remaining // 20)
     every = remaining if out.get("checkpoint_interval") is None else max(
         1, int(round(out["checkpoint_interval"] / dist.dt)))
-    part = ResultsPart(part_path(path, rank), rank, ranks, len(scene.planes), len(scene.meshes))
+    part = ResultsPart(part_path(path, rank), rank, ranks, len(scene.planes), len(scene.meshes), contacts=contacts)
     if rank == 0:
-        write_results_index(path, scene.source_text or "", dist.dt, dist.dt_critical, str(device), ranks)
+        write_results_index(path, scene.source_text or "", dist.dt, dist.dt_critical, str(device), ranks,
+                            contacts=contacts)
     bar = ProgressBar(remaining, enabled=progress and rank == 0)
     t0 = _time.perf_counter()
     done, next_snapshot, next_checkpoint = 0, interval, every
@@ -176,13 +175,16 @@ def run_distributed(scene, device, out_dir: Path, progress: bool = True, duratio
     if rank == 0:
         from ..output import read_results
 
-        merged = merge_results(path.with_name(f"{path.stem}.parts.json"), path)
+        vtu = out_dir / out["vtu"] if out.get("vtu") else None  # written as the parts merge
+        merged = merge_results(path.with_name(f"{path.stem}.parts.json"), path, vtu=vtu)
         last = read_results(merged)
         print(f"{done} steps in {wall:.1f} s ({dist.particle_count * done / wall:.3g} particle-steps/s on "
               f"{ranks} ranks), {dist.decompositions} decompositions, load imbalance {dist.imbalance():.3f}\n"
               f"final kinetic energy {last['kinetic_energy'][-1]:.4e} J, coordination {last['coordination_number'][-1]:.3f}")
         print(f"results               {merged}  (parts: {path.stem}.rank*.h5)")
         print(f"checkpoint            {checkpoint}  (parts: {checkpoint.stem}.rank*.h5)")
+        if vtu is not None:
+            print(f"ParaView              {vtu}/particles.pvd")
     else:
         dist.imbalance()  # collective
     if interrupted is not None:

@@ -191,11 +191,11 @@ class DistributedSimulation:
         return self.step_count * self.dt
 
     def _owned_contacts_local(self) -> dict:
-        # the local Simulation's contacts (local indices) this rank answers for
+        # the local Simulation's contacts (local indices) this rank answers for: the local
+        # Simulation reports a pair from the side of its smaller global id (as one rank does),
+        # so the pairs whose first particle this rank owns, and its particles' wall contacts
         c = self.sim.contacts()
-        pair, owned_i, owned_j = c["j"] >= 0, c["i"] < self.owned_count, c["j"] < self.owned_count
-        smaller_is_i = self.ids[c["i"]] < self.ids[np.maximum(c["j"], 0)]
-        keep = np.where(pair, np.where(smaller_is_i, owned_i, owned_j), owned_i)
+        keep = c["i"] < self.owned_count
         return {k: v[keep] for k, v in c.items()}
 
     def owned_contacts(self) -> dict | None:
