@@ -253,7 +253,8 @@ def test_collisions_conserve_momentum_and_angular_momentum():
 def test_superquadric_runs_are_bitwise_reproducible():
     """Same scene, same bits (float32, friction, warm starts and springs carried over rebuilds);
     a list that starts too small regrows without changing a bit; and the pair pass gives the same
-    bits with several threads per row (the GPU layout: here 3 threads, each every third entry)."""
+    bits with several threads per row (3 threads, each every third entry) and with the entries to
+    solve compacted into a work list (the GPU layout, here on the CPU)."""
     def run(pair_threads=None, **kw):  # noqa: E306
         sim = wd.Simulation(_cluster(precision="float32"), device="cpu", **kw)
         sim.solver.pair_threads_per_row = pair_threads
@@ -261,9 +262,11 @@ def test_superquadric_runs_are_bitwise_reproducible():
         sim.run(duration=0.1)
         return sim
     a, b, small, threads = run(), run(), run(neighbor_capacity=1), run(pair_threads=3)
+    compacted, compacted_small = run(pair_threads=0), run(neighbor_capacity=1, pair_threads=0)
     assert a.solver.rebuild_count > 2
     assert a.solver.neighbors.count.numpy().max() > 3  # rows longer than the stride
-    for other in (b, small, threads):
+    assert compacted.solver.neighbors.pair_work_count.numpy()[0] > 0  # the work list was used
+    for other in (b, small, threads, compacted, compacted_small):
         assert np.array_equal(a.positions(), other.positions())
         assert np.array_equal(a.orientations(), other.orientations())
         assert np.array_equal(a.angular_momenta(), other.angular_momenta())

@@ -149,6 +149,10 @@ class NeighborList:
         self.pair_gap = wp.zeros(warm_shape, dtype=self.model.config.float_type, device=dev)  # 0: solve
         self.pair_force = wp.zeros(warm_shape, dtype=v3, device=dev)
         self.pair_torque = wp.zeros(warm_shape, dtype=v3, device=dev)
+        # the entries (k, i) the pair pass solves this step, compacted on a GPU (superquadric_pass)
+        work = capacity * n if self.model.config.superquadrics else 1
+        self.pair_work = wp.zeros(work, dtype=wp.vec2i, device=dev)
+        self.pair_work_count = wp.zeros(1, dtype=wp.int32, device=dev)
         if old_capacity:
             for name, array in old:
                 if array.shape[0] == old_capacity and array.shape[1] == n:  # not a (1, 1) placeholder
@@ -171,6 +175,8 @@ class NeighborList:
         arrays = [self.neighbor, self.new_neighbor, self.spring, self.new_spring, self.warm_start,
                   self.new_warm_start, self.pair_gap, self.pair_force, self.pair_torque]
         per_entry = sum(a.capacity for a in arrays if a.shape[0] == self.capacity and a.shape != (1, 1))
+        if self.pair_work.shape[0] > 1:
+            per_entry += self.pair_work.capacity
         return int(per_entry * capacity // self.capacity)
 
     def grow_mesh_candidates(self, needed: int) -> None:
@@ -189,7 +195,7 @@ class NeighborList:
                   self.contact_mask, self.new_contact_mask, self.wall_contact_mask, self.sorted_wall_contact_mask,
                   self.keys, self.order, self.neighbor, self.spring, self.new_neighbor, self.new_spring,
                   self.warm_start, self.new_warm_start, self.pair_gap, self.pair_force, self.pair_torque,
-                  self.cell_start, self.cell_end, self.mesh_candidate_count, self.mesh_candidate]
+                  self.pair_work, self.cell_start, self.cell_end, self.mesh_candidate_count, self.mesh_candidate]
         return sum(a.capacity for a in arrays) / self.model.particle_count
 
     def rebuild(self, state: State, scratch: State, status: wp.array, rebuild_flag: wp.array, block_step: int = 0):

@@ -18,6 +18,7 @@ from .detection import NeighborList
 from .errors import SimulationError
 from .model import Model, State
 from .step_kernels import step_kernels
+from .superquadric_pass import make_superquadric_pass
 from .step_tuning import StepTuning, make_pack_kernel, make_pack_motion_kernel
 from .cell_control import CellControl
 from .wall_control import WallControl
@@ -68,7 +69,8 @@ class Solver:
         # t = (clock + block_step) dt, the same bits however the run was cut into blocks
         self.clock = wp.zeros(1, dtype=wp.float64, device=dev)
         self.neighbors.clock, self.neighbors.dt = self.clock, self.dt  # a rebuild places the meshes at its step
-        self.step_kernel, self.evaluate_kernel, self.pairs_kernel = step_kernels(model.config, self.tuning)
+        self.step_kernel, self.evaluate_kernel = step_kernels(model.config, self.tuning)
+        self.pair_pass = make_superquadric_pass(model.config) if model.config.superquadrics else None
         # (x, y, z, r) of each parity's state for the step's neighbour reads (step_tuning.py)
         packed_count = model.particle_count if self.tuning.packed_gather else 1
         vec4 = wp.types.vector(4, model.config.float_type)
@@ -89,9 +91,10 @@ class Solver:
         self._graphs = {}  # (parity, length) -> captured graph
         self.regrowths = 0  # neighbour-list (or mesh-candidate) reallocations so far
         self._launches = None
-        # threads per list row of the superquadric pair pass; None: one per entry on a GPU (a warp
-        # then waits for one solve, not a row of them), one per row on a CPU (no idle threads).
-        # Set it before the first step, or call _invalidate() after.
+        # layout of the superquadric pair pass: None: the entries to solve compacted into a work
+        # list on a GPU (every lane of a warp then has a solve), one thread per row on a CPU;
+        # 0: compacted anywhere; k > 0: k threads per row. Set it before the first step, or call
+        # _invalidate() after.
         self.pair_threads_per_row = None
         # squared displacement that triggers a rebuild; negative: every step
         self._trigger = -1.0 if rebuild_every_step else (0.5 * self.neighbors.skin) ** 2
@@ -189,23 +192,39 @@ class Solver:
         return []
 
     def _record_pair_launches(self):
-        """The superquadric pair pass for each parity (None without superquadrics)."""
-        m, nl = self.model, self.neighbors
-        if not m.config.superquadrics:
-            return [None, None]
-        ft, v3 = m.config.float_type, m.vec3
-        entry_stride = self.pair_threads_per_row or (nl.capacity if wp.get_device(m.device).is_cuda else 1)
-        return [
-            wp.launch(
-                self.pairs_kernel, (entry_stride, m.particle_count),
-                inputs=[cur.position, cur.velocity, cur.angular_velocity, cur.orientation, cur.radius, cur.material,
-                        cur.particle_id, cur.shape, nl.count, nl.neighbor, nl.spring, nl.warm_start, m.pair_params,
-                        m.material_density, m.shape_half_axes, m.shape_exponents, m.shape_volume, m.shape_inertia,
-                        v3(*m.box_length), ft(self.dt), self.status, entry_stride],
-                outputs=[nl.pair_gap, nl.pair_force, nl.pair_torque], device=m.device, record_cmd=True,
-            )
-            for cur in (self._views[0][0], self._views[1][0])
-        ]
+        """The superquadric pair pass for each parity: a list of launches (empty without
+        superquadrics). On a GPU the entries to solve are compacted first (one solve per thread);
+        on a CPU threads take rows; ``pair_threads_per_row`` chooses (0: compacted, k: k threads
+        a row)."""
+        m, nl, sq = self.model, self.neighbors, self.pair_pass
+        if sq is None:
+            return [[], []]
+        ft, v3, n = m.config.float_type, m.vec3, m.particle_count
+        threads = self.pair_threads_per_row
+        compacted = threads == 0 or (threads is None and wp.get_device(m.device).is_cuda)
+        launches = []
+        for cur in (self._views[0][0], self._views[1][0]):
+            bodies = [cur.position, cur.velocity, cur.angular_velocity, cur.orientation, cur.radius, cur.material,
+                      cur.particle_id, cur.shape, nl.count, nl.neighbor, nl.spring, nl.warm_start, m.pair_params,
+                      m.material_density, m.shape_half_axes, m.shape_exponents, m.shape_volume, m.shape_inertia,
+                      v3(*m.box_length), ft(self.dt), self.status]
+            results = [nl.pair_gap, nl.pair_force, nl.pair_torque]
+            if compacted:
+                launches.append([
+                    wp.launch(sq.reset, 1, inputs=[nl.pair_work_count], device=m.device, record_cmd=True),
+                    wp.launch(sq.select, (nl.capacity, n),
+                              inputs=[cur.velocity, cur.angular_velocity, cur.radius, cur.particle_id, cur.shape,
+                                      nl.count, nl.neighbor, ft(self.dt), self.status, nl.pair_gap, nl.pair_work,
+                                      nl.pair_work_count], device=m.device, record_cmd=True),
+                    wp.launch(sq.solve_listed, nl.pair_work.shape[0],
+                              inputs=[*bodies, nl.pair_work, nl.pair_work_count], outputs=results, device=m.device,
+                              record_cmd=True),
+                ])
+            else:
+                launches.append([wp.launch(sq.solve_rows, (self.pair_threads_per_row or 1, n),
+                                           inputs=[*bodies, self.pair_threads_per_row or 1], outputs=results,
+                                           device=m.device, record_cmd=True)])
+        return launches
 
     def _launch_steps(self, count: int) -> None:
         """Launch ``count`` steps from the current parity (no host synchronisation)."""
@@ -215,8 +234,8 @@ class Solver:
             self._control_launches = self._record_control_launches()
         for k in range(count):
             wp.capture_if(self.rebuild_flag, on_true=self._rebuild, block_step=k)
-            if self._pair_launches[self.parity] is not None:
-                self._pair_launches[self.parity].launch()
+            for pair_launch in self._pair_launches[self.parity]:
+                pair_launch.launch()
             launch = self._launches[self.parity]
             launch.set_param_by_name("block_step", k)
             launch.launch()

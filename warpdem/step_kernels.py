@@ -15,8 +15,8 @@ the same forces without committing anything, for reports.
 
 With superquadrics (``cfg.superquadrics``) every particle also has a shape (-1: sphere); pairs of
 two spheres keep the sphere path in the step kernel. Every other pair is solved once per step by
-``superquadric_pairs``, launched before the step kernel, which writes both rows' force, torque,
-spring and warm start (the step kernel sums them); superquadric-wall contacts go through
+the pair pass of :mod:`warpdem.superquadric_pass`, launched before the step kernel, which writes
+both rows' force, torque, spring and warm start (the step kernel sums them); superquadric-wall contacts go through
 :mod:`warpdem.superquadric_forces` in the step kernel, and superquadrics rotate by their angular
 momentum. Sphere-only scenes compile none of it.
 """
@@ -62,7 +62,7 @@ def step_kernels(cfg: KernelConfig, tuning: StepTuning = StepTuning()):
 
     (
         sphere_mass, pair_contact, wall_contact, _, wall_state, cell_now, add_affine, wrap_periodic,
-        local_damping, superquadric_body, superquadric_pair, particle_pair, contact_stiffness_damping,
+        local_damping, superquadric_body, _, particle_pair, contact_stiffness_damping,
         add_wall_load, particle_wall, mesh_candidate_contact,
     ) = make_contact_funcs(cfg)
 
@@ -381,114 +381,6 @@ def step_kernels(cfg: KernelConfig, tuning: StepTuning = StepTuning()):
                 rebuild_flag[0] = 1
 
     @wp.kernel(module="unique", enable_backward=False)
-    def superquadric_pairs(
-        position: wp.array(dtype=vec3),
-        velocity: wp.array(dtype=vec3),
-        angular_velocity: wp.array(dtype=vec3),
-        orientation: wp.array(dtype=quat),
-        radius: wp.array(dtype=ft),
-        material: wp.array(dtype=wp.int32),
-        particle_id: wp.array(dtype=wp.int32),
-        shape: wp.array(dtype=wp.int32),
-        neighbor_count: wp.array(dtype=wp.int32),
-        neighbor: wp.array2d(dtype=wp.int32),
-        spring: wp.array2d(dtype=vec3),
-        warm_start: wp.array2d(dtype=vec3),
-        pair_params: wp.array2d(dtype=params_t),
-        material_density: wp.array(dtype=ft),
-        shape_half_axes: wp.array(dtype=vec3),
-        shape_exponents: wp.array(dtype=vec3),
-        shape_volume: wp.array(dtype=ft),
-        shape_inertia: wp.array(dtype=vec3),
-        box_length: vec3,
-        dt: ft,
-        status: wp.array(dtype=wp.int32),
-        entry_stride: int,
-        pair_gap: wp.array2d(dtype=ft),
-        pair_force: wp.array2d(dtype=vec3),
-        pair_torque: wp.array2d(dtype=vec3),
-    ):
-        # Thread (first, i) takes entries first, first + entry_stride, ... of row i: one entry per
-        # thread on a GPU (entry_stride = list capacity), the whole row on a CPU (entry_stride = 1).
-        # Each pair with a superquadric is solved once, by the entry of its lower-id particle,
-        # which writes the force, torque, spring and warm start of both rows (j's entry for i found
-        # by a search of j's row); the step kernel then only sums.
-        # Other threads write other entries: no race. One entry per GPU thread keeps a warp's lanes
-        # at one solve each instead of the longest row's solves in series.
-        # A pair found apart keeps a lower bound of its distance in pair_gap (bounding spheres, or
-        # the midway gauge) and is skipped until its motion could have used the gap up; a rebuild
-        # zeroes the gaps, so every entry of a new list is solved once.
-        first, i = wp.tid()
-        if status[st.FROZEN] != 0:
-            return
-        sphere_i = shape[i] < 0
-        id_i = particle_id[i]
-        vi = velocity[i]
-        wi = angular_velocity[i]
-        ri = radius[i]
-        for k in range(first, neighbor_count[i], entry_stride):
-            j = neighbor[k, i]
-            shape_j = shape[j]
-            id_j = particle_id[j]
-            if (sphere_i and shape_j < 0) or id_j < id_i:
-                continue
-            rj = radius[j]
-            gap = pair_gap[k, i]
-            if gap > ft(0.0):
-                # known apart by `gap` (their forces and springs were written as zero then): take
-                # off twice the most any surface point moved in the last step, and skip
-                speed = wp.length(velocity[j] - vi) + wp.length(wi) * ri + wp.length(angular_velocity[j]) * rj
-                pair_gap[k, i] = gap - ft(2.0) * dt * speed
-                continue
-            xi = position[i]
-            mat_i = material[i]
-            shape_i, mi, inertia_i, qi, axes_i, exps_i = superquadric_body(
-                i, ri, material_density[mat_i], shape, orientation, shape_half_axes, shape_exponents, shape_volume,
-                shape_inertia)
-            zero = vec3(ft(0.0))
-            back = int(-1)  # j's entry for i
-            for m in range(neighbor_count[j]):
-                if neighbor[m, j] == i:
-                    back = m
-            d = minimum_image(position[j] - xi, box_length)
-            f = vec3(ft(0.0))
-            t = vec3(ft(0.0))
-            t_j = vec3(ft(0.0))
-            s_new = vec3(ft(0.0))
-            bounding_gap = wp.length(d) - (ri + rj)
-            pair_gap[k, i] = bounding_gap
-            if bounding_gap < ft(0.0):
-                s = zero
-                if wp.static(cfg.friction):
-                    s = spring[k, i]
-                touching, n, delta, fn, f_i, t_i, t_ji, s_i, warm, lever, evaluations, converged = superquadric_pair(
-                    d, id_i, id_j, material[j], qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi, wi, orientation[j],
-                    shape_j, rj, velocity[j], angular_velocity[j], s, warm_start[k, i], pair_params[mat_i, material[j]],
-                    material_density, shape_half_axes, shape_exponents, shape_volume, shape_inertia, dt,
-                )
-                warm_start[k, i] = warm
-                if back >= 0:
-                    warm_start[back, j] = warm
-                if not converged:
-                    wp.atomic_add(status, st.NONCONVERGED, 1)
-                pair_gap[k, i] = -delta  # apart: a lower bound of the distance (0 if unknown)
-                if touching:
-                    pair_gap[k, i] = ft(0.0)
-                    f = f_i
-                    t = t_i
-                    t_j = t_ji
-                    s_new = s_i
-            if wp.static(cfg.friction):
-                spring[k, i] = s_new
-                if back >= 0:
-                    spring[back, j] = -s_new
-            pair_force[k, i] = f
-            pair_torque[k, i] = t
-            if back >= 0:
-                pair_force[back, j] = -f
-                pair_torque[back, j] = t_j
-
-    @wp.kernel(module="unique", enable_backward=False)
     def evaluate_contacts(
         position: wp.array(dtype=vec3),
         velocity: wp.array(dtype=vec3),
@@ -667,4 +559,4 @@ def step_kernels(cfg: KernelConfig, tuning: StepTuning = StepTuning()):
                     mesh_lever[k, i] = lever
                     mesh_torque[k, i] = t
 
-    return step, evaluate_contacts, superquadric_pairs
+    return step, evaluate_contacts

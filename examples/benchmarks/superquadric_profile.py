@@ -53,10 +53,11 @@ def main(n: int, shape: str, device: str = "cuda:0"):
         step = (time.perf_counter() - t0) / 1024
         t0 = time.perf_counter()
         for _ in range(200):
-            solver._pair_launches[solver.parity].launch()
+            for launch in solver._pair_launches[solver.parity]:
+                launch.launch()
         wp.synchronize()
         alone = (time.perf_counter() - t0) / 200
-        label = "default" if threads is None else f"{threads} per row"
+        label = "default (compacted on a GPU)" if threads is None else f"{threads} per row"
         print(f"  pair-pass threads {label}: step {step * 1e6:.0f} us ({n / step:.3e} particle-steps/s), "
               f"pair pass alone {alone * 1e6:.0f} us", flush=True)
     if os.environ.get("PROFILE"):

@@ -1,0 +1,208 @@
+"""The superquadric pair pass: each pair with a superquadric solved once per step, before the
+step kernel (which then only sums the forces the pass wrote for both rows).
+
+Each such pair is solved by the entry of its lower-id particle, which writes the force, torque,
+spring and warm start of both rows (j's entry for i found by a search of j's row); other
+entries write other slots, so there is no race and the result does not depend on the order the
+pairs are solved in. A pair found apart keeps a lower bound of its distance in ``pair_gap``
+(bounding spheres, or the midway gauge) and is skipped until its motion could have used the gap
+up; a rebuild zeroes the gaps, so every entry of a new list is solved once.
+
+Two layouts of the same per-entry work (:func:`make_superquadric_pass`):
+- GPU: ``select`` (one thread per list entry) appends the entries to solve this step to a
+  compacted work list, then ``solve_listed`` runs one solve per thread over that list, so every
+  lane of a warp has a solve (with one thread per entry most lanes of a warp held an entry that
+  needed none: the other side of a pair, a pair known apart, an empty slot);
+- CPU: ``solve_rows``, one thread per row taking its entries in turn (no lanes to fill).
+"""
+
+import functools
+from collections import namedtuple
+
+import warp as wp
+
+from . import status as st
+from .contact_funcs import make_contact_funcs
+from .contact_params import PAIR_PARAM_COUNT
+from .laws import KernelConfig, make_minimum_image
+
+SuperquadricPass = namedtuple("SuperquadricPass", "reset select solve_listed solve_rows")
+
+
+@functools.cache
+def make_superquadric_pass(cfg: KernelConfig) -> SuperquadricPass:
+    """The kernels of the pair pass for one configuration (see the module docstring)."""
+    ft = cfg.float_type
+    vec3 = wp.types.vector(3, ft)
+    quat = wp.types.quaternion(ft)
+    params_t = wp.types.vector(PAIR_PARAM_COUNT, ft)
+    minimum_image = make_minimum_image(ft, cfg.periodic)
+    funcs = make_contact_funcs(cfg)
+    superquadric_body, superquadric_pair = funcs.superquadric_body, funcs.superquadric_pair
+
+    @wp.func
+    def needs_solve(k: int, i: int, id_i: int, sphere_i: wp.bool, vi: vec3, wi: vec3, ri: ft, dt: ft,
+                    velocity: wp.array(dtype=vec3), angular_velocity: wp.array(dtype=vec3),
+                    radius: wp.array(dtype=ft), particle_id: wp.array(dtype=wp.int32),
+                    shape: wp.array(dtype=wp.int32), neighbor: wp.array2d(dtype=wp.int32),
+                    pair_gap: wp.array2d(dtype=ft)):
+        # Whether entry k of row i is solved this step: a pair with a superquadric, seen from its
+        # lower id, not known to be apart. A pair known apart by `gap` (its forces and springs
+        # were written as zero then) takes off twice the most any surface point moved in the
+        # last step and is skipped.
+        j = neighbor[k, i]
+        if (sphere_i and shape[j] < 0) or particle_id[j] < id_i:
+            return False
+        gap = pair_gap[k, i]
+        if gap > ft(0.0):
+            speed = wp.length(velocity[j] - vi) + wp.length(wi) * ri + wp.length(angular_velocity[j]) * radius[j]
+            pair_gap[k, i] = gap - ft(2.0) * dt * speed
+            return False
+        return True
+
+    @wp.func
+    def solve_entry(
+        k: int, i: int,
+        position: wp.array(dtype=vec3), velocity: wp.array(dtype=vec3), angular_velocity: wp.array(dtype=vec3),
+        orientation: wp.array(dtype=quat), radius: wp.array(dtype=ft), material: wp.array(dtype=wp.int32),
+        particle_id: wp.array(dtype=wp.int32), shape: wp.array(dtype=wp.int32),
+        neighbor_count: wp.array(dtype=wp.int32), neighbor: wp.array2d(dtype=wp.int32),
+        spring: wp.array2d(dtype=vec3), warm_start: wp.array2d(dtype=vec3), pair_params: wp.array2d(dtype=params_t),
+        material_density: wp.array(dtype=ft), shape_half_axes: wp.array(dtype=vec3),
+        shape_exponents: wp.array(dtype=vec3), shape_volume: wp.array(dtype=ft), shape_inertia: wp.array(dtype=vec3),
+        box_length: vec3, dt: ft, status: wp.array(dtype=wp.int32),
+        pair_gap: wp.array2d(dtype=ft), pair_force: wp.array2d(dtype=vec3), pair_torque: wp.array2d(dtype=vec3),
+    ):
+        # Solve entry k of row i and write both rows' results.
+        j = neighbor[k, i]
+        xi = position[i]
+        vi = velocity[i]
+        wi = angular_velocity[i]
+        ri = radius[i]
+        rj = radius[j]
+        mat_i = material[i]
+        shape_i, mi, inertia_i, qi, axes_i, exps_i = superquadric_body(
+            i, ri, material_density[mat_i], shape, orientation, shape_half_axes, shape_exponents, shape_volume,
+            shape_inertia)
+        zero = vec3(ft(0.0))
+        back = int(-1)  # j's entry for i
+        for m in range(neighbor_count[j]):
+            if neighbor[m, j] == i:
+                back = m
+        d = minimum_image(position[j] - xi, box_length)
+        f = vec3(ft(0.0))
+        t = vec3(ft(0.0))
+        t_j = vec3(ft(0.0))
+        s_new = vec3(ft(0.0))
+        bounding_gap = wp.length(d) - (ri + rj)
+        pair_gap[k, i] = bounding_gap
+        if bounding_gap < ft(0.0):
+            s = zero
+            if wp.static(cfg.friction):
+                s = spring[k, i]
+            touching, n, delta, fn, f_i, t_i, t_ji, s_i, warm, lever, evaluations, converged = superquadric_pair(
+                d, particle_id[i], particle_id[j], material[j], qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi,
+                wi, orientation[j], shape[j], rj, velocity[j], angular_velocity[j], s, warm_start[k, i],
+                pair_params[mat_i, material[j]], material_density, shape_half_axes, shape_exponents, shape_volume,
+                shape_inertia, dt,
+            )
+            warm_start[k, i] = warm
+            if back >= 0:
+                warm_start[back, j] = warm
+            if not converged:
+                wp.atomic_add(status, st.NONCONVERGED, 1)
+            pair_gap[k, i] = -delta  # apart: a lower bound of the distance (0 if unknown)
+            if touching:
+                pair_gap[k, i] = ft(0.0)
+                f = f_i
+                t = t_i
+                t_j = t_ji
+                s_new = s_i
+        if wp.static(cfg.friction):
+            spring[k, i] = s_new
+            if back >= 0:
+                spring[back, j] = -s_new
+        pair_force[k, i] = f
+        pair_torque[k, i] = t
+        if back >= 0:
+            pair_force[back, j] = -f
+            pair_torque[back, j] = t_j
+
+    @wp.kernel(module="unique", enable_backward=False)
+    def reset(work_count: wp.array(dtype=wp.int32)):
+        work_count[0] = 0
+
+    @wp.kernel(module="unique", enable_backward=False)
+    def select(
+        velocity: wp.array(dtype=vec3), angular_velocity: wp.array(dtype=vec3), radius: wp.array(dtype=ft),
+        particle_id: wp.array(dtype=wp.int32), shape: wp.array(dtype=wp.int32),
+        neighbor_count: wp.array(dtype=wp.int32), neighbor: wp.array2d(dtype=wp.int32), dt: ft,
+        status: wp.array(dtype=wp.int32), pair_gap: wp.array2d(dtype=ft),
+        work: wp.array(dtype=wp.vec2i), work_count: wp.array(dtype=wp.int32),
+    ):
+        # thread (k, i): entry k of row i, appended to the work list if it is solved this step
+        k, i = wp.tid()
+        if status[st.FROZEN] != 0 or k >= neighbor_count[i]:
+            return
+        if needs_solve(k, i, particle_id[i], shape[i] < 0, velocity[i], angular_velocity[i], radius[i], dt,
+                       velocity, angular_velocity, radius, particle_id, shape, neighbor, pair_gap):
+            work[wp.atomic_add(work_count, 0, 1)] = wp.vec2i(k, i)
+
+    @wp.kernel(module="unique", enable_backward=False)
+    def solve_listed(
+        position: wp.array(dtype=vec3), velocity: wp.array(dtype=vec3), angular_velocity: wp.array(dtype=vec3),
+        orientation: wp.array(dtype=quat), radius: wp.array(dtype=ft), material: wp.array(dtype=wp.int32),
+        particle_id: wp.array(dtype=wp.int32), shape: wp.array(dtype=wp.int32),
+        neighbor_count: wp.array(dtype=wp.int32), neighbor: wp.array2d(dtype=wp.int32),
+        spring: wp.array2d(dtype=vec3), warm_start: wp.array2d(dtype=vec3), pair_params: wp.array2d(dtype=params_t),
+        material_density: wp.array(dtype=ft), shape_half_axes: wp.array(dtype=vec3),
+        shape_exponents: wp.array(dtype=vec3), shape_volume: wp.array(dtype=ft), shape_inertia: wp.array(dtype=vec3),
+        box_length: vec3, dt: ft, status: wp.array(dtype=wp.int32), work: wp.array(dtype=wp.vec2i),
+        work_count: wp.array(dtype=wp.int32),
+        pair_gap: wp.array2d(dtype=ft), pair_force: wp.array2d(dtype=vec3), pair_torque: wp.array2d(dtype=vec3),
+    ):
+        # thread w: the w-th entry of the work list (launched over the list's capacity; the
+        # threads past this step's count return at once, whole warps of them)
+        w = wp.tid()
+        if w >= work_count[0]:
+            return
+        entry = work[w]
+        solve_entry(entry[0], entry[1], position, velocity, angular_velocity, orientation, radius, material,
+                    particle_id, shape, neighbor_count, neighbor, spring, warm_start, pair_params, material_density,
+                    shape_half_axes, shape_exponents, shape_volume, shape_inertia, box_length, dt, status, pair_gap,
+                    pair_force, pair_torque)
+
+    @wp.kernel(module="unique", enable_backward=False)
+    def solve_rows(
+        position: wp.array(dtype=vec3), velocity: wp.array(dtype=vec3), angular_velocity: wp.array(dtype=vec3),
+        orientation: wp.array(dtype=quat), radius: wp.array(dtype=ft), material: wp.array(dtype=wp.int32),
+        particle_id: wp.array(dtype=wp.int32), shape: wp.array(dtype=wp.int32),
+        neighbor_count: wp.array(dtype=wp.int32), neighbor: wp.array2d(dtype=wp.int32),
+        spring: wp.array2d(dtype=vec3), warm_start: wp.array2d(dtype=vec3), pair_params: wp.array2d(dtype=params_t),
+        material_density: wp.array(dtype=ft), shape_half_axes: wp.array(dtype=vec3),
+        shape_exponents: wp.array(dtype=vec3), shape_volume: wp.array(dtype=ft), shape_inertia: wp.array(dtype=vec3),
+        box_length: vec3, dt: ft, status: wp.array(dtype=wp.int32), entry_stride: int,
+        pair_gap: wp.array2d(dtype=ft), pair_force: wp.array2d(dtype=vec3), pair_torque: wp.array2d(dtype=vec3),
+    ):
+        # thread (first, i) takes entries first, first + entry_stride, ... of row i (the CPU
+        # layout: entry_stride = 1, the whole row; several threads per row in the tests)
+        first, i = wp.tid()
+        if status[st.FROZEN] != 0:
+            return
+        id_i = particle_id[i]
+        sphere_i = shape[i] < 0
+        vi = velocity[i]
+        wi = angular_velocity[i]
+        ri = radius[i]
+        for k in range(first, neighbor_count[i], entry_stride):
+            if needs_solve(k, i, id_i, sphere_i, vi, wi, ri, dt, velocity, angular_velocity, radius, particle_id,
+                           shape, neighbor, pair_gap):
+                solve_entry(k, i, position, velocity, angular_velocity, orientation, radius, material, particle_id,
+                            shape, neighbor_count, neighbor, spring, warm_start, pair_params, material_density,
+                            shape_half_axes, shape_exponents, shape_volume, shape_inertia, box_length, dt, status,
+                            pair_gap, pair_force, pair_torque)
+
+    return SuperquadricPass(reset, select, solve_listed, solve_rows)
+
+
+__all__ = ["SuperquadricPass", "make_superquadric_pass"]
