@@ -2,11 +2,12 @@
 
 Settles the bench bed, prints Z, solver evaluations per contact, list occupancy and how many
 entries the distance bound skips, then times full steps and the pair pass alone for both thread
-layouts. With PROFILE=1 it brackets one pair pass and one step launch with cuProfilerStart/Stop,
-so Nsight Compute sees just those two kernels:
+layouts (the compacted work list, one thread per row). With PROFILE=1 it brackets one pair pass
+(its three kernels: reset, select, solve_listed) and one step launch with
+cuProfilerStart/Stop, so Nsight Compute sees just those:
 
     python3 examples/benchmarks/superquadric_profile.py 100000 ellipsoid
-    PROFILE=1 ncu --profile-from-start off --launch-count 2 --section SpeedOfLight \\
+    PROFILE=1 ncu --profile-from-start off --launch-count 4 --section SpeedOfLight \\
         --section Occupancy --section WarpStateStats \\
         python3 examples/benchmarks/superquadric_profile.py 100000 ellipsoid
 
@@ -67,7 +68,8 @@ def main(n: int, shape: str, device: str = "cuda:0"):
         sim.step(solver.block_steps)
         wp.synchronize()
         cuda.cuProfilerStart()
-        solver._pair_launches[solver.parity].launch()
+        for launch in solver._pair_launches[solver.parity]:  # reset, select, solve_listed
+            launch.launch()
         solver._launches[solver.parity].launch()
         wp.synchronize()
         cuda.cuProfilerStop()
