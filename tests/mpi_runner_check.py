@@ -14,7 +14,7 @@ from warpdem.parallel.decomposition import slabs
 from warpdem.parallel.runner import DistributedSimulation
 
 sys.path.insert(0, __file__.rsplit("/", 1)[0])
-from helpers import periodic_gas  # noqa: E402
+from helpers import RIGID, periodic_gas  # noqa: E402
 from test_ghosts import R, _pile_arrays, _scene  # noqa: E402
 
 
@@ -68,14 +68,16 @@ def oblique_impact():
 def chung_ooi_set():
     """Chung & Ooi's cases in one scene, spread over the slabs along x: T1 head-on pairs (glass,
     limestone; R = 10 mm, +-10 m/s) meeting on the cut at x = 0 and off it, T3 alumina spheres
-    (R = 2.5 mm, 3.9 m/s, e = 0.1 / 0.5 / 0.9, the plane's 0.9) onto a plane, one on each slab,
-    and an oblique frictional pair across a cut; 600 steps take every contact through to its end."""
+    (R = 2.5 mm, 3.9 m/s, e = 0.1 / 0.5 / 0.9, the plane's 0.9) and a cast-iron one onto a plane,
+    and an oblique frictional pair across a cut; 600 steps take every contact through to its end
+    (T2's large spheres are a scene of their own: their halo is 0.25 m)."""
     scene = wd.Scene(gravity=(0, 0, 0), precision="float64")
     scene.set_domain((-0.1, -0.05, -0.01), (0.1, 0.05, 0.05))
     scene.add_material("glass", density=2800.0, young=48e9, poisson=0.2, friction=0.0, restitution=1.0)
     scene.add_material("limestone", density=2500.0, young=20e9, poisson=0.25, friction=0.0, restitution=1.0)
     for e in (0.1, 0.5, 0.9):
         scene.add_material(f"alumina{e}", density=4000.0, young=380e9, poisson=0.23, friction=0.3, restitution=e)
+    scene.add_material("cast_iron", density=7000.0, young=100e9, poisson=0.25, friction=0.0, restitution=0.7)
     scene.add_plane((0, 0, 0), (0, 0, 1), "alumina0.9")
     r, gap = 0.01, 2e-5
     scene.add_spheres([[-r - gap, -0.03, 0.03], [r + gap, -0.03, 0.03]], r, "glass",
@@ -84,8 +86,25 @@ def chung_ooi_set():
                       velocities=[[10.0, 0, 0], [-10.0, 0, 0]])
     for x, e in zip((-0.07, 0.0, 0.07), (0.1, 0.5, 0.9)):
         scene.add_spheres([[x, 0.0, 0.0025 + 1e-6]], 0.0025, f"alumina{e}", velocities=[[0.0, 0.0, -3.9]])
+    scene.add_spheres([[0.03, -0.03, 0.0025 + 1e-6]], 0.0025, "cast_iron", velocities=[[0.0, 0.0, -3.9]])
     scene.add_spheres([[-0.05 - r - gap, 0.0, 0.03], [-0.05 + r + gap, 0.0, 0.03]], r, "alumina0.5",
                       velocities=[[3.0, 2.0, 0], [-3.0, -2.0, 0]], angular_velocities=[[0, 0, 100.0], [0, 0, 0]])
+    return scene
+
+
+def chung_ooi_t2():
+    """Chung & Ooi's T2: spheres of R = 0.1 m (aluminium and magnesium alloys) onto a rigid plane
+    at 0.2 m/s, e = 1, one near each end of a domain wide enough for four slabs of their halo;
+    600 steps take each through its contact (tc ~ 0.75 ms)."""
+    scene = wd.Scene(gravity=(0, 0, 0), precision="float64")
+    scene.set_domain((-1.2, -0.2, -0.05), (1.2, 0.2, 0.3))
+    scene.add_material("rigid", young=RIGID, poisson=0.0, friction=0.0, restitution=1.0)
+    scene.add_material("al", density=2699.0, young=70e9, poisson=0.30, friction=0.0, restitution=1.0)
+    scene.add_material("mg", density=1800.0, young=40e9, poisson=0.35, friction=0.0, restitution=1.0)
+    scene.add_plane((0, 0, 0), (0, 0, 1), "rigid")
+    r = 0.1
+    scene.add_spheres([[-0.7, 0.0, r + 1e-6]], r, "al", velocities=[[0.0, 0.0, -0.2]])
+    scene.add_spheres([[0.7, 0.0, r + 1e-6]], r, "mg", velocities=[[0.0, 0.0, -0.2]])
     return scene
 
 
@@ -119,6 +138,8 @@ def main() -> int:
     more, report_gas = compare(comm, gas, 400, along_x, length=0.04)
     impact, report_impact = compare(comm, oblique_impact, 3000, along_x, length=0.0, migrates=False)
     chung_ooi, report_chung_ooi = compare(comm, chung_ooi_set, 600, along_x, length=0.0, migrates=False, bitwise=True)
+    t2, report_t2 = compare(comm, chung_ooi_t2, 600, along_x, length=0.0, migrates=False, bitwise=True)
+    chung_ooi += t2
     gas_bits, report_gas_bits = compare(comm, gas, 400, along_x, length=0.04, bitwise=True)
     mesh, report_mesh = compare(comm, mesh_floor, 5000, along_x, length=0.0, migrates=False, bitwise=True)
     gas_grid, report_gas_grid = compare(comm, gas, 400, boxes, length=0.04, bitwise=True)
@@ -128,7 +149,8 @@ def main() -> int:
                                           + pile_grid, root=0) or [] for p in part]
     if comm.Get_rank() == 0:
         print(f"walled pile: {report}\nperiodic gas: {report_gas}\noblique impact: {report_impact}\n"
-              f"Chung & Ooi set (rows by id): {report_chung_ooi}\nperiodic gas (rows by id): {report_gas_bits}\n"
+              f"Chung & Ooi set (rows by id): {report_chung_ooi}\nChung & Ooi T2 (rows by id): {report_t2}\n"
+              f"periodic gas (rows by id): {report_gas_bits}\n"
               f"sliding mesh floor (rows by id): {report_mesh}\n"
               f"periodic gas on a grid (rows by id): {report_gas_grid}\n"
               f"walled pile on a grid (rows by id): {report_pile_grid}")
