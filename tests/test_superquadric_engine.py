@@ -301,3 +301,34 @@ def test_solver_study_settings_reach_the_kernels():
     finally:
         study.configure(**study.DEFAULT)
     assert evaluations[1e-3] < 0.9 * evaluations[1e-5], evaluations
+
+
+def test_a_cluster_in_another_particle_order_follows_the_original_bitwise(monkeypatch):
+    """A superquadric pair is solved once, from the side of its lower id in the whole scene
+    (``Simulation(global_ids=...)``, as an MPI rank's local part of a scene has them): the cluster
+    with its particles given in another order, rows sorted by those ids, follows the original
+    bitwise (float64, friction, warm starts over rebuilds)."""
+    import copy
+
+    from warpdem.scene import Particles
+    from warpdem.step_tuning import ENVIRONMENT_VARIABLE
+
+    monkeypatch.setenv(ENVIRONMENT_VARIABLE, "rows_by_id=1")
+    scene = _cluster()
+    p = scene.particles
+    order = np.random.default_rng(5).permutation(p.count)
+    moved = copy.deepcopy(scene)
+    moved.particles = Particles()
+    moved.particles.append(p.position[order], p.velocity[order], p.angular_velocity[order], p.radius[order],
+                           p.material[order], p.shape[order], p.orientation[order])
+    original = wd.Simulation(scene, device="cpu", safety_warnings=False)
+    shuffled = wd.Simulation(moved, device="cpu", safety_warnings=False, global_ids=order)
+    original.run(duration=0.1)
+    shuffled.run(duration=0.1)
+    assert original.solver.rebuild_count > 2 and original.kinetic_energy() < 0.9 * _cluster_energy()
+    for name in ("positions", "velocities", "angular_momenta", "orientations"):
+        assert np.array_equal(getattr(shuffled, name)(), getattr(original, name)()[order]), name
+
+
+def _cluster_energy():
+    return wd.Simulation(_cluster(), device="cpu", safety_warnings=False).kinetic_energy()

@@ -104,9 +104,11 @@ class NeighborList:
         self.key_bits = max(1, int(self.grid.cell_count - 1).bit_length())
         self.capacity = 0
         self._allocate_lists(capacity)
-        # rows_by_id: the key each particle (scene order) is sorted by in its partners' rows
+        # each particle's id in the whole scene (scene order): what rows are sorted by with
+        # rows_by_id, and a superquadric pair's canonical order (superquadric_pass)
         self.rows_by_id = bool(rows_by_id)
-        self.row_key = wp.array(np.arange(n if rows_by_id else 1, dtype=np.int32), device=dev)
+        keyed = self.rows_by_id or model.config.superquadrics
+        self.row_key = wp.array(np.arange(n if keyed else 1, dtype=np.int32), device=dev)
         # mesh walls: candidate triangles per particle, the time of the last rebuild [s]
         self.mesh_kernel = mesh_candidate_kernel(model.config.float_type, model.config.moving_meshes)
         self.mesh_rebuild_time = wp.zeros(1, dtype=wp.float64, device=dev)
@@ -115,9 +117,10 @@ class NeighborList:
         self.clock, self.dt = None, 0.0  # the solver's step clock and time step (the mesh poses at a rebuild)
 
     def set_row_keys(self, keys) -> None:
-        """The keys (scene order, distinct ints) rows are sorted by with ``rows_by_id``: the
-        particles' ids in the whole scene when this list is one rank's (default: the scene index)."""
-        if self.rows_by_id:
+        """The particles' ids in the whole scene when this list is one rank's (scene order,
+        distinct ints; default: the scene index): rows are sorted by them with ``rows_by_id``,
+        and superquadric pairs are solved in their order."""
+        if self.row_key.shape[0] > 1 or len(keys) == 1:
             self.row_key.assign(np.asarray(keys, dtype=np.int32))
 
     def regrid(self, radius_max: float) -> None:

@@ -457,7 +457,7 @@ class Simulation:
         wp.launch(
             self.solver.evaluate_kernel, n,
             inputs=[s.position, s.velocity, s.angular_velocity, s.orientation, s.radius, s.material, s.particle_id,
-                    s.shape, nl.count, nl.neighbor, nl.spring, nl.warm_start, m.wall_origin, m.wall_normal,
+                    nl.row_key, s.shape, nl.count, nl.neighbor, nl.spring, nl.warm_start, m.wall_origin, m.wall_normal,
                     m.wall_velocity, m.wall_material, nl.wall_spring, m.pair_params, m.material_density,
                     m.shape_half_axes, m.shape_exponents, m.shape_volume, m.shape_inertia, v3(*m.box_length), m.cell,
                     ft(self.time), ft(self.dt)],

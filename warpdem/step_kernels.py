@@ -389,6 +389,7 @@ def step_kernels(cfg: KernelConfig, tuning: StepTuning = StepTuning()):
         radius: wp.array(dtype=ft),
         material: wp.array(dtype=wp.int32),
         particle_id: wp.array(dtype=wp.int32),
+        row_key: wp.array(dtype=wp.int32),
         shape: wp.array(dtype=wp.int32),
         neighbor_count: wp.array(dtype=wp.int32),
         neighbor: wp.array2d(dtype=wp.int32),
@@ -455,7 +456,7 @@ def step_kernels(cfg: KernelConfig, tuning: StepTuning = StepTuning()):
             shape_i, mi, inertia_i, qi, axes_i, exps_i = superquadric_body(
                 i, ri, material_density[mat_i], shape, orientation, shape_half_axes, shape_exponents, shape_volume,
                 shape_inertia)
-            id_i = particle_id[i]
+            id_i = row_key[particle_id[i]]  # a pair's canonical order: by id in the whole scene
         zero = vec3(ft(0.0))
         box, rate = cell_now(box_length, cell)
         for k in range(neighbor_count[i]):
@@ -492,8 +493,8 @@ def step_kernels(cfg: KernelConfig, tuning: StepTuning = StepTuning()):
                     evaluations = int(0)
                     converged = bool(True)
                     touching, n, delta, fn, f, t, s_new, warm, lever, evaluations, converged = particle_pair(
-                        d, dist2, id_i, particle_id[j], mat_i, mat_j, qi, shape_i, axes_i, exps_i, ri, mi, inertia_i,
-                        vi, wi, orientation[j], shape[j], rj, velocity[j], angular_velocity[j], s, warm_start[k, i],
+                        d, dist2, id_i, row_key[particle_id[j]], mat_i, mat_j, qi, shape_i, axes_i, exps_i, ri, mi,
+                        inertia_i, vi, wi, orientation[j], shape[j], rj, velocity[j], angular_velocity[j], s, warm_start[k, i],
                         pair_params, material_density, shape_half_axes, shape_exponents, shape_volume, shape_inertia,
                         dt,
                     )

@@ -1,7 +1,8 @@
 """The superquadric pair pass: each pair with a superquadric solved once per step, before the
 step kernel (which then only sums the forces the pass wrote for both rows).
 
-Each such pair is solved by the entry of its lower-id particle, which writes the force, torque,
+Each such pair is solved by the entry of its lower-id particle (``row_key``: the id in the whole
+scene, so that one rank's part of a scene solves a pair as the whole scene does), which writes the force, torque,
 spring and warm start of both rows (j's entry for i found by a search of j's row); other
 entries write other slots, so there is no race and the result does not depend on the order the
 pairs are solved in. A pair found apart keeps a lower bound of its distance in ``pair_gap``
@@ -44,14 +45,14 @@ def make_superquadric_pass(cfg: KernelConfig) -> SuperquadricPass:
     def needs_solve(k: int, i: int, id_i: int, sphere_i: wp.bool, vi: vec3, wi: vec3, ri: ft, dt: ft,
                     velocity: wp.array(dtype=vec3), angular_velocity: wp.array(dtype=vec3),
                     radius: wp.array(dtype=ft), particle_id: wp.array(dtype=wp.int32),
-                    shape: wp.array(dtype=wp.int32), neighbor: wp.array2d(dtype=wp.int32),
-                    pair_gap: wp.array2d(dtype=ft)):
+                    row_key: wp.array(dtype=wp.int32), shape: wp.array(dtype=wp.int32),
+                    neighbor: wp.array2d(dtype=wp.int32), pair_gap: wp.array2d(dtype=ft)):
         # Whether entry k of row i is solved this step: a pair with a superquadric, seen from its
         # lower id, not known to be apart. A pair known apart by `gap` (its forces and springs
         # were written as zero then) takes off twice the most any surface point moved in the
         # last step and is skipped.
         j = neighbor[k, i]
-        if (sphere_i and shape[j] < 0) or particle_id[j] < id_i:
+        if (sphere_i and shape[j] < 0) or row_key[particle_id[j]] < id_i:
             return False
         gap = pair_gap[k, i]
         if gap > ft(0.0):
@@ -65,7 +66,7 @@ def make_superquadric_pass(cfg: KernelConfig) -> SuperquadricPass:
         k: int, i: int,
         position: wp.array(dtype=vec3), velocity: wp.array(dtype=vec3), angular_velocity: wp.array(dtype=vec3),
         orientation: wp.array(dtype=quat), radius: wp.array(dtype=ft), material: wp.array(dtype=wp.int32),
-        particle_id: wp.array(dtype=wp.int32), shape: wp.array(dtype=wp.int32),
+        particle_id: wp.array(dtype=wp.int32), row_key: wp.array(dtype=wp.int32), shape: wp.array(dtype=wp.int32),
         neighbor_count: wp.array(dtype=wp.int32), neighbor: wp.array2d(dtype=wp.int32),
         spring: wp.array2d(dtype=vec3), warm_start: wp.array2d(dtype=vec3), pair_params: wp.array2d(dtype=params_t),
         material_density: wp.array(dtype=ft), shape_half_axes: wp.array(dtype=vec3),
@@ -101,7 +102,7 @@ def make_superquadric_pass(cfg: KernelConfig) -> SuperquadricPass:
             if wp.static(cfg.friction):
                 s = spring[k, i]
             touching, n, delta, fn, f_i, t_i, t_ji, s_i, warm, lever, evaluations, converged = superquadric_pair(
-                d, particle_id[i], particle_id[j], material[j], qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi,
+                d, row_key[particle_id[i]], row_key[particle_id[j]], material[j], qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi,
                 wi, orientation[j], shape[j], rj, velocity[j], angular_velocity[j], s, warm_start[k, i],
                 pair_params[mat_i, material[j]], material_density, shape_half_axes, shape_exponents, shape_volume,
                 shape_inertia, dt,
@@ -135,7 +136,7 @@ def make_superquadric_pass(cfg: KernelConfig) -> SuperquadricPass:
     @wp.kernel(module="unique", enable_backward=False)
     def select(
         velocity: wp.array(dtype=vec3), angular_velocity: wp.array(dtype=vec3), radius: wp.array(dtype=ft),
-        particle_id: wp.array(dtype=wp.int32), shape: wp.array(dtype=wp.int32),
+        particle_id: wp.array(dtype=wp.int32), row_key: wp.array(dtype=wp.int32), shape: wp.array(dtype=wp.int32),
         neighbor_count: wp.array(dtype=wp.int32), neighbor: wp.array2d(dtype=wp.int32), dt: ft,
         status: wp.array(dtype=wp.int32), pair_gap: wp.array2d(dtype=ft),
         work: wp.array(dtype=wp.vec2i), work_count: wp.array(dtype=wp.int32),
@@ -144,15 +145,15 @@ def make_superquadric_pass(cfg: KernelConfig) -> SuperquadricPass:
         k, i = wp.tid()
         if status[st.FROZEN] != 0 or k >= neighbor_count[i]:
             return
-        if needs_solve(k, i, particle_id[i], shape[i] < 0, velocity[i], angular_velocity[i], radius[i], dt,
-                       velocity, angular_velocity, radius, particle_id, shape, neighbor, pair_gap):
+        if needs_solve(k, i, row_key[particle_id[i]], shape[i] < 0, velocity[i], angular_velocity[i], radius[i], dt,
+                       velocity, angular_velocity, radius, particle_id, row_key, shape, neighbor, pair_gap):
             work[wp.atomic_add(work_count, 0, 1)] = wp.vec2i(k, i)
 
     @wp.kernel(module="unique", enable_backward=False)
     def solve_listed(
         position: wp.array(dtype=vec3), velocity: wp.array(dtype=vec3), angular_velocity: wp.array(dtype=vec3),
         orientation: wp.array(dtype=quat), radius: wp.array(dtype=ft), material: wp.array(dtype=wp.int32),
-        particle_id: wp.array(dtype=wp.int32), shape: wp.array(dtype=wp.int32),
+        particle_id: wp.array(dtype=wp.int32), row_key: wp.array(dtype=wp.int32), shape: wp.array(dtype=wp.int32),
         neighbor_count: wp.array(dtype=wp.int32), neighbor: wp.array2d(dtype=wp.int32),
         spring: wp.array2d(dtype=vec3), warm_start: wp.array2d(dtype=vec3), pair_params: wp.array2d(dtype=params_t),
         material_density: wp.array(dtype=ft), shape_half_axes: wp.array(dtype=vec3),
@@ -168,7 +169,7 @@ def make_superquadric_pass(cfg: KernelConfig) -> SuperquadricPass:
             return
         entry = work[w]
         solve_entry(entry[0], entry[1], position, velocity, angular_velocity, orientation, radius, material,
-                    particle_id, shape, neighbor_count, neighbor, spring, warm_start, pair_params, material_density,
+                    particle_id, row_key, shape, neighbor_count, neighbor, spring, warm_start, pair_params, material_density,
                     shape_half_axes, shape_exponents, shape_volume, shape_inertia, box_length, dt, status, pair_gap,
                     pair_force, pair_torque)
 
@@ -176,7 +177,7 @@ def make_superquadric_pass(cfg: KernelConfig) -> SuperquadricPass:
     def solve_rows(
         position: wp.array(dtype=vec3), velocity: wp.array(dtype=vec3), angular_velocity: wp.array(dtype=vec3),
         orientation: wp.array(dtype=quat), radius: wp.array(dtype=ft), material: wp.array(dtype=wp.int32),
-        particle_id: wp.array(dtype=wp.int32), shape: wp.array(dtype=wp.int32),
+        particle_id: wp.array(dtype=wp.int32), row_key: wp.array(dtype=wp.int32), shape: wp.array(dtype=wp.int32),
         neighbor_count: wp.array(dtype=wp.int32), neighbor: wp.array2d(dtype=wp.int32),
         spring: wp.array2d(dtype=vec3), warm_start: wp.array2d(dtype=vec3), pair_params: wp.array2d(dtype=params_t),
         material_density: wp.array(dtype=ft), shape_half_axes: wp.array(dtype=vec3),
@@ -189,16 +190,16 @@ def make_superquadric_pass(cfg: KernelConfig) -> SuperquadricPass:
         first, i = wp.tid()
         if status[st.FROZEN] != 0:
             return
-        id_i = particle_id[i]
+        id_i = row_key[particle_id[i]]
         sphere_i = shape[i] < 0
         vi = velocity[i]
         wi = angular_velocity[i]
         ri = radius[i]
         for k in range(first, neighbor_count[i], entry_stride):
             if needs_solve(k, i, id_i, sphere_i, vi, wi, ri, dt, velocity, angular_velocity, radius, particle_id,
-                           shape, neighbor, pair_gap):
+                           row_key, shape, neighbor, pair_gap):
                 solve_entry(k, i, position, velocity, angular_velocity, orientation, radius, material, particle_id,
-                            shape, neighbor_count, neighbor, spring, warm_start, pair_params, material_density,
+                            row_key, shape, neighbor_count, neighbor, spring, warm_start, pair_params, material_density,
                             shape_half_axes, shape_exponents, shape_volume, shape_inertia, box_length, dt, status,
                             pair_gap, pair_force, pair_torque)
 
