@@ -30,6 +30,11 @@ def compare(comm, make_scene, steps: int, grid, length: float, migrates: bool = 
     spread.step(steps)
     x, w = spread.gather("position"), spread.gather("angular_velocity")
     problems = []
+    if spread.superquadrics:  # the rotational state too, bit for bit
+        for name, mine in (("orientation", single.orientations()), ("angular_momentum", single.angular_momenta())):
+            if not np.array_equal(spread.gather(name), mine):
+                problems.append(f"superquadric {name}s differ from one rank's by "
+                                f"{np.abs(spread.gather(name) - mine).max():.3e}")
     d = x - single.positions()
     if length:
         d -= length * np.round(d / length)  # the same particle, perhaps wrapped differently
@@ -92,6 +97,14 @@ def chung_ooi_set():
     return scene
 
 
+def superquadric_cluster():
+    """Superquadrics (blocky and ellipsoids) and spheres colliding with friction, no gravity (the
+    cluster of tests/test_superquadric_engine.py)."""
+    from test_superquadric_engine import _cluster
+
+    return _cluster()
+
+
 def chung_ooi_t2():
     """Chung & Ooi's T2: spheres of R = 0.1 m (aluminium and magnesium alloys) onto a rigid plane
     at 0.2 m/s, e = 1, one near each end of a domain wide enough for four slabs of their halo;
@@ -143,6 +156,9 @@ def main() -> int:
     gas_bits, report_gas_bits = compare(comm, gas, 400, along_x, length=0.04, bitwise=True)
     mesh, report_mesh = compare(comm, mesh_floor, 5000, along_x, length=0.0, migrates=False, bitwise=True)
     gas_grid, report_gas_grid = compare(comm, gas, 400, boxes, length=0.04, bitwise=True)
+    grains, report_grains = compare(comm, superquadric_cluster, 1500, along_x, length=0.0, migrates=False,
+                                    bitwise=True)
+    gas_grid += grains
     pile_grid, report_pile_grid = compare(comm, pile, 600, (2, 1, 2) if size == 4 else boxes, length=0.0,
                                           bitwise=True)
     problems = [p for part in comm.gather(problems + more + impact + chung_ooi + gas_bits + mesh + gas_grid
@@ -153,6 +169,7 @@ def main() -> int:
               f"periodic gas (rows by id): {report_gas_bits}\n"
               f"sliding mesh floor (rows by id): {report_mesh}\n"
               f"periodic gas on a grid (rows by id): {report_gas_grid}\n"
+              f"superquadric cluster (rows by id): {report_grains}\n"
               f"walled pile on a grid (rows by id): {report_pile_grid}")
         print("\n".join(problems) if problems else f"ok on {comm.Get_size()} ranks")
         return 1 if problems else 0

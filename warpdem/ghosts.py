@@ -1,8 +1,8 @@
 """Writing the ghosts' state on the device (``Simulation.set_ghost_states``).
 
 A ghost is a read-only copy of a particle another MPI rank integrates (``Simulation(ghosts=G)``:
-the scene's last G particles). After each step its owner's new state arrives on the host in
-scene order; one kernel over the particles writes it into the sorted state (a ghost's sorted
+the scene's last G particles). After each step its owner's new state (and a superquadric's
+orientation) arrives on the host in scene order; one kernel over the particles writes it into the sorted state (a ghost's sorted
 slot is wherever the last rebuild put it) and raises the rebuild flag when a ghost moved more
 than skin / 2 from where the last rebuild saw it - the step's own trigger for the others. No
 array is read back to the host.
@@ -42,13 +42,28 @@ def make_set_ghosts_kernel(ft, periodic: tuple):
     return set_ghosts
 
 
-def set_ghost_states(sim, positions, velocities, angular_velocities) -> None:
+@functools.cache
+def make_set_ghost_orientations_kernel(ft):
+    quat = wp.types.quaternion(ft)
+
+    @wp.kernel(module="unique", enable_backward=False)
+    def set_ghost_orientations(particle_id: wp.array(dtype=wp.int32), ghost_start: int,
+                               ghost_orientation: wp.array(dtype=quat), orientation: wp.array(dtype=quat)):
+        i = wp.tid()
+        row = particle_id[i] - ghost_start
+        if row >= 0:
+            orientation[i] = ghost_orientation[row]
+
+    return set_ghost_orientations
+
+
+def set_ghost_states(sim, positions, velocities, angular_velocities, orientations=None) -> None:
     """See :meth:`warpdem.Simulation.set_ghost_states`."""
     m, solver = sim.model, sim.solver
     if not m.config.ghosts:
         raise ValueError("set_ghost_states: this Simulation has no ghosts (Simulation(..., ghosts=G))")
-    if m.config.superquadrics:
-        raise ValueError("set_ghost_states: ghosts are spheres only for now")
+    if m.config.superquadrics and orientations is None:
+        raise ValueError("set_ghost_states: superquadric ghosts need their orientations")
     count = m.particle_count - m.ghost_start
     ft, dev = m.config.float_type, m.device
     xvw = np.concatenate([np.asarray(a, dtype=np.float64).reshape(count, 3)
@@ -59,6 +74,13 @@ def set_ghost_states(sim, positions, velocities, angular_velocities) -> None:
                       solver.neighbors.reference_position,
                       m.vec3(*m.box_length), ft(solver._trigger)],
               outputs=[state.position, state.velocity, state.angular_velocity, solver.rebuild_flag], device=dev)
+    if m.config.superquadrics:
+        # (w, x, y, z) rows as Warp's (x, y, z, w)
+        q = np.asarray(orientations, dtype=np.float64).reshape(count, 4)[:, [1, 2, 3, 0]]
+        wp.launch(make_set_ghost_orientations_kernel(ft), m.particle_count,
+                  inputs=[state.particle_id, m.ghost_start,
+                          wp.array(q.astype(np.dtype(sim.scene.precision)), dtype=wp.types.quaternion(ft), device=dev)],
+                  outputs=[state.orientation], device=dev)
     solver.refresh_packed()
 
 

@@ -246,14 +246,25 @@ class Simulation:
         scene.stages = list(self.scene.stages)
         return scene
 
-    def set_ghost_states(self, positions, velocities, angular_velocities) -> None:
+    def set_ghost_states(self, positions, velocities, angular_velocities, orientations=None) -> None:
         """The ghosts' state now (arrays (G, 3) in scene order of the ghosts: [m], [m/s], [rad/s];
-        ``ghosts`` of the constructor). Spheres only. Raises the rebuild flag where a ghost moved
-        more than skin / 2 since the last rebuild, as the step does for the others (on the
-        device: warpdem/ghosts.py)."""
+        ``ghosts`` of the constructor; superquadric scenes also ``orientations`` (G, 4)). Raises
+        the rebuild flag where a ghost moved more than skin / 2 since the last rebuild, as the
+        step does for the others (on the device: warpdem/ghosts.py)."""
         from .ghosts import set_ghost_states
 
-        set_ghost_states(self, positions, velocities, angular_velocities)
+        set_ghost_states(self, positions, velocities, angular_velocities, orientations)
+
+    def set_angular_momenta(self, angular_momenta) -> None:
+        """Superquadric scenes: the space-frame angular momenta (N, 3) in scene order [kg m^2/s],
+        as they are (a Simulation computes them from the scene's angular velocities, which loses
+        the last bits of a running state's: an MPI rank's fresh part of a scene sets them)."""
+        if not self.model.config.superquadrics:
+            raise ValueError("set_angular_momenta: superquadric scenes only (spheres keep I w)")
+        state = self.solver.state
+        values = np.asarray(angular_momenta, dtype=np.float64).reshape(self.model.particle_count, 3)
+        sorted_values = values[state.particle_id.numpy()].astype(np.dtype(self.scene.precision))
+        state.angular_momentum.assign(wp.array(sorted_values, dtype=self.model.vec3, device=self.device))
 
     def scale_radii(self, factor: float) -> None:
         """Multiply every sphere's radius by ``factor`` (radius expansion: a specimen grown in

@@ -70,32 +70,40 @@ def exchange_ghosts(comm, decomposition: GridDecomposition, owned: dict, lists=N
 
 
 class GhostRefresh:
-    """The per-step refresh of a fixed set of ghosts: the owners' new positions, velocities and
-    angular velocities in one buffer-based ``Alltoallv`` (no pickling), delivered in the order a
-    first :func:`exchange_ghosts` gave them (``received``: its counts per source rank; ``pick``:
-    the indices of the ghosts kept, into the concatenation of what arrives). Positions travel
+    """The per-step refresh of a fixed set of ghosts: the owners' new ``fields`` (default
+    positions, velocities and angular velocities; superquadrics add orientations) in one
+    buffer-based ``Alltoallv`` (no pickling), delivered in the order a first
+    :func:`exchange_ghosts` gave them (``received``: its counts per source rank; ``pick``: the
+    indices of the ghosts kept, into the concatenation of what arrives). Positions travel
     unshifted (the receiver's own minimum image finds a periodic copy)."""
 
-    FIELDS = ("position", "velocity", "angular_velocity")
+    FIELDS = (("position", 3), ("velocity", 3), ("angular_velocity", 3))
 
-    def __init__(self, comm, lists, received, pick):
+    def __init__(self, comm, lists, received, pick, fields=FIELDS):
         self.comm = comm
+        self.fields = tuple(fields)
+        width = sum(w for _, w in self.fields)
         self.indices = [index for index, _ in lists]
-        self.send_counts = np.array([len(index) for index in self.indices]) * 9
-        self.receive_counts = np.asarray(received) * 9
+        self.send_counts = np.array([len(index) for index in self.indices]) * width
+        self.receive_counts = np.asarray(received) * width
         self.pick = np.asarray(pick)
+        self.width = width
 
     def __call__(self, owned: dict) -> dict:
         """The ghosts' fields from ``owned`` (this rank's particles, the arrays the lists index)."""
         from mpi4py import MPI
 
-        everything = np.hstack([np.asarray(owned[name], dtype=np.float64) for name in self.FIELDS])
+        everything = np.hstack([np.asarray(owned[name], dtype=np.float64).reshape(-1, w) for name, w in self.fields])
         send = np.ascontiguousarray(everything[np.concatenate(self.indices).astype(np.int64)])
         receive = np.empty(int(self.receive_counts.sum()), dtype=np.float64)
         self.comm.Alltoallv([send, self.send_counts, _displacements(self.send_counts), MPI.DOUBLE],
                             [receive, self.receive_counts, _displacements(self.receive_counts), MPI.DOUBLE])
-        values = receive.reshape(-1, 9)[self.pick]
-        return {name: values[:, 3 * k:3 * k + 3] for k, name in enumerate(self.FIELDS)}
+        values = receive.reshape(-1, self.width)[self.pick]
+        out, start = {}, 0
+        for name, w in self.fields:
+            out[name] = values[:, start:start + w]
+            start += w
+        return out
 
 
 def _displacements(counts: np.ndarray) -> np.ndarray:

@@ -30,7 +30,9 @@ from .decomposition import GridDecomposition, grid_shape, slabs
 from .exchange import GhostRefresh, exchange_ghosts, migrate, send_lists
 from .history import contact_history, empty_history, rows_of, set_contact_history
 
-FIELDS = ("position", "velocity", "angular_velocity")
+FIELDS = ("position", "velocity", "angular_velocity")  # the motion every particle has
+ROTATION = ("orientation", "angular_momentum")  # and a superquadric scene's
+ATTRIBUTES = ("radius", "material", "shape")  # fixed between decompositions
 
 
 class DistributedSimulation:
@@ -39,15 +41,19 @@ class DistributedSimulation:
     the least area (:func:`~warpdem.parallel.decomposition.grid_shape`).
 
     ``dt`` / ``dt_factor`` / ``skin`` as for :class:`warpdem.Simulation` (the same on every
-    rank); spheres, plane walls and mesh walls; no superquadrics, fluid or specimen controls
+    rank); spheres and superquadrics, plane walls and mesh walls; no fluid or specimen controls
     yet. A restart passes the contact ``history`` (:mod:`warpdem.parallel.history`, by particle
-    id: each rank keeps the rows of its particles) and the ``step_count`` the scene's state is at."""
+    id: each rank keeps the rows of its particles), the ``step_count`` the scene's state is at
+    and, with superquadrics, their ``angular_momenta`` (N, 3) (recomputed from the angular
+    velocities they would lose bits)."""
 
     def __init__(self, comm, scene, grid=None, axis=None, device="cpu", dt=None, dt_factor: float = 0.2, skin=None,
-                 history=None, step_count: int = 0):
+                 history=None, step_count: int = 0, angular_momenta=None):
         p = scene.particles
-        if p.is_superquadric.any() or scene.fluid is not None or scene.specimen_walls is not None:
-            raise ValueError("DistributedSimulation: spheres, plane walls and mesh walls only for now")
+        if scene.fluid is not None or scene.specimen_walls is not None:
+            raise ValueError("DistributedSimulation: spheres and superquadrics with plane and mesh walls only for now")
+        self.superquadrics = bool(p.is_superquadric.any())
+        self.motion = FIELDS + (ROTATION if self.superquadrics else ())
         self.comm, self.scene, self.device = comm, scene, device
         self.dt_critical = critical_time_step(scene)
         self.dt = float(dt) if dt is not None else dt_factor * self.dt_critical
@@ -71,7 +77,14 @@ class DistributedSimulation:
         everything = {"id": np.arange(p.count, dtype=np.int64), "position": p.position.astype(np.float64),
                       "velocity": p.velocity.astype(np.float64),
                       "angular_velocity": p.angular_velocity.astype(np.float64),
-                      "radius": p.radius.astype(np.float64), "material": p.material.astype(np.int64)}
+                      "radius": p.radius.astype(np.float64), "material": p.material.astype(np.int64),
+                      "shape": p.shape.astype(np.int64)}
+        if self.superquadrics:
+            # at the start the local Simulations compute the angular momenta from the angular
+            # velocities as one rank's does; a restart gives them as they were
+            everything["orientation"] = p.orientation.astype(np.float64)
+            if angular_momenta is not None:
+                everything["angular_momentum"] = np.asarray(angular_momenta, dtype=np.float64).reshape(-1, 3)
         decomposition = self._balanced(everything["position"])
         mine = decomposition.owner(everything["position"]) == comm.Get_rank()
         self._build({k: v[mine] for k, v in everything.items()}, decomposition, history=history)
@@ -95,7 +108,7 @@ class DistributedSimulation:
         local = {k: np.concatenate([owned[k], ghosts[k]]) for k in owned}
         self.owned_count, self.ghost_count = len(owned["id"]), len(ghosts["id"])
         self.ids = local["id"]
-        self._fixed = {k: owned[k] for k in ("radius", "material")}  # the owned particles' attributes
+        self._fixed = {k: owned[k] for k in ATTRIBUTES}  # the owned particles' attributes
         self._empty = {k: v[:0] for k, v in owned.items()}  # a rank without particles
         self.sim = None  # a rank whose box holds no particle (nor ghost) still takes part in the exchanges
         if len(self.ids):
@@ -103,25 +116,23 @@ class DistributedSimulation:
                                      allow_overlap=True, ghosts=self.ghost_count, safety_warnings=False,
                                      global_ids=self.ids)
             self.sim.step_count = self.step_count
+            if "angular_momentum" in local:
+                self.sim.set_angular_momenta(local["angular_momentum"])
             if self.sim.model.config.moving_meshes and self.step_count:
                 self.sim.solver.rebuild_now(self.step_count)  # mesh candidates where the meshes are now
             if history is not None:
                 set_contact_history(self.sim, history, ids=self.ids)
 
     def _local_scene(self, local: dict):
+        """The scene with ``local``'s particles (owned, then ghosts), their values as they are."""
+        from ..scene import Particles
+
         scene = copy.deepcopy(self.scene)
-        names = list(scene.materials)
-        scene.particles = type(scene.particles)()
-        start = 0
-        materials = local["material"]
-        while start < len(materials):  # runs of one material, in order
-            end = start + 1
-            while end < len(materials) and materials[end] == materials[start]:
-                end += 1
-            scene.add_spheres(local["position"][start:end], local["radius"][start:end], names[materials[start]],
-                              velocities=local["velocity"][start:end],
-                              angular_velocities=local["angular_velocity"][start:end])
-            start = end
+        n = len(local["id"])
+        orientation = local.get("orientation", np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)))
+        scene.particles = Particles()
+        scene.particles.append(local["position"], local["velocity"], local["angular_velocity"], local["radius"],
+                               local["material"], local["shape"], orientation)
         return scene
 
     # ------------------------------------------------------------------ stepping
@@ -139,11 +150,15 @@ class DistributedSimulation:
         """The owned particles' ids and motion (host copies), with radius and material if
         ``attributes`` (they do not change between decompositions)."""
         if self.sim is None:
-            owned = {k: self._empty[k] for k in ("id", *FIELDS)}
+            owned = {k: self._empty[k] if k in self._empty else np.zeros((0, 4 if k == "orientation" else 3))
+                     for k in ("id", *self.motion)}
         else:
             n, state = self.owned_count, self.sim.solver.state
             ids = state.particle_id.numpy()
             owned = {"id": self.ids[:n], **{k: self.sim._scene_order(getattr(state, k), ids)[:n] for k in FIELDS}}
+            if self.superquadrics:
+                owned["orientation"] = self.sim.orientations()[:n]
+                owned["angular_momentum"] = self.sim.angular_momenta()[:n]
         return {**owned, **self._fixed} if attributes else owned
 
     def _exchange(self, owned: dict) -> dict:
@@ -159,13 +174,15 @@ class DistributedSimulation:
         if any(self.periodic):
             _, keep = np.unique(ghosts["id"], return_index=True)  # sorted by (id, image): deterministic
             keep = keep[~np.isin(ghosts["id"][keep], owned["id"])]
-        self._refresh = GhostRefresh(self.comm, self._send, received, order[keep])
+        fields = GhostRefresh.FIELDS + ((("orientation", 4),) if self.superquadrics else ())
+        self._refresh = GhostRefresh(self.comm, self._send, received, order[keep], fields=fields)
         return {k: v[keep] for k, v in ghosts.items()}
 
     def _refresh_ghosts(self) -> None:
         ghosts = self._refresh(self._owned_state(attributes=False))
         if self.ghost_count:
-            self.sim.set_ghost_states(ghosts["position"], ghosts["velocity"], ghosts["angular_velocity"])
+            self.sim.set_ghost_states(ghosts["position"], ghosts["velocity"], ghosts["angular_velocity"],
+                                      ghosts.get("orientation"))
 
     def owned_history(self, owned_ids) -> dict:
         """The contact history of this rank's own particles ``owned_ids`` (a ghost's rows are
@@ -237,7 +254,8 @@ class DistributedSimulation:
 
     def gather(self, name: str) -> np.ndarray:
         """A per-particle quantity of the whole scene, ordered by particle id, on every rank
-        (``"position"``, ``"velocity"``, ``"angular_velocity"``)."""
+        (``"position"``, ``"velocity"``, ``"angular_velocity"``; superquadric scenes also
+        ``"orientation"`` and ``"angular_momentum"``)."""
         state = self._owned_state()
         parts = self.comm.allgather((state["id"], state[name]))
         ids = np.concatenate([i for i, _ in parts])
