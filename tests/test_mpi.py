@@ -164,9 +164,10 @@ def test_what_the_distributed_runner_refuses_and_how_it_cuts():
     with pytest.raises(ValueError, match="KXxKYxKZ"):
         parse_grid("2x2", 4)
     scene.add_mesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], "glass", triangles=[[0, 1, 2]])
-    _refuse_unsupported(scene)  # planes and meshes are covered
     scene.add_superquadrics([[0.05, 0.005, 0.02]], (0.001, 0.0008, 0.0006), exponents=(1.0, 1.0), material="glass")
-    with pytest.raises(ValueError, match="superquadrics.*run it on one rank"):
+    _refuse_unsupported(scene)  # planes, meshes and superquadrics are covered
+    scene.add_box((-0.01, -0.01, -0.01), (0.02, 0.02, 0.05), "glass", specimen=True)
+    with pytest.raises(ValueError, match="specimen walls.*run it on one rank"):
         _refuse_unsupported(scene)
     assert launched_on_several_ranks() in (False, True)  # (depends on how pytest was started)
 
@@ -293,3 +294,82 @@ def test_contacts_and_paraview_files_of_a_run_on_several_ranks(tmp_path):
                                "again"], cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert exported.returncode == 0, exported.stderr
     assert "merged the parts" in exported.stdout and (tmp_path / "again/particles.pvd").exists()
+
+
+GRAINS = """# superquadrics (blocky) and spheres falling into a box (the MPI command-line tests)
+gravity = [0.0, 0.0, -9.81]
+precision = "float64"
+
+[materials.sand]
+density = 2600.0
+young = 5.0e7
+poisson = 0.25
+friction = 0.5
+restitution = 0.5
+
+[[spheres]]
+material = "sand"
+lattice = { lo = [0.0, 0.0, 0.0], hi = [0.012, 0.012, 0.0026], spacing = 0.0026, jitter = 0.0002 }
+radius = 0.0009
+seed = 1
+
+[[superquadrics]]
+material = "sand"
+lattice = { lo = [0.0, 0.0, 0.004], hi = [0.012, 0.012, 0.013], spacing = 0.003 }
+half_axes = [0.0013, 0.001, 0.0008]
+exponents = [0.6, 0.8]
+random_orientations = true
+seed = 2
+
+[[boxes]]
+lo = [-0.0015, -0.0015, -0.0015]
+hi = [0.0135, 0.0135, 0.03]
+material = "sand"
+
+[run]
+steps = 8000
+
+[output]
+interval = 0.01
+"""
+
+
+def test_superquadrics_under_mpirun_equal_one_rank_and_restart_on_other_ranks(tmp_path):
+    """A pile of superquadrics and spheres (`[[superquadrics]]` in the scene file): 2 ranks write
+    one rank's results bitwise at every snapshot (orientations and kinetic energy included, rows
+    sorted by id); a 2-rank run stopped by SIGINT (its checkpoint taken where the lists were just
+    rebuilt) and resumed on 3 ranks ends bitwise where one rank does."""
+    import os
+    import signal
+    import time
+
+    import numpy as np
+
+    import warpdem as wd
+
+    (tmp_path / "pile.toml").write_text(GRAINS)
+    _warpdem(tmp_path, 1, "--out", "one")
+    _warpdem(tmp_path, 2, "--out", "two")
+    one, two = wd.read_results(tmp_path / "one/results.h5"), wd.read_results(tmp_path / "two/results.h5")
+    assert len(one["time"]) == len(two["time"]) >= 4 and one["coordination_number"][-1] > 0.3
+    assert not np.allclose(one["orientation"][-1], one["orientation"][0])  # they turned
+    for name in (*STATE, "orientation", "kinetic_energy", "coordination_number"):
+        np.testing.assert_array_equal(two[name], one[name], err_msg=name)
+
+    env = {**os.environ, "WARPDEM_STEP_TUNING": "rows_by_id=1"}
+    run = subprocess.Popen([_mpiexec(), "-n", "2", sys.executable, "-m", "warpdem.cli", "run", "pile.toml", "--out",
+                            "stop", "--no-progress"], cwd=tmp_path, env=env, stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and run.poll() is None and _snapshots_written(tmp_path / "stop") < 2:
+        time.sleep(0.2)
+    run.send_signal(signal.SIGINT)
+    out, err = run.communicate(timeout=300)
+    assert run.returncode == 130, out[-2000:] + err[-2000:]
+    step = int(wd.read_results(tmp_path / "stop/results.h5")["step"][-1])
+    assert 0 < step < 8000
+    out = _warpdem(tmp_path, 3, "--out", "stop", "--resume", "stop/checkpoint.h5")
+    assert f"resumed from stop/checkpoint.h5 at step {step}" in out
+    resumed = wd.read_results(tmp_path / f"stop/results_from_step{step}.h5")
+    for name in (*STATE, "orientation"):
+        np.testing.assert_array_equal(resumed[name][-1], one[name][-1], err_msg=name)

@@ -21,12 +21,13 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from ..model import kinetic_energy, particle_masses, principal_inertia
+from ..model import kinetic_energy, particle_masses, principal_inertia, rotation_matrices
 from ..output import CONTACT_FIELDS, HDF5Writer, results_header
 
 RESULTS_INDEX_FORMAT = "warpdem-results-parts"
 CHECKPOINT_FORMAT = "warpdem-distributed-checkpoint"
 STATE_FIELDS = ("position", "velocity", "angular_velocity")
+ROTATION_FIELDS = (("orientation", 4), ("angular_momentum", 3))  # superquadric scenes' parts also hold these
 
 
 def part_path(path: Path, rank: int) -> Path:
@@ -42,7 +43,8 @@ def index_path(path: Path) -> Path:
 class ResultsPart:
     """One rank's results part: append :meth:`write` snapshots, flushed as they come."""
 
-    def __init__(self, path: Path, rank: int, ranks: int, walls: int, meshes: int = 0, contacts: bool = False):
+    def __init__(self, path: Path, rank: int, ranks: int, walls: int, meshes: int = 0, contacts: bool = False,
+                 superquadrics: bool = False):
         path.parent.mkdir(parents=True, exist_ok=True)
         self.file = h5py.File(path, "w", libver="latest")
         self.file.attrs.update(rank=rank, ranks=ranks)
@@ -56,8 +58,9 @@ class ResultsPart:
             s.create_dataset(name, (0, meshes, 3), maxshape=(None, meshes, 3), dtype=np.float64, chunks=True)
         rows = self.file.create_group("rows")
         rows.create_dataset("id", (0,), maxshape=(None,), dtype=np.int64, chunks=(4096,))
-        for name in STATE_FIELDS:
-            rows.create_dataset(name, (0, 3), maxshape=(None, 3), dtype=np.float64, chunks=(4096, 3))
+        self.fields = [(name, 3) for name in STATE_FIELDS] + (list(ROTATION_FIELDS) if superquadrics else [])
+        for name, width in self.fields:
+            rows.create_dataset(name, (0, width), maxshape=(None, width), dtype=np.float64, chunks=(4096, width))
         self.contacts = contacts
         if contacts:  # the rank's share of the contacts (DistributedSimulation.owned_contacts), per snapshot
             c = self.file.create_group("contacts")
@@ -73,7 +76,7 @@ class ResultsPart:
         state = run._owned_state(attributes=False)
         rows, s = self.file["rows"], self.file["snapshots"]
         first = rows["id"].shape[0]
-        for name in ("id", *STATE_FIELDS):
+        for name in ("id", *(name for name, _ in self.fields)):
             _append_rows(rows[name], first, state[name])
         count = len(state["id"])
         if self.contacts:  # before the snapshot row: a part killed in between lacks the snapshot, not its contacts
@@ -175,7 +178,9 @@ def _complete_snapshots(f) -> int:
 
 
 def _merged_row(files, k: int, n: int, scene) -> dict:
-    state = {name: np.full((n, 3), np.nan) for name in STATE_FIELDS}
+    fields = [(name, 3) for name in STATE_FIELDS]
+    fields += [(name, width) for name, width in ROTATION_FIELDS if f"rows/{name}" in files[0]]
+    state = {name: np.full((n, width), np.nan) for name, width in fields}
     seen = np.zeros(n, dtype=np.int64)
     monitors = {"contact_count": 0, "max_overlap_ratio": 0.0, "wall_force": np.zeros((len(scene.planes), 3)),
                 "mesh_force": np.zeros((len(scene.meshes), 3)), "mesh_torque": np.zeros((len(scene.meshes), 3))}
@@ -184,7 +189,7 @@ def _merged_row(files, k: int, n: int, scene) -> dict:
         s = f["snapshots"]
         first, count = int(s["first"][k]), int(s["count"][k])
         ids = f["rows/id"][first:first + count]
-        for name in STATE_FIELDS:
+        for name, _ in fields:
             state[name][ids] = f[f"rows/{name}"][first:first + count]
         seen[ids] += 1
         times.add((float(s["time"][k]), int(s["step"][k])))
@@ -198,14 +203,18 @@ def _merged_row(files, k: int, n: int, scene) -> dict:
     time, step = times.pop()
     planes = scene.planes
     walls = np.array([np.asarray(pl.point) + time * np.asarray(pl.velocity) for pl in planes]).reshape(-1, 3)
-    orientation = np.zeros((n, 4))
-    orientation[:, 0] = 1.0
+    masses, inertia = particle_masses(scene), principal_inertia(scene)
+    if "orientation" in state:  # superquadrics: 1/2 pi . I^-1 pi with pi = R^T L, as Simulation.kinetic_energy
+        body = np.einsum("nji,nj->ni", rotation_matrices(state["orientation"]), state.pop("angular_momentum"))
+        energy = kinetic_energy(masses, inertia, state["velocity"], body_momenta=body)
+    else:
+        energy = kinetic_energy(masses, inertia, state["velocity"], state["angular_velocity"])
+        state["orientation"] = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
     poses = [mw.pose(time) for mw in scene.meshes]
     return {
-        "time": time, "step": step, "kinetic_energy": kinetic_energy(particle_masses(scene), principal_inertia(scene), state["velocity"],
-                                         state["angular_velocity"]),
+        "time": time, "step": step, "kinetic_energy": energy,
         "coordination_number": 2.0 * monitors["contact_count"] / n, "max_overlap_ratio": monitors["max_overlap_ratio"],
-        "wall_force": monitors["wall_force"], "wall_point": walls, **state, "orientation": orientation,
+        "wall_force": monitors["wall_force"], "wall_point": walls, **state,
         "mesh_force": monitors["mesh_force"], "mesh_torque": monitors["mesh_torque"],
         "mesh_pivot": np.array([c for _, c in poses]).reshape(-1, 3),
         "mesh_rotation": np.array([r for r, _ in poses]).reshape(-1, 3, 3),

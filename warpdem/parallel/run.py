@@ -7,7 +7,7 @@ chooses it. Results go to one part per
 rank plus an index, merged into the ordinary results file at the end (:mod:`.parts`); the
 checkpoint is one part per rank plus an index (at the end, every ``[output] checkpoint_interval``
 and on SIGINT / SIGTERM), and ``--resume`` restarts from it on any number of ranks. Scenes the
-runner does not cover yet (superquadrics, specimen walls, a fluid, stages) are refused with the
+runner does not cover yet (specimen walls, a fluid, stages) are refused with the
 reason.
 """
 
@@ -66,8 +66,6 @@ def rank_device(device: str, local_rank: int, cuda_count: int) -> str:
 
 def _refuse_unsupported(scene) -> None:
     reasons = []
-    if scene.particles.is_superquadric.any():
-        reasons.append("superquadrics")
     if scene.fluid is not None:
         reasons.append("a pore fluid")
     if scene.specimen_walls is not None:
@@ -76,7 +74,8 @@ def _refuse_unsupported(scene) -> None:
         reasons.append("[[stages]]")
     if reasons:
         raise ValueError(f"mpirun: the scene has {', '.join(reasons)}, which the distributed runner does not cover "
-                         "yet (spheres with plane and mesh walls, periodic or not; docs/parallel.md); run it on one rank")
+                         "yet (spheres and superquadrics with plane and mesh walls, periodic or not; docs/parallel.md); "
+                         "run it on one rank")
 
 
 def run_distributed(scene, device, out_dir: Path, progress: bool = True, duration=None, resume=None,
@@ -120,10 +119,12 @@ def run_distributed(scene, device, out_dir: Path, progress: bool = True, duratio
                                      dt_factor=run.get("dt_factor", 0.2), skin=run.get("skin"))
     else:
         saved = read_checkpoint(Path(resume))
-        for name in ("position", "velocity", "angular_velocity"):
-            getattr(scene.particles, name)[:] = saved["state"][name]
+        for name in ("position", "velocity", "angular_velocity", "orientation"):
+            if name in saved["state"]:
+                getattr(scene.particles, name)[:] = saved["state"][name]
         dist = DistributedSimulation(comm, scene, grid=boxes, device=device, dt=saved["dt"],
-                                     skin=saved["skin"], history=saved["history"], step_count=saved["step"])
+                                     skin=saved["skin"], history=saved["history"], step_count=saved["step"],
+                                     angular_momenta=saved["state"].get("angular_momentum"))
         say(f"resumed from {resume} at step {dist.step_count} (t = {dist.time:.6g} s) on {ranks} ranks")
         path = path.with_name(f"{path.stem}_from_step{dist.step_count}{path.suffix}")
     total = steps if steps is not None else int(round(duration / dist.dt))
@@ -138,7 +139,8 @@ def run_distributed(scene, device, out_dir: Path, progress: bool = True, duratio
     interval = max(1, int(round(interval_time / dist.dt))) if interval_time else max(1, remaining // 20)
     every = remaining if out.get("checkpoint_interval") is None else max(
         1, int(round(out["checkpoint_interval"] / dist.dt)))
-    part = ResultsPart(part_path(path, rank), rank, ranks, len(scene.planes), len(scene.meshes), contacts=contacts)
+    part = ResultsPart(part_path(path, rank), rank, ranks, len(scene.planes), len(scene.meshes), contacts=contacts,
+                       superquadrics=dist.superquadrics)
     if rank == 0:
         write_results_index(path, scene.source_text or "", dist.dt, dist.dt_critical, str(device), ranks,
                             contacts=contacts)
@@ -147,19 +149,39 @@ def run_distributed(scene, device, out_dir: Path, progress: bool = True, duratio
     done, next_snapshot, next_checkpoint = 0, interval, every
     stop = StopRequest()  # SIGINT / SIGTERM (mpirun forwards them to every rank)
     interrupted = None
+    written = []  # the steps of the snapshots written
+
+    def write_snapshot():
+        if not written or written[-1] != dist.step_count:
+            part.write(dist)
+            written.append(dist.step_count)
+
     try:
-        part.write(dist)
+        write_snapshot()
         while done < remaining:
             n = min(next_snapshot - done, next_checkpoint - done, remaining - done, STOP_CHECK_STEPS)
             dist.step(n)
             done += n
             bar.update(done, dist.time)
             stopping = comm.allreduce(stop.requested is not None, op=MPI.LOR)  # all ranks stop together
+            if (done == next_checkpoint or stopping) and dist.superquadrics and done < remaining:
+                # A superquadric pair's solve depends on which pairs known to be apart were solved
+                # since the last list rebuild (their warm starts), which a checkpoint does not hold;
+                # write it where every rank has just rebuilt its list, so that a resume, which
+                # rebuilds, continues bitwise.
+                before = dist.decompositions
+                while dist.decompositions == before and done < remaining:
+                    if done == next_snapshot:
+                        write_snapshot()
+                        next_snapshot += interval
+                    dist.step(1)
+                    done += 1
+                next_checkpoint = done  # the checkpoint now (the schedule continues from here)
             if done == next_checkpoint or done == remaining or stopping:
                 write_checkpoint(dist, checkpoint, scene.source_text or "")
                 next_checkpoint += every if done == next_checkpoint else 0
             if done == next_snapshot or done == remaining or stopping:
-                part.write(dist)
+                write_snapshot()
                 next_snapshot += interval if done == next_snapshot else 0
             if stopping:
                 interrupted = KeyboardInterrupt(f"{stop.requested or 'a signal on another rank'} at step "
