@@ -185,29 +185,13 @@ def test_a_signal_stops_every_rank_with_a_checkpoint_that_resumes_bitwise(tmp_pa
     """SIGINT to mpiexec (which forwards it to the ranks): all ranks stop at the same step, write
     the checkpoint and the merged results, exit 130; resumed on 3 ranks the run ends bitwise where
     the one-rank run does."""
-    import os
-    import signal
-    import time
-
     import numpy as np
 
     import warpdem as wd
 
     (tmp_path / "pile.toml").write_text(PILE)
     _warpdem(tmp_path, 1, "--out", "one")
-    mpiexec = _mpiexec()
-    env = {**os.environ, "WARPDEM_STEP_TUNING": "rows_by_id=1"}
-    run = subprocess.Popen([mpiexec, "-n", "2", sys.executable, "-m", "warpdem.cli", "run", "pile.toml", "--out", "two",
-                            "--no-progress"], cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                           text=True)
-    index = tmp_path / "two/results.parts.json"
-    deadline = time.time() + 120
-    while not index.exists() and time.time() < deadline and run.poll() is None:
-        time.sleep(0.2)
-    time.sleep(1.0)  # some steps in
-    run.send_signal(signal.SIGINT)
-    out, err = run.communicate(timeout=300)
-    assert run.returncode == 130, out[-2000:] + err[-2000:]
+    out, err = _interrupted(tmp_path, "two", snapshots=2)
     assert "interrupted: SIGINT at step" in err and "checkpoint written to two/checkpoint.h5" in err
     stopped = wd.read_results(tmp_path / "two/results.h5")
     one = wd.read_results(tmp_path / "one/results.h5")
@@ -218,6 +202,26 @@ def test_a_signal_stops_every_rank_with_a_checkpoint_that_resumes_bitwise(tmp_pa
     resumed = wd.read_results(tmp_path / f"two/results_from_step{step}.h5")
     for name in STATE:
         np.testing.assert_array_equal(resumed[name][-1], one[name][-1], err_msg=name)
+
+
+def _interrupted(tmp_path, out: str, snapshots: int) -> tuple:
+    """Run pile.toml on 2 ranks (rows by id) into ``out``, send SIGINT to mpiexec once every part
+    has ``snapshots`` snapshots; asserts exit code 130 and returns (stdout, stderr)."""
+    import os
+    import signal
+    import time
+
+    env = {**os.environ, "WARPDEM_STEP_TUNING": "rows_by_id=1"}
+    run = subprocess.Popen([_mpiexec(), "-n", "2", sys.executable, "-m", "warpdem.cli", "run", "pile.toml", "--out",
+                            out, "--no-progress"], cwd=tmp_path, env=env, stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and run.poll() is None and _snapshots_written(tmp_path / out) < snapshots:
+        time.sleep(0.2)
+    run.send_signal(signal.SIGINT)
+    stdout, stderr = run.communicate(timeout=300)
+    assert run.returncode == 130, stdout[-2000:] + stderr[-2000:]
+    return stdout, stderr
 
 
 def _snapshots_written(folder) -> int:
@@ -339,10 +343,6 @@ def test_superquadrics_under_mpirun_equal_one_rank_and_restart_on_other_ranks(tm
     one rank's results bitwise at every snapshot (orientations and kinetic energy included, rows
     sorted by id); a 2-rank run stopped by SIGINT (its checkpoint taken where the lists were just
     rebuilt) and resumed on 3 ranks ends bitwise where one rank does."""
-    import os
-    import signal
-    import time
-
     import numpy as np
 
     import warpdem as wd
@@ -356,16 +356,7 @@ def test_superquadrics_under_mpirun_equal_one_rank_and_restart_on_other_ranks(tm
     for name in (*STATE, "orientation", "kinetic_energy", "coordination_number"):
         np.testing.assert_array_equal(two[name], one[name], err_msg=name)
 
-    env = {**os.environ, "WARPDEM_STEP_TUNING": "rows_by_id=1"}
-    run = subprocess.Popen([_mpiexec(), "-n", "2", sys.executable, "-m", "warpdem.cli", "run", "pile.toml", "--out",
-                            "stop", "--no-progress"], cwd=tmp_path, env=env, stdout=subprocess.PIPE,
-                           stderr=subprocess.PIPE, text=True)
-    deadline = time.time() + 120
-    while time.time() < deadline and run.poll() is None and _snapshots_written(tmp_path / "stop") < 2:
-        time.sleep(0.2)
-    run.send_signal(signal.SIGINT)
-    out, err = run.communicate(timeout=300)
-    assert run.returncode == 130, out[-2000:] + err[-2000:]
+    _interrupted(tmp_path, "stop", snapshots=2)
     step = int(wd.read_results(tmp_path / "stop/results.h5")["step"][-1])
     assert 0 < step < 8000
     out = _warpdem(tmp_path, 3, "--out", "stop", "--resume", "stop/checkpoint.h5")
