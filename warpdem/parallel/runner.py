@@ -146,19 +146,25 @@ class DistributedSimulation:
             if self.comm.allreduce(rebuild, op=_lor()):
                 self._redecompose()
 
-    def _owned_state(self, attributes: bool = True) -> dict:
-        """The owned particles' ids and motion (host copies), with radius and material if
-        ``attributes`` (they do not change between decompositions)."""
+    def _owned_state(self, attributes: bool = True, fields=None) -> dict:
+        """The owned particles' ids and motion (host copies; ``fields``: only these of
+        ``self.motion``), with radius, material and shape if ``attributes`` (they do not change
+        between decompositions)."""
+        fields = self.motion if fields is None else tuple(fields)
         if self.sim is None:
             owned = {k: self._empty[k] if k in self._empty else np.zeros((0, 4 if k == "orientation" else 3))
-                     for k in ("id", *self.motion)}
+                     for k in ("id", *fields)}
         else:
             n, state = self.owned_count, self.sim.solver.state
             ids = state.particle_id.numpy()
-            owned = {"id": self.ids[:n], **{k: self.sim._scene_order(getattr(state, k), ids)[:n] for k in FIELDS}}
-            if self.superquadrics:
-                owned["orientation"] = self.sim.orientations()[:n]
-                owned["angular_momentum"] = self.sim.angular_momenta()[:n]
+            owned = {"id": self.ids[:n]}
+            for k in fields:
+                if k == "orientation":
+                    owned[k] = self.sim.orientations()[:n]
+                elif k == "angular_momentum":
+                    owned[k] = self.sim.angular_momenta()[:n]
+                else:
+                    owned[k] = self.sim._scene_order(getattr(state, k), ids)[:n]
         return {**owned, **self._fixed} if attributes else owned
 
     def _exchange(self, owned: dict) -> dict:
@@ -179,7 +185,7 @@ class DistributedSimulation:
         return {k: v[keep] for k, v in ghosts.items()}
 
     def _refresh_ghosts(self) -> None:
-        ghosts = self._refresh(self._owned_state(attributes=False))
+        ghosts = self._refresh(self._owned_state(attributes=False, fields=[name for name, _ in self._refresh.fields]))
         if self.ghost_count:
             self.sim.set_ghost_states(ghosts["position"], ghosts["velocity"], ghosts["angular_velocity"],
                                       ghosts.get("orientation"))
