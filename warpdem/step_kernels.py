@@ -190,7 +190,7 @@ def step_kernels(cfg: KernelConfig, tuning: StepTuning = StepTuning()):
             j = neighbor[k, i]
             if wp.static(sq):
                 if shape_i >= 0 or shape[j] >= 0:
-                    # solved by superquadric_pairs for both rows; its spring is already written
+                    # solved by the pair pass (superquadric_pass.py) for both rows; its spring is already written
                     force = force + pair_force[k, i]
                     torque = torque + pair_torque[k, i]
                     if wp.static(cfg.friction):
