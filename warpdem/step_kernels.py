@@ -494,9 +494,9 @@ def step_kernels(cfg: KernelConfig, tuning: StepTuning = StepTuning()):
                     converged = bool(True)
                     touching, n, delta, fn, f, t, s_new, warm, lever, evaluations, converged = particle_pair(
                         d, dist2, id_i, row_key[particle_id[j]], mat_i, mat_j, qi, shape_i, axes_i, exps_i, ri, mi,
-                        inertia_i, vi, wi, orientation[j], shape[j], rj, velocity[j], angular_velocity[j], s, warm_start[k, i],
-                        pair_params, material_density, shape_half_axes, shape_exponents, shape_volume, shape_inertia,
-                        dt,
+                        inertia_i, vi, wi, orientation[j], shape[j], rj, velocity[j], angular_velocity[j], s,
+                        warm_start[k, i], pair_params, material_density, shape_half_axes, shape_exponents, shape_volume,
+                        shape_inertia, dt,
                     )
                     contact_evaluations[k, i] = wp.where(converged, evaluations, -evaluations)
                 if touching:

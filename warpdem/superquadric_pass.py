@@ -102,8 +102,9 @@ def make_superquadric_pass(cfg: KernelConfig) -> SuperquadricPass:
             if wp.static(cfg.friction):
                 s = spring[k, i]
             touching, n, delta, fn, f_i, t_i, t_ji, s_i, warm, lever, evaluations, converged = superquadric_pair(
-                d, row_key[particle_id[i]], row_key[particle_id[j]], material[j], qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi,
-                wi, orientation[j], shape[j], rj, velocity[j], angular_velocity[j], s, warm_start[k, i],
+                d, row_key[particle_id[i]], row_key[particle_id[j]], material[j], qi, shape_i, axes_i, exps_i, ri,
+                mi, inertia_i, vi, wi, orientation[j], shape[j], rj, velocity[j], angular_velocity[j], s,
+                warm_start[k, i],
                 pair_params[mat_i, material[j]], material_density, shape_half_axes, shape_exponents, shape_volume,
                 shape_inertia, dt,
             )
@@ -169,9 +170,9 @@ def make_superquadric_pass(cfg: KernelConfig) -> SuperquadricPass:
             return
         entry = work[w]
         solve_entry(entry[0], entry[1], position, velocity, angular_velocity, orientation, radius, material,
-                    particle_id, row_key, shape, neighbor_count, neighbor, spring, warm_start, pair_params, material_density,
-                    shape_half_axes, shape_exponents, shape_volume, shape_inertia, box_length, dt, status, pair_gap,
-                    pair_force, pair_torque)
+                    particle_id, row_key, shape, neighbor_count, neighbor, spring, warm_start, pair_params,
+                    material_density, shape_half_axes, shape_exponents, shape_volume, shape_inertia, box_length, dt,
+                    status, pair_gap, pair_force, pair_torque)
 
     @wp.kernel(module="unique", enable_backward=False)
     def solve_rows(

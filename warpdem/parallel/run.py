@@ -73,9 +73,9 @@ def _refuse_unsupported(scene) -> None:
     if scene.stages:
         reasons.append("[[stages]]")
     if reasons:
-        raise ValueError(f"mpirun: the scene has {', '.join(reasons)}, which the distributed runner does not cover "
-                         "yet (spheres and superquadrics with plane and mesh walls, periodic or not; docs/parallel.md); "
-                         "run it on one rank")
+        raise ValueError(f"mpirun: the scene has {', '.join(reasons)}, which the distributed runner does not "
+                         "cover yet (spheres and superquadrics with plane and mesh walls, periodic or not; "
+                         "docs/parallel.md); run it on one rank")
 
 
 def run_distributed(scene, device, out_dir: Path, progress: bool = True, duration=None, resume=None,
