@@ -105,6 +105,14 @@ def superquadric_cluster():
     return _cluster()
 
 
+def deposition_benchmark():
+    """The `warpdem bench` scene itself (float32, Hertz-Mindlin with history, walled box), 400
+    spheres falling from their lattice into the box."""
+    from warpdem.bench import bench_scene
+
+    return bench_scene(400)[0]
+
+
 def chung_ooi_t2():
     """Chung & Ooi's T2: spheres of R = 0.1 m (aluminium and magnesium alloys) onto a rigid plane
     at 0.2 m/s, e = 1, one near each end of a domain wide enough for four slabs of their halo;
@@ -158,7 +166,9 @@ def main() -> int:
     gas_grid, report_gas_grid = compare(comm, gas, 400, boxes, length=0.04, bitwise=True)
     grains, report_grains = compare(comm, superquadric_cluster, 1500, along_x, length=0.0, migrates=False,
                                     bitwise=True)
-    gas_grid += grains
+    bench, report_bench = compare(comm, deposition_benchmark, 2500, None, length=0.0, migrates=False,
+                                  bitwise=True)
+    gas_grid += grains + bench
     pile_grid, report_pile_grid = compare(comm, pile, 600, (2, 1, 2) if size == 4 else boxes, length=0.0,
                                           bitwise=True)
     problems = [p for part in comm.gather(problems + more + impact + chung_ooi + gas_bits + mesh + gas_grid
@@ -170,6 +180,7 @@ def main() -> int:
               f"sliding mesh floor (rows by id): {report_mesh}\n"
               f"periodic gas on a grid (rows by id): {report_gas_grid}\n"
               f"superquadric cluster (rows by id): {report_grains}\n"
+              f"the deposition benchmark's scene, float32 (rows by id): {report_bench}\n"
               f"walled pile on a grid (rows by id): {report_pile_grid}")
         print("\n".join(problems) if problems else f"ok on {comm.Get_size()} ranks")
         return 1 if problems else 0
