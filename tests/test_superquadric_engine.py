@@ -250,11 +250,12 @@ def test_collisions_conserve_momentum_and_angular_momentum():
     assert sim.monitor().nonconverged_contacts == 0
 
 
-def test_superquadric_runs_are_bitwise_reproducible():
+def test_superquadric_runs_are_bitwise_reproducible(monkeypatch):
     """Same scene, same bits (float32, friction, warm starts and springs carried over rebuilds);
     a list that starts too small regrows without changing a bit; and the pair pass gives the same
     bits with several threads per row (3 threads, each every third entry) and with the entries to
-    solve compacted into a work list (the GPU layout, here on the CPU)."""
+    solve compacted into a work list (the GPU layout, here on the CPU; also with its register cap
+    option, which only CUDA applies)."""
     def run(pair_threads=None, **kw):  # noqa: E306
         sim = wd.Simulation(_cluster(precision="float32"), device="cpu", **kw)
         sim.solver.pair_threads_per_row = pair_threads
@@ -263,10 +264,16 @@ def test_superquadric_runs_are_bitwise_reproducible():
         return sim
     a, b, small, threads = run(), run(), run(neighbor_capacity=1), run(pair_threads=3)
     compacted, compacted_small = run(pair_threads=0), run(neighbor_capacity=1, pair_threads=0)
+    from warpdem.step_tuning import ENVIRONMENT_VARIABLE
+
+    monkeypatch.setenv(ENVIRONMENT_VARIABLE, "pair_max_registers=96")  # a CUDA option: compiles, changes nothing
+    capped = run(pair_threads=0)
+    monkeypatch.delenv(ENVIRONMENT_VARIABLE)
+    assert capped.solver.tuning.pair_max_registers == 96
     assert a.solver.rebuild_count > 2
     assert a.solver.neighbors.count.numpy().max() > 3  # rows longer than the stride
     assert compacted.solver.neighbors.pair_work_count.numpy()[0] > 0  # the work list was used
-    for other in (b, small, threads, compacted, compacted_small):
+    for other in (b, small, threads, compacted, compacted_small, capped):
         assert np.array_equal(a.positions(), other.positions())
         assert np.array_equal(a.orientations(), other.orientations())
         assert np.array_equal(a.angular_momenta(), other.angular_momenta())

@@ -70,7 +70,7 @@ class Solver:
         self.clock = wp.zeros(1, dtype=wp.float64, device=dev)
         self.neighbors.clock, self.neighbors.dt = self.clock, self.dt  # a rebuild places the meshes at its step
         self.step_kernel, self.evaluate_kernel = step_kernels(model.config, self.tuning)
-        self.pair_pass = make_superquadric_pass(model.config) if model.config.superquadrics else None
+        self.pair_pass = make_superquadric_pass(model.config, self.tuning) if model.config.superquadrics else None
         # (x, y, z, r) of each parity's state for the step's neighbour reads (step_tuning.py)
         packed_count = model.particle_count if self.tuning.packed_gather else 1
         vec4 = wp.types.vector(4, model.config.float_type)

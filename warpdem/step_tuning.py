@@ -47,6 +47,9 @@ class StepTuning:
     # list rows sorted by partner id (overrides touching_first): each force sum in an order independent of memory
     # order, so runs on any number of MPI ranks equal one rank's bitwise; costs the warp coherence touching_first buys
     rows_by_id: bool = False
+    # CUDA register cap per thread of the superquadric pair solve (superquadric_pass.solve_listed;
+    # 0: the compiler's choice, 239 registers on an H100, which caps it at 8 warps per SM)
+    pair_max_registers: int = 0
 
     @classmethod
     def from_environment(cls) -> "StepTuning":

@@ -26,13 +26,15 @@ from . import status as st
 from .contact_funcs import make_contact_funcs
 from .contact_params import PAIR_PARAM_COUNT
 from .laws import KernelConfig, make_minimum_image
+from .step_tuning import StepTuning
 
 SuperquadricPass = namedtuple("SuperquadricPass", "reset select solve_listed solve_rows")
 
 
 @functools.cache
-def make_superquadric_pass(cfg: KernelConfig) -> SuperquadricPass:
-    """The kernels of the pair pass for one configuration (see the module docstring)."""
+def make_superquadric_pass(cfg: KernelConfig, tuning: StepTuning = StepTuning()) -> SuperquadricPass:
+    """The kernels of the pair pass for one configuration (see the module docstring);
+    ``tuning.pair_max_registers`` caps the registers of the solve on CUDA."""
     ft = cfg.float_type
     vec3 = wp.types.vector(3, ft)
     quat = wp.types.quaternion(ft)
@@ -150,7 +152,11 @@ def make_superquadric_pass(cfg: KernelConfig) -> SuperquadricPass:
                        velocity, angular_velocity, radius, particle_id, row_key, shape, neighbor, pair_gap):
             work[wp.atomic_add(work_count, 0, 1)] = wp.vec2i(k, i)
 
-    @wp.kernel(module="unique", enable_backward=False)
+    solve_options = {"module": "unique", "enable_backward": False}
+    if tuning.pair_max_registers > 0:
+        solve_options["cuda_max_registers"] = tuning.pair_max_registers
+
+    @wp.kernel(**solve_options)
     def solve_listed(
         position: wp.array(dtype=vec3), velocity: wp.array(dtype=vec3), angular_velocity: wp.array(dtype=vec3),
         orientation: wp.array(dtype=quat), radius: wp.array(dtype=ft), material: wp.array(dtype=wp.int32),

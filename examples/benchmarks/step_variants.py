@@ -9,6 +9,8 @@ speed must agree bitwise.
     python examples/benchmarks/step_variants.py --device cuda:0 --n 1000000 \\
         --variant plain=packed_gather=0,hoist_material=0,lean_launch=0 --variant default= \\
         --variant nopack=packed_gather=0 --variant bd128=block_dim=128
+    python examples/benchmarks/step_variants.py --device cuda:0 --n 100000 --shape ellipsoid \\
+        --variant default= --variant cap128=pair_max_registers=128 --variant cap96=pair_max_registers=96
 
 ``--save FILE`` writes the settled bed as a checkpoint and ``--load FILE`` starts from one (so a
 profiler can time a few launches without settling: ``--graph 0 --rounds 1 --steps 20``).
@@ -26,8 +28,8 @@ from warpdem.bench import bench_scene
 from warpdem.step_tuning import ENVIRONMENT_VARIABLE
 
 
-def settled_scene(n: int, device: str, save: str | None):
-    scene, settle = bench_scene(n)
+def settled_scene(n: int, device: str, save: str | None, shape: str = "sphere"):
+    scene, settle = bench_scene(n, shape=shape)
     sim = wd.Simulation(scene, device=device, dt_factor=0.2, safety_warnings=False)
     t0 = time.perf_counter()
     sim.step(int(settle / sim.dt))
@@ -58,6 +60,8 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--device", default="cuda:0")
     p.add_argument("--n", type=int, default=1_000_000)
+    p.add_argument("--shape", default="sphere", help="the bench's particle shape (e.g. ellipsoid: the pair pass's "
+                                                     "tuning, pair_max_registers=128)")
     p.add_argument("--steps", type=int, default=1024)
     p.add_argument("--rounds", type=int, default=2)
     p.add_argument("--variant", action="append", default=[], help="NAME=TUNING (the tuning string may be empty)")
@@ -68,7 +72,7 @@ def main() -> None:
                    help="write the tuning string of the fastest variant (median; fast_math and skin variants excluded)")
     args = p.parse_args()
     variants = [v.partition("=")[::2] for v in (args.variant or ["default="])]
-    source = args.load if args.load else settled_scene(args.n, args.device, args.save)
+    source = args.load if args.load else settled_scene(args.n, args.device, args.save, args.shape)
     sims = {}
     for name, tuning in variants:
         t0 = time.perf_counter()
