@@ -107,8 +107,8 @@ class NeighborList:
         # each particle's id in the whole scene (scene order): what rows are sorted by with
         # rows_by_id, and a superquadric pair's canonical order (superquadric_pass)
         self.rows_by_id = bool(rows_by_id)
-        keyed = self.rows_by_id or model.config.superquadrics
-        self.row_key = wp.array(np.arange(n if keyed else 1, dtype=np.int32), device=dev)
+        self.keyed = self.rows_by_id or model.config.superquadrics  # else a placeholder, never read
+        self.row_key = wp.array(np.arange(n if self.keyed else 1, dtype=np.int32), device=dev)
         # mesh walls: candidate triangles per particle, the time of the last rebuild [s]
         self.mesh_kernel = mesh_candidate_kernel(model.config.float_type, model.config.moving_meshes)
         self.mesh_rebuild_time = wp.zeros(1, dtype=wp.float64, device=dev)
@@ -120,7 +120,7 @@ class NeighborList:
         """The particles' ids in the whole scene when this list is one rank's (scene order,
         distinct ints; default: the scene index): rows are sorted by them with ``rows_by_id``,
         and superquadric pairs are solved in their order."""
-        if self.row_key.shape[0] > 1 or len(keys) == 1:
+        if self.keyed:
             self.row_key.assign(np.asarray(keys, dtype=np.int32))
 
     def regrid(self, radius_max: float) -> None:

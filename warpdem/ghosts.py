@@ -2,10 +2,10 @@
 
 A ghost is a read-only copy of a particle another MPI rank integrates (``Simulation(ghosts=G)``:
 the scene's last G particles). After each step its owner's new state (and a superquadric's
-orientation) arrives on the host in scene order; one kernel over the particles writes it into the sorted state (a ghost's sorted
-slot is wherever the last rebuild put it) and raises the rebuild flag when a ghost moved more
-than skin / 2 from where the last rebuild saw it - the step's own trigger for the others. No
-array is read back to the host.
+orientation) arrives on the host in scene order; one kernel over the particles writes it into
+the sorted state (a ghost's sorted slot is wherever the last rebuild put it) and raises the
+rebuild flag when a ghost moved more than skin / 2 from where the last rebuild saw it - the
+step's own trigger for the others. No array is read back to the host.
 """
 
 import functools

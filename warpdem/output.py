@@ -88,11 +88,7 @@ class HDF5Writer:
                 s.create_dataset(f"fluid_{name}", (0, *shape), maxshape=(None, *shape), dtype=np.float64,
                                  chunks=(1, *shape))
         if self.store_contacts:
-            c = f.create_group("contacts")
-            c.create_dataset("first", (0,), maxshape=(None,), dtype=np.int64, chunks=(256,))
-            c.create_dataset("count", (0,), maxshape=(None,), dtype=np.int64, chunks=(256,))
-            for name, (shape, dtype) in CONTACT_FIELDS.items():
-                c.create_dataset(name, (0, *shape), maxshape=(None, *shape), dtype=dtype, chunks=(4096, *shape))
+            create_contact_datasets(f)
         f.swmr_mode = True
         self.file = f
 
@@ -124,20 +120,11 @@ class HDF5Writer:
         s = f["snapshots"]
         k = self.snapshots
         for name, value in row.items():
-            _append(s[name], k, value)
+            append_rows(s[name], k, [value])
         if self.vtu is not None:
             self.vtu.write(f, row, contacts)
         if self.store_contacts:
-            c = f["contacts"]
-            first = c["i"].shape[0]
-            m = len(contacts["i"])
-            for name in CONTACT_FIELDS:
-                ds = c[name]
-                ds.resize(first + m, axis=0)
-                ds[first:] = contacts[name]
-                ds.flush()
-            _append(c["first"], k, first)
-            _append(c["count"], k, m)
+            append_contacts(f["contacts"], k, contacts)
         self.snapshots += 1
 
     def close(self) -> None:
@@ -183,10 +170,33 @@ def results_header(scene, *, dt: float, dt_critical: float, device: str, periodi
     return {"attrs": attrs, "fixed": fixed, "meshes": meshes, "fluid": fluid}
 
 
-def _append(ds, index: int, value) -> None:
-    ds.resize(index + 1, axis=0)
-    ds[index] = value
+def append_rows(ds, start: int, values) -> None:
+    """Write ``values`` (rows) at ``start`` of the growable dataset ``ds`` and flush it (SWMR:
+    readers see whole rows)."""
+    values = np.asarray(values)
+    ds.resize(start + len(values), axis=0)
+    ds[start:] = values
     ds.flush()
+
+
+def create_contact_datasets(f) -> None:
+    """The growable ``contacts`` group of a results file (or a rank's part): per snapshot its
+    ``first`` row and ``count``, and the rows of CONTACT_FIELDS."""
+    c = f.create_group("contacts")
+    for name in ("first", "count"):
+        c.create_dataset(name, (0,), maxshape=(None,), dtype=np.int64, chunks=(256,))
+    for name, (shape, dtype) in CONTACT_FIELDS.items():
+        c.create_dataset(name, (0, *shape), maxshape=(None, *shape), dtype=dtype, chunks=(4096, *shape))
+
+
+def append_contacts(group, snapshot: int, contacts: dict) -> None:
+    """Append snapshot ``snapshot``'s ``contacts`` (Simulation.contacts fields) to a group made by
+    :func:`create_contact_datasets`."""
+    first = group["i"].shape[0]
+    for name in CONTACT_FIELDS:
+        append_rows(group[name], first, contacts[name])
+    append_rows(group["first"], snapshot, [first])
+    append_rows(group["count"], snapshot, [len(contacts["i"])])
 
 
 def read_results(path) -> dict:

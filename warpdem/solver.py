@@ -205,25 +205,24 @@ class Solver:
         launches = []
         for cur in (self._views[0][0], self._views[1][0]):
             bodies = [cur.position, cur.velocity, cur.angular_velocity, cur.orientation, cur.radius, cur.material,
-                      cur.particle_id, nl.row_key, cur.shape, nl.count, nl.neighbor, nl.spring, nl.warm_start, m.pair_params,
-                      m.material_density, m.shape_half_axes, m.shape_exponents, m.shape_volume, m.shape_inertia,
-                      v3(*m.box_length), ft(self.dt), self.status]
+                      cur.particle_id, nl.row_key, cur.shape, nl.count, nl.neighbor, nl.spring, nl.warm_start,
+                      m.pair_params, m.material_density, m.shape_half_axes, m.shape_exponents, m.shape_volume,
+                      m.shape_inertia, v3(*m.box_length), ft(self.dt), self.status]
             results = [nl.pair_gap, nl.pair_force, nl.pair_torque]
             if compacted:
+                select_inputs = [cur.velocity, cur.angular_velocity, cur.radius, cur.particle_id, nl.row_key, cur.shape,
+                                 nl.count, nl.neighbor, ft(self.dt), self.status, nl.pair_gap, nl.pair_work,
+                                 nl.pair_work_count]
                 launches.append([
                     wp.launch(sq.reset, 1, inputs=[nl.pair_work_count], device=m.device, record_cmd=True),
-                    wp.launch(sq.select, (nl.capacity, n),
-                              inputs=[cur.velocity, cur.angular_velocity, cur.radius, cur.particle_id, nl.row_key,
-                                      cur.shape,
-                                      nl.count, nl.neighbor, ft(self.dt), self.status, nl.pair_gap, nl.pair_work,
-                                      nl.pair_work_count], device=m.device, record_cmd=True),
+                    wp.launch(sq.select, (nl.capacity, n), inputs=select_inputs, device=m.device, record_cmd=True),
                     wp.launch(sq.solve_listed, nl.pair_work.shape[0],
                               inputs=[*bodies, nl.pair_work, nl.pair_work_count], outputs=results, device=m.device,
                               record_cmd=True),
                 ])
             else:
-                launches.append([wp.launch(sq.solve_rows, (self.pair_threads_per_row or 1, n),
-                                           inputs=[*bodies, self.pair_threads_per_row or 1], outputs=results,
+                per_row = threads or 1
+                launches.append([wp.launch(sq.solve_rows, (per_row, n), inputs=[*bodies, per_row], outputs=results,
                                            device=m.device, record_cmd=True)])
         return launches
 

@@ -22,7 +22,8 @@ import h5py
 import numpy as np
 
 from ..model import kinetic_energy, particle_masses, principal_inertia, rotation_matrices
-from ..output import CONTACT_FIELDS, HDF5Writer, results_header
+from ..output import (CONTACT_FIELDS, HDF5Writer, append_contacts, append_rows, create_contact_datasets,
+                      results_header)
 
 RESULTS_INDEX_FORMAT = "warpdem-results-parts"
 CHECKPOINT_FORMAT = "warpdem-distributed-checkpoint"
@@ -63,11 +64,7 @@ class ResultsPart:
             rows.create_dataset(name, (0, width), maxshape=(None, width), dtype=np.float64, chunks=(4096, width))
         self.contacts = contacts
         if contacts:  # the rank's share of the contacts (DistributedSimulation.owned_contacts), per snapshot
-            c = self.file.create_group("contacts")
-            for name in ("first", "count"):
-                c.create_dataset(name, (0,), maxshape=(None,), dtype=np.int64, chunks=(256,))
-            for name, (shape, dtype) in CONTACT_FIELDS.items():
-                c.create_dataset(name, (0, *shape), maxshape=(None, *shape), dtype=dtype, chunks=(4096, *shape))
+            create_contact_datasets(self.file)
         self.file.swmr_mode = True
         self.snapshots = 0
 
@@ -77,32 +74,19 @@ class ResultsPart:
         rows, s = self.file["rows"], self.file["snapshots"]
         first = rows["id"].shape[0]
         for name in ("id", *(name for name, _ in self.fields)):
-            _append_rows(rows[name], first, state[name])
+            append_rows(rows[name], first, state[name])
         count = len(state["id"])
         if self.contacts:  # before the snapshot row: a part killed in between lacks the snapshot, not its contacts
             contacts = run.owned_contacts() or {name: np.zeros((0, *shape), dtype)
                                                 for name, (shape, dtype) in CONTACT_FIELDS.items()}
-            c = self.file["contacts"]
-            start, m = c["i"].shape[0], len(contacts["i"])
-            for name in CONTACT_FIELDS:
-                _append_rows(c[name], start, contacts[name])
-            _append_rows(c["first"], self.snapshots, [start])
-            _append_rows(c["count"], self.snapshots, [m])
+            append_contacts(self.file["contacts"], self.snapshots, contacts)
         values = {"time": run.time, "step": run.step_count, "first": first, "count": count, **run.local_monitor()}
         for name, value in values.items():
-            _append_rows(s[name], self.snapshots, [value])
+            append_rows(s[name], self.snapshots, [value])
         self.snapshots += 1
 
     def close(self) -> None:
         self.file.close()
-
-
-def _append_rows(ds, start: int, values) -> None:
-    """Write ``values`` (rows) at ``start`` of the growable dataset ``ds`` and flush it."""
-    values = np.asarray(values)
-    ds.resize(start + len(values), axis=0)
-    ds[start:] = values
-    ds.flush()
 
 
 def write_results_index(path: Path, scene_text: str, dt: float, dt_critical: float, device: str, ranks: int,
