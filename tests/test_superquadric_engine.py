@@ -255,7 +255,7 @@ def test_superquadric_runs_are_bitwise_reproducible(monkeypatch):
     a list that starts too small regrows without changing a bit; and the pair pass gives the same
     bits with several threads per row (3 threads, each every third entry) and with the entries to
     solve compacted into a work list (the GPU layout, here on the CPU; also with its register cap
-    option, which only CUDA applies)."""
+    option, which only CUDA applies, and split into a midway and a finishing kernel)."""
     def run(pair_threads=None, **kw):  # noqa: E306
         sim = wd.Simulation(_cluster(precision="float32"), device="cpu", **kw)
         sim.solver.pair_threads_per_row = pair_threads
@@ -268,12 +268,16 @@ def test_superquadric_runs_are_bitwise_reproducible(monkeypatch):
 
     monkeypatch.setenv(ENVIRONMENT_VARIABLE, "pair_max_registers=96")  # a CUDA option: compiles, changes nothing
     capped = run(pair_threads=0)
+    monkeypatch.setenv(ENVIRONMENT_VARIABLE, "split_pair_solve=1")  # midway and finish as two kernels
+    split, split_small = run(pair_threads=0), run(neighbor_capacity=1, pair_threads=0)
     monkeypatch.delenv(ENVIRONMENT_VARIABLE)
     assert capped.solver.tuning.pair_max_registers == 96
+    work_count, finish_count = split.solver.neighbors.pair_work_count.numpy()
+    assert 0 < finish_count < work_count  # stage 2 ran, on fewer pairs than stage 1
     assert a.solver.rebuild_count > 2
     assert a.solver.neighbors.count.numpy().max() > 3  # rows longer than the stride
     assert compacted.solver.neighbors.pair_work_count.numpy()[0] > 0  # the work list was used
-    for other in (b, small, threads, compacted, compacted_small, capped):
+    for other in (b, small, threads, compacted, compacted_small, capped, split, split_small):
         assert np.array_equal(a.positions(), other.positions())
         assert np.array_equal(a.orientations(), other.orientations())
         assert np.array_equal(a.angular_momenta(), other.angular_momenta())

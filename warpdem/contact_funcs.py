@@ -18,7 +18,7 @@ from .laws import KernelConfig, make_contact_law
 from .mesh_kernels import make_mesh_contacts
 from .superquadric_forces import make_superquadric_forces
 
-ContactFuncs = namedtuple("ContactFuncs", "sphere_mass pair_contact wall_contact shape_of wall_state cell_now add_affine wrap_periodic local_damping superquadric_body superquadric_pair particle_pair contact_stiffness_damping add_wall_load particle_wall mesh_candidate_contact")
+ContactFuncs = namedtuple("ContactFuncs", "sphere_mass pair_contact wall_contact shape_of wall_state cell_now add_affine wrap_periodic local_damping superquadric_body superquadric_pair superquadric_midway superquadric_finish particle_pair contact_stiffness_damping add_wall_load particle_wall mesh_candidate_contact")
 
 
 @functools.cache
@@ -31,7 +31,9 @@ def make_contact_funcs(cfg: KernelConfig) -> ContactFuncs:
     contact = make_contact_law(cfg)
     px, py, pz = cfg.periodic
     sq = cfg.superquadrics
-    mass_and_inertia, sq_pair_contact, sq_wall_contact, sq_rotate, sq_support_contact = make_superquadric_forces(cfg)
+    sq_forces = make_superquadric_forces(cfg)
+    mass_and_inertia, sq_pair_contact = sq_forces.mass_and_inertia, sq_forces.pair_contact
+    sq_wall_contact, sq_support_contact = sq_forces.wall_contact, sq_forces.support_contact
     mesh_touch, sq_mesh_touch, match_slot, clear_slots, mesh_travel_exceeds = make_mesh_contacts(ft, cfg.moving_meshes)
 
     @wp.func
@@ -150,6 +152,33 @@ def make_contact_funcs(cfg: KernelConfig) -> ContactFuncs:
         )
 
     @wp.func
+    def superquadric_midway(
+        d: vec3, id_i: int, id_j: int, qi: quat, shape_i: int, axes_i: vec3, exps_i: vec3, ri: ft,
+        qj: quat, shape_j: int, rj: ft, warm: vec3, shape_half_axes: wp.array(dtype=vec3),
+        shape_exponents: wp.array(dtype=vec3),
+    ):
+        # Stage 1 of superquadric_pair (superquadric_forces.pair_midway), j's shape looked up.
+        return sq_forces.pair_midway(d, id_i, id_j, qi, shape_i, axes_i, exps_i, ri, qj, shape_j,
+                                     shape_of(shape_j, shape_half_axes), shape_of(shape_j, shape_exponents), rj, warm)
+
+    @wp.func
+    def superquadric_finish(
+        d: vec3, id_i: int, id_j: int, mat_j: int,
+        qi: quat, shape_i: int, axes_i: vec3, exps_i: vec3, ri: ft, mi: ft, inertia_i: vec3, vi: vec3, wi: vec3,
+        qj: quat, shape_j: int, rj: ft, vj: vec3, wj: vec3, spring: vec3, p: params_t,
+        material_density: wp.array(dtype=ft), shape_half_axes: wp.array(dtype=vec3),
+        shape_exponents: wp.array(dtype=vec3), shape_volume: wp.array(dtype=ft), shape_inertia: wp.array(dtype=vec3),
+        dt: ft, x_mid: vec3, n_mid: vec3, g: ft, evals_mid: int, converged: wp.bool,
+    ):
+        # Stage 2 of superquadric_pair (superquadric_forces.pair_finish), j's shape and mass looked up.
+        mj, inertia_j = mass_and_inertia(shape_j, rj, material_density[mat_j], shape_volume, shape_inertia)
+        return sq_forces.pair_finish(
+            d, id_i, id_j, qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi, wi, qj, shape_j,
+            shape_of(shape_j, shape_half_axes), shape_of(shape_j, shape_exponents), rj, mj, inertia_j, vj, wj,
+            spring, p, dt, x_mid, n_mid, g, evals_mid, converged,
+        )
+
+    @wp.func
     def particle_pair(
         d: vec3, dist2: ft, id_i: int, id_j: int, mat_i: int, mat_j: int,
         qi: quat, shape_i: int, axes_i: vec3, exps_i: vec3, ri: ft, mi: ft, inertia_i: vec3, vi: vec3, wi: vec3,
@@ -255,7 +284,7 @@ def make_contact_funcs(cfg: KernelConfig) -> ContactFuncs:
             xi, -normal, delta, deepest, shape_operator, ri, mi, inertia_i, vi, wi, surface_velocity, spring, p, dt)
         return True, -normal, delta, fn, f, torque, s_new, lever, slot, normal
 
-    return ContactFuncs(sphere_mass, pair_contact, wall_contact, shape_of, wall_state, cell_now, add_affine, wrap_periodic, local_damping, superquadric_body, superquadric_pair, particle_pair, contact_stiffness_damping, add_wall_load, particle_wall, mesh_candidate_contact)
+    return ContactFuncs(sphere_mass, pair_contact, wall_contact, shape_of, wall_state, cell_now, add_affine, wrap_periodic, local_damping, superquadric_body, superquadric_pair, superquadric_midway, superquadric_finish, particle_pair, contact_stiffness_damping, add_wall_load, particle_wall, mesh_candidate_contact)
 
 
 __all__ = ["ContactFuncs", "make_contact_funcs"]

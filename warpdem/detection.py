@@ -78,8 +78,9 @@ class NeighborList:
     """
 
     def __init__(self, model: Model, skin: float, capacity: int = INITIAL_CAPACITY, touching_first: bool = False,
-                 rows_by_id: bool = False):
+                 rows_by_id: bool = False, split_pair_solve: bool = False):
         self.model = model
+        self.split_pair_solve = bool(split_pair_solve) and model.config.superquadrics
         self.skin = float(skin)
         self.grid = CellGrid.build(model, self.skin)
         self.kernels = detection_kernels(model.config.float_type, model.periodic, model.config.superquadrics,
@@ -155,7 +156,13 @@ class NeighborList:
         # the entries (k, i) the pair pass solves this step, compacted on a GPU (superquadric_pass)
         work = capacity * n if self.model.config.superquadrics else 1
         self.pair_work = wp.zeros(work, dtype=wp.vec2i, device=dev)
-        self.pair_work_count = wp.zeros(1, dtype=wp.int32, device=dev)
+        self.pair_work_count = wp.zeros(2, dtype=wp.int32, device=dev)  # the work list's, the finish list's
+        # the split solve (StepTuning.split_pair_solve): the pairs its stage 2 finishes, as (work
+        # index, j's entry for i), and stage 1's midway point and normal of each work entry
+        split = work if self.split_pair_solve else 1
+        self.pair_finish_work = wp.zeros(split, dtype=wp.vec2i, device=dev)
+        self.midway_point = wp.zeros(split, dtype=v3, device=dev)
+        self.midway_normal = wp.zeros(split, dtype=v3, device=dev)
         if old_capacity:
             for name, array in old:
                 if array.shape[0] == old_capacity and array.shape[1] == n:  # not a (1, 1) placeholder
@@ -198,7 +205,7 @@ class NeighborList:
                   self.contact_mask, self.new_contact_mask, self.wall_contact_mask, self.sorted_wall_contact_mask,
                   self.keys, self.order, self.neighbor, self.spring, self.new_neighbor, self.new_spring,
                   self.warm_start, self.new_warm_start, self.pair_gap, self.pair_force, self.pair_torque,
-                  self.pair_work, self.cell_start, self.cell_end, self.mesh_candidate_count, self.mesh_candidate]
+                  self.pair_work, self.pair_finish_work, self.midway_point, self.midway_normal, self.cell_start, self.cell_end, self.mesh_candidate_count, self.mesh_candidate]
         return sum(a.capacity for a in arrays) / self.model.particle_count
 
     def rebuild(self, state: State, scratch: State, status: wp.array, rebuild_flag: wp.array, block_step: int = 0):

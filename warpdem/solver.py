@@ -53,7 +53,8 @@ class Solver:
         self.use_graph = bool(use_graph)
         self.tuning = StepTuning.from_environment() if tuning is None else tuning
         self.neighbors = NeighborList(model, skin, capacity=neighbor_capacity, touching_first=self.tuning.touching_first,
-                                      rows_by_id=self.tuning.rows_by_id)
+                                      rows_by_id=self.tuning.rows_by_id,
+                                      split_pair_solve=self.tuning.split_pair_solve)
         other = State.allocate(model)
         scratch = State.allocate(model)
         # views: (current, scratch-for-rebuild) for each parity of the step counter; the attribute
@@ -213,13 +214,30 @@ class Solver:
                 select_inputs = [cur.velocity, cur.angular_velocity, cur.radius, cur.particle_id, nl.row_key, cur.shape,
                                  nl.count, nl.neighbor, ft(self.dt), self.status, nl.pair_gap, nl.pair_work,
                                  nl.pair_work_count]
-                launches.append([
+                listed = [
                     wp.launch(sq.reset, 1, inputs=[nl.pair_work_count], device=m.device, record_cmd=True),
                     wp.launch(sq.select, (nl.capacity, n), inputs=select_inputs, device=m.device, record_cmd=True),
-                    wp.launch(sq.solve_listed, nl.pair_work.shape[0],
-                              inputs=[*bodies, nl.pair_work, nl.pair_work_count], outputs=results, device=m.device,
-                              record_cmd=True),
-                ])
+                ]
+                work = nl.pair_work.shape[0]
+                if self.tuning.split_pair_solve:
+                    finish_count = nl.pair_work_count[1:]
+                    midway = [nl.pair_finish_work, finish_count, nl.midway_point, nl.midway_normal]
+                    listed += [
+                        wp.launch(sq.midway_listed, work, device=m.device, record_cmd=True, inputs=[
+                            cur.position, cur.orientation, cur.radius, cur.particle_id, nl.row_key, cur.shape, nl.count,
+                            nl.neighbor, nl.spring, nl.warm_start, m.shape_half_axes, m.shape_exponents,
+                            v3(*m.box_length), self.status, nl.pair_work, nl.pair_work_count], outputs=results + midway),
+                        wp.launch(sq.finish_listed, work, device=m.device, record_cmd=True, inputs=[
+                            cur.position, cur.velocity, cur.angular_velocity, cur.orientation, cur.radius, cur.material,
+                            cur.particle_id, nl.row_key, cur.shape, nl.neighbor, nl.spring, m.pair_params,
+                            m.material_density, m.shape_half_axes, m.shape_exponents, m.shape_volume, m.shape_inertia,
+                            v3(*m.box_length), ft(self.dt), nl.pair_work, nl.pair_finish_work, finish_count,
+                            nl.midway_point, nl.midway_normal], outputs=results),
+                    ]
+                else:
+                    listed.append(wp.launch(sq.solve_listed, work, inputs=[*bodies, nl.pair_work, nl.pair_work_count],
+                                            outputs=results, device=m.device, record_cmd=True))
+                launches.append(listed)
             else:
                 per_row = threads or 1
                 launches.append([wp.launch(sq.solve_rows, (per_row, n), inputs=[*bodies, per_row], outputs=results,

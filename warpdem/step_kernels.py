@@ -57,14 +57,18 @@ def step_kernels(cfg: KernelConfig, tuning: StepTuning = StepTuning()):
     minimum_image = make_minimum_image(ft, cfg.periodic)
     quat = wp.types.quaternion(ft)
     sq = cfg.superquadrics
-    _, _, _, sq_rotate, _ = make_superquadric_forces(cfg)
+    sq_rotate = make_superquadric_forces(cfg).rotate
     _, _, _, clear_slots, mesh_travel_exceeds = make_mesh_contacts(ft, cfg.moving_meshes)
 
-    (
-        sphere_mass, pair_contact, wall_contact, _, wall_state, cell_now, add_affine, wrap_periodic,
-        local_damping, superquadric_body, _, particle_pair, contact_stiffness_damping,
-        add_wall_load, particle_wall, mesh_candidate_contact,
-    ) = make_contact_funcs(cfg)
+    funcs = make_contact_funcs(cfg)
+    sphere_mass, pair_contact, wall_contact, wall_state = (funcs.sphere_mass, funcs.pair_contact, funcs.wall_contact,
+                                                           funcs.wall_state)
+    cell_now, add_affine, wrap_periodic, local_damping = (funcs.cell_now, funcs.add_affine, funcs.wrap_periodic,
+                                                          funcs.local_damping)
+    superquadric_body, particle_pair, contact_stiffness_damping = (funcs.superquadric_body, funcs.particle_pair,
+                                                                   funcs.contact_stiffness_damping)
+    add_wall_load, particle_wall, mesh_candidate_contact = (funcs.add_wall_load, funcs.particle_wall,
+                                                            funcs.mesh_candidate_contact)
 
     @wp.kernel(**step_options)
     def step(

@@ -50,6 +50,10 @@ class StepTuning:
     # CUDA register cap per thread of the superquadric pair solve (superquadric_pass.solve_listed;
     # 0: the compiler's choice, 239 registers on an H100, which caps it at 8 warps per SM)
     pair_max_registers: int = 0
+    # the compacted superquadric pair solve as two kernels, the midway point over the work list and
+    # the normal polish with the law over the pairs overlapping there (fewer registers each, and
+    # no lane of the second idles beside a pair found apart); bitwise the same as one kernel
+    split_pair_solve: bool = False
 
     @classmethod
     def from_environment(cls) -> "StepTuning":

@@ -55,7 +55,8 @@ MAX_TURN = 0.5  # rad per Newton step
 
 SuperquadricGeometry = namedtuple(
     "SuperquadricGeometry",
-    "tangent_basis body_support midway_point_solve contact_normal_solve pair_geometry hertz_radius radius_of_curvature",
+    "tangent_basis body_support midway_point_solve contact_normal_solve pair_midway pair_finish pair_geometry hertz_radius"
+    " radius_of_curvature inscribed_gap",
 )
 
 
@@ -391,32 +392,56 @@ def make_superquadric_geometry(ft, ellipsoids: bool = False):
         return wp.min(wp.min(half_axes[0], half_axes[1]), half_axes[2])
 
     @wp.func
-    def pair_geometry(xa: vec3, qa: quat, shape_a: int, axes_a: vec3, ea1: ft, ea2: ft, ra: ft,
-                      xb: vec3, qb: quat, shape_b: int, axes_b: vec3, eb1: ft, eb2: ft, rb: ft, warm: vec3):
-        # The contact of A and B: (touching, n from A to B, overlap delta, contact point,
-        # S_A + S_B, the midway point relative to x_A (next step's warm start), evaluations,
-        # converged). `warm` = 0: cold start.
-        # a warm start beyond both bounding spheres cannot be a midway point: start cold
+    def inscribed_gap(g: ft, converged: wp.bool, shape_a: int, axes_a: vec3, ra: ft, shape_b: int, axes_b: vec3,
+                      rb: ft):
+        # A lower bound of the distance of bodies apart at their midway point (g >= 1): scaled by g
+        # about their centres they touch, and each contains the ball of its smallest half-axis, so
+        # they are at least (g - 1)(in_a + in_b) apart; 0 if the midway solve did not converge
+        gap = ft(0.0)
+        if converged:
+            gap = (g - ft(1.0)) * (inscribed(shape_a, axes_a, ra) + inscribed(shape_b, axes_b, rb))
+        return gap
+
+    @wp.func
+    def pair_midway(xa: vec3, qa: quat, shape_a: int, axes_a: vec3, ea1: ft, ea2: ft, ra: ft,
+                    xb: vec3, qb: quat, shape_b: int, axes_b: vec3, eb1: ft, eb2: ft, rb: ft, warm: vec3):
+        # Stage 1 of pair_geometry: (the midway point, its normal, the common gauge value,
+        # evaluations, converged). `warm` = 0: cold start; a warm start beyond both bounding
+        # spheres cannot be a midway point, so it starts cold too.
         reach = ra + rb
         cold = wp.length_sq(warm) == ft(0.0) or wp.length_sq(warm) > reach * reach
-        x_mid, n_mid, g, evals_mid, converged = midway_point_solve(
-            xa, qa, shape_a, axes_a, ea1, ea2, ra, xb, qb, shape_b, axes_b, eb1, eb2, rb, xa + warm, cold)
+        return midway_point_solve(xa, qa, shape_a, axes_a, ea1, ea2, ra, xb, qb, shape_b, axes_b, eb1, eb2, rb,
+                                  xa + warm, cold)
+
+    @wp.func
+    def pair_finish(xa: vec3, qa: quat, shape_a: int, axes_a: vec3, ea1: ft, ea2: ft, ra: ft,
+                    xb: vec3, qb: quat, shape_b: int, axes_b: vec3, eb1: ft, eb2: ft, rb: ft,
+                    x_mid: vec3, n_mid: vec3, g: ft, evals_mid: int, converged: wp.bool):
+        # Stage 2 of pair_geometry, from stage 1's results: apart (g >= 1) or the normal polish.
         warm_next = vec3(ft(0.0))  # an unconverged point is not kept: the next step starts cold
         if converged:
             warm_next = x_mid - xa
-        if g >= ft(1.0):  # the bodies must grow to touch: apart
-            # scaled by g about their centres they touch; each contains the ball of its smallest
-            # half-axis, so they are at least (g - 1)(in_a + in_b) apart (returned as -delta)
-            gap = ft(0.0)
-            if converged:
-                gap = (g - ft(1.0)) * (inscribed(shape_a, axes_a, ra) + inscribed(shape_b, axes_b, rb))
+        if g >= ft(1.0):  # the bodies must grow to touch: apart (the gap returned as -delta)
+            gap = inscribed_gap(g, converged, shape_a, axes_a, ra, shape_b, axes_b, rb)
             return False, n_mid, -gap, x_mid, vec3(ft(0.0)), warm_next, evals_mid, converged
         n, delta, s_sum, evals_polish = contact_normal_solve(
             xa, qa, shape_a, axes_a, ea1, ea2, ra, xb, qb, shape_b, axes_b, eb1, eb2, rb, n_mid)
         return delta > ft(0.0), n, delta, x_mid, s_sum, warm_next, evals_mid + evals_polish, converged
 
-    return SuperquadricGeometry(tangent_basis, body_support, midway_point_solve, contact_normal_solve, pair_geometry,
-                                hertz_radius, radius_of_curvature)
+    @wp.func
+    def pair_geometry(xa: vec3, qa: quat, shape_a: int, axes_a: vec3, ea1: ft, ea2: ft, ra: ft,
+                      xb: vec3, qb: quat, shape_b: int, axes_b: vec3, eb1: ft, eb2: ft, rb: ft, warm: vec3):
+        # The contact of A and B: (touching, n from A to B, overlap delta, contact point,
+        # S_A + S_B, the midway point relative to x_A (next step's warm start), evaluations,
+        # converged). `warm` = 0: cold start. pair_midway then pair_finish: a GPU pass may run
+        # the two stages as separate kernels (superquadric_pass.py).
+        x_mid, n_mid, g, evals_mid, converged = pair_midway(
+            xa, qa, shape_a, axes_a, ea1, ea2, ra, xb, qb, shape_b, axes_b, eb1, eb2, rb, warm)
+        return pair_finish(xa, qa, shape_a, axes_a, ea1, ea2, ra, xb, qb, shape_b, axes_b, eb1, eb2, rb,
+                           x_mid, n_mid, g, evals_mid, converged)
+
+    return SuperquadricGeometry(tangent_basis, body_support, midway_point_solve, contact_normal_solve, pair_midway,
+                                pair_finish, pair_geometry, hertz_radius, radius_of_curvature, inscribed_gap)
 
 
 __all__ = ["make_superquadric_geometry", "NEWTON_MAX_EVALUATIONS", "NEWTON_TOLERANCE", "HERTZ_RADIUS_CAP"]

@@ -14,6 +14,7 @@ angular velocity is w = R I^-1 R^T L at the new orientation.
 """
 
 import functools
+from collections import namedtuple
 
 import warp as wp
 
@@ -22,16 +23,19 @@ from .laws import KernelConfig, make_contact_law
 from .rigid_rotation import make_free_rotation
 from .superquadric_contact import HERTZ_RADIUS_CAP, make_superquadric_geometry
 
+SuperquadricForces = namedtuple(
+    "SuperquadricForces", "mass_and_inertia pair_contact wall_contact rotate support_contact pair_midway pair_finish")
+
 
 @functools.cache
 def make_superquadric_forces(cfg: KernelConfig):
-    """Build ``(mass_and_inertia, pair_contact, wall_contact, rotate, support_contact)`` for one configuration."""
+    """The Warp functions of superquadric bodies for one configuration, as ``SuperquadricForces``
+    (pair_contact is pair_midway then pair_finish: a GPU pass may run the two as separate kernels)."""
     ft = cfg.float_type
     vec3 = wp.types.vector(3, ft)
     quat = wp.types.quaternion(ft)
     params_t = wp.types.vector(PAIR_PARAM_COUNT, ft)
     geometry = make_superquadric_geometry(ft, cfg.ellipsoids_only)
-    pair_geometry = geometry.pair_geometry
     body_support = geometry.body_support
     hertz_radius = geometry.hertz_radius
     contact = make_contact_law(cfg)
@@ -51,47 +55,48 @@ def make_superquadric_forces(cfg: KernelConfig):
         return wp.min(wp.min(v[0], v[1]), v[2])
 
     @wp.func
-    def pair_contact(
+    def canonical_pair(
+        d: vec3, swap: wp.bool, qi: quat, shape_i: int, axes_i: vec3, exps_i: vec3, ri: ft,
+        qj: quat, shape_j: int, axes_j: vec3, exps_j: vec3, rj: ft,
+    ):
+        # The pair as (A, B): B's centre relative to A's, then A's and B's orientation, shape,
+        # half-axes, exponents and bounding radius; A = j if swap, else i.
+        if swap:
+            return -d, qj, qi, shape_j, shape_i, axes_j, axes_i, exps_j, exps_i, rj, ri
+        return d, qi, qj, shape_i, shape_j, axes_i, axes_j, exps_i, exps_j, ri, rj
+
+    @wp.func
+    def pair_midway(
+        d: vec3, id_i: int, id_j: int, qi: quat, shape_i: int, axes_i: vec3, exps_i: vec3, ri: ft,
+        qj: quat, shape_j: int, axes_j: vec3, exps_j: vec3, rj: ft, warm: vec3,
+    ):
+        # Stage 1 of pair_contact, in the canonical order: (midway point relative to A, normal
+        # from A, gauge value, evaluations, converged).
+        d_ab, qa, qb, shape_a, shape_b, axes_a, axes_b, ea, eb, ra, rb = canonical_pair(
+            d, id_j < id_i, qi, shape_i, axes_i, exps_i, ri, qj, shape_j, axes_j, exps_j, rj)
+        return geometry.pair_midway(vec3(ft(0.0)), qa, shape_a, axes_a, ea[0], ea[1], ra, d_ab, qb, shape_b, axes_b,
+                                    eb[0], eb[1], rb, warm)
+
+    @wp.func
+    def pair_finish(
         d: vec3, id_i: int, id_j: int,
         qi: quat, shape_i: int, axes_i: vec3, exps_i: vec3, ri: ft, mi: ft, inertia_i: vec3, vi: vec3, wi: vec3,
         qj: quat, shape_j: int, axes_j: vec3, exps_j: vec3, rj: ft, mj: ft, inertia_j: vec3, vj: vec3, wj: vec3,
-        spring: vec3, warm: vec3, p: params_t, dt: ft,
+        spring: vec3, p: params_t, dt: ft, x_mid: vec3, n_mid: vec3, g: ft, evals_mid: int, converged: wp.bool,
     ):
-        # d = x_j - x_i (minimum image). Returns (touching, normal from i to j, overlap, normal
-        # force magnitude, force on i, torque on i, torque on j, i's new spring, new warm start,
-        # lever arm of i [m], solver evaluations, converged).
+        # Stage 2 of pair_contact from stage 1's results: the normal polish and the law.
         swap = id_j < id_i
-        d_ab = d
+        d_ab, qa, qb, shape_a, shape_b, axes_a, axes_b, ea, eb, ra, rb = canonical_pair(
+            d, swap, qi, shape_i, axes_i, exps_i, ri, qj, shape_j, axes_j, exps_j, rj)
         s_a = spring
-        qa = qi
-        qb = qj
-        shape_a = shape_i
-        shape_b = shape_j
-        axes_a = axes_i
-        axes_b = axes_j
-        ea = exps_i
-        eb = exps_j
-        ra = ri
-        rb = rj
         if swap:
-            d_ab = -d
             s_a = -spring
-            qa = qj
-            qb = qi
-            shape_a = shape_j
-            shape_b = shape_i
-            axes_a = axes_j
-            axes_b = axes_i
-            ea = exps_j
-            eb = exps_i
-            ra = rj
-            rb = ri
-        origin = vec3(ft(0.0))
-        touching, n, delta, point, s_sum, warm_new, evaluations, converged = pair_geometry(
-            origin, qa, shape_a, axes_a, ea[0], ea[1], ra, d_ab, qb, shape_b, axes_b, eb[0], eb[1], rb, warm)
+        touching, n, delta, point, s_sum, warm_new, evaluations, converged_out = geometry.pair_finish(
+            vec3(ft(0.0)), qa, shape_a, axes_a, ea[0], ea[1], ra, d_ab, qb, shape_b, axes_b, eb[0], eb[1], rb,
+            x_mid, n_mid, g, evals_mid, converged)
         zero = vec3(ft(0.0))
         if not touching:  # delta <= 0: minus a lower bound of the distance
-            return False, zero, delta, ft(0.0), zero, zero, zero, spring, warm_new, zero, evaluations, converged
+            return False, zero, delta, ft(0.0), zero, zero, zero, spring, warm_new, zero, evaluations, converged_out
         # the contact law, seen from A
         va = vi
         vb = vj
@@ -114,8 +119,24 @@ def make_superquadric_forces(cfg: KernelConfig):
         torque_a = wp.cross(lever_a, force_a) + t_roll
         torque_b = wp.cross(lever_b, -force_a) - t_roll
         if swap:
-            return True, -n, delta, fn, -force_a, torque_b, torque_a, -s_new, warm_new, lever_b, evaluations, converged
-        return True, n, delta, fn, force_a, torque_a, torque_b, s_new, warm_new, lever_a, evaluations, converged
+            return (True, -n, delta, fn, -force_a, torque_b, torque_a, -s_new, warm_new, lever_b, evaluations,
+                    converged_out)
+        return True, n, delta, fn, force_a, torque_a, torque_b, s_new, warm_new, lever_a, evaluations, converged_out
+
+    @wp.func
+    def pair_contact(
+        d: vec3, id_i: int, id_j: int,
+        qi: quat, shape_i: int, axes_i: vec3, exps_i: vec3, ri: ft, mi: ft, inertia_i: vec3, vi: vec3, wi: vec3,
+        qj: quat, shape_j: int, axes_j: vec3, exps_j: vec3, rj: ft, mj: ft, inertia_j: vec3, vj: vec3, wj: vec3,
+        spring: vec3, warm: vec3, p: params_t, dt: ft,
+    ):
+        # d = x_j - x_i (minimum image). Returns (touching, normal from i to j, overlap, normal
+        # force magnitude, force on i, torque on i, torque on j, i's new spring, new warm start,
+        # lever arm of i [m], solver evaluations, converged): pair_midway, then pair_finish.
+        x_mid, n_mid, g, evals_mid, converged = pair_midway(d, id_i, id_j, qi, shape_i, axes_i, exps_i, ri, qj,
+                                                            shape_j, axes_j, exps_j, rj, warm)
+        return pair_finish(d, id_i, id_j, qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi, wi, qj, shape_j, axes_j,
+                           exps_j, rj, mj, inertia_j, vj, wj, spring, p, dt, x_mid, n_mid, g, evals_mid, converged)
 
     @wp.func
     def support_contact(
@@ -157,7 +178,8 @@ def make_superquadric_forces(cfg: KernelConfig):
         q_new, pi_new = free_rotation(q, wp.quat_rotate_inv(q, angular_momentum), inertia, dt)
         return q_new, wp.quat_rotate(q_new, wp.cw_div(pi_new, inertia))
 
-    return mass_and_inertia, pair_contact, wall_contact, rotate, support_contact
+    return SuperquadricForces(mass_and_inertia, pair_contact, wall_contact, rotate, support_contact, pair_midway,
+                              pair_finish)
 
 
-__all__ = ["make_superquadric_forces"]
+__all__ = ["SuperquadricForces", "make_superquadric_forces"]
