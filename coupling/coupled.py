@@ -44,61 +44,86 @@ def jax_device_for(warp_device):
 
 
 class FluidCoupling:
-    """The fluid of a coupled Simulation and its exchange with the particles."""
+    """The fluid of a coupled run and its exchange with the particles of one Simulation.
 
-    def __init__(self, sim):
-        spec = sim.scene.fluid
-        self.sim = sim
+    ``FluidCoupling(sim)``: the fluid of ``sim``'s scene, coupled to all its particles (what a
+    Simulation builds for itself). Over MPI ranks (warpdem.parallel) every rank holds the whole
+    fluid and a ``reducer`` sums the ranks' deposits, which are int64 fixed point and so the same
+    bits in any order: ``FluidCoupling(None, scene=..., dt=..., device=..., reducer=...)``, then
+    :meth:`attach` to each local Simulation (or None) and :meth:`start`. Particles at or past
+    ``sim.model.ghost_start`` (ghosts: copies of another rank's) are neither deposited nor pushed.
+    """
+
+    def __init__(self, sim, scene=None, dt=None, device=None, reducer=None, start: bool = True):
+        scene = sim.scene if sim is not None else scene
+        spec = scene.fluid
         self.spec = spec
-        precision = spec.precision or sim.scene.precision
+        self.reducer = reducer
+        precision = spec.precision or scene.precision
         if precision == "float64" and not jax.config.jax_enable_x64:
             raise ValueError("the fluid's precision is float64 but JAX's x64 mode is off: call "
                              "jax.config.update('jax_enable_x64', True) before building the Simulation, set "
                              "JAX_ENABLE_X64=1, or add_fluid(precision='float32')")
         self.precision = precision
         self.interval = spec.coupling_interval
-        self.dt = spec.coupling_interval * sim.dt  # the fluid's time step [s]
+        self.dem_dt = float(sim.dt if sim is not None else dt)
+        self.dt = spec.coupling_interval * self.dem_dt  # the fluid's time step [s]
         self.config = FluidConfig(
             dims=tuple(spec.cells), lo=tuple(spec.lo), hi=tuple(spec.hi), kinds=spec.kinds(),
             density=spec.density, viscosity=spec.viscosity, dtype=precision, advection=spec.advection,
             tolerance=spec.tolerance or DEFAULT_TOLERANCE[precision])
         self._check_time_step()
-        self.device = sim.device
-        self.jax_device = jax_device_for(sim.device)
+        self.device = sim.device if sim is not None else device
+        self.jax_device = jax_device_for(self.device)
         self._step = make_step(self.config)
-        m = sim.model
         fl = _WP_FLOAT[precision]
         (self._radius_kernel, self._drag_kernel, self._deposit_kernel, self._faces_kernel, self._porosity_kernel,
-         self._force_kernel) = exchange_kernels(m.config.float_type, fl, spec.drag_law, m.config.superquadrics)
-        cfg, dev, n = self.config, self.device, m.particle_count
+         self._force_kernel) = exchange_kernels(_WP_FLOAT[scene.precision], fl, spec.drag_law,
+                                                bool(scene.particles.is_superquadric.any()))
+        cfg, dev = self.config, self.device
         self._origin = wp.vec3d(*cfg.lo)
         self._spacing = wp.vec3d(*cfg.spacing)
         self._dims = wp.vec3i(*cfg.dims)
         self._periodic = wp.vec3i(*(int(cfg.periodic(a)) for a in range(3)))
         self._solid = wp.zeros(cfg.dims, dtype=wp.int64, device=dev)
-        self._work_count = wp.zeros(1, dtype=wp.int32, device=dev)
-        self._work = wp.zeros(n, dtype=wp.int32, device=dev)
         self.porosity = wp.zeros(cfg.dims, dtype=fl, device=dev)
         self._k_sum = [wp.zeros(cfg.face_shape(a), dtype=wp.int64, device=dev) for a in range(3)]
         self._kv_sum = [wp.zeros(cfg.face_shape(a), dtype=wp.int64, device=dev) for a in range(3)]
         self.face_drag = [wp.zeros(cfg.face_shape(a), dtype=fl, device=dev) for a in range(3)]
         self.face_drag_velocity = [wp.zeros(cfg.face_shape(a), dtype=fl, device=dev) for a in range(3)]
-        self._equivalent_radius = wp.zeros(n, dtype=wp.float64, device=dev)
-        self.particle_drag_coefficient = wp.zeros(n, dtype=wp.float64, device=dev)
-        self.particle_drag_force = wp.zeros(n, dtype=wp.vec3d, device=dev)  # sorted order
-        self._largest = wp.zeros(2, dtype=wp.float64, device=dev)
-        self._volume_unit = SPHERE_VOLUME_FACTOR * float(m.radius_max) ** 3 * 2.0**-VOLUME_FRACTION_BITS
+        # max k, max |k v_a|, max k / m over the particles (order-independent atomics; the ranks' max)
+        self._largest = wp.zeros(3, dtype=wp.float64, device=dev)
+        # the unit of the solid-volume sums: the whole scene's largest particle, the same on every rank
+        self._volume_unit = SPHERE_VOLUME_FACTOR * float(scene.particles.radius.max()) ** 3 * 2.0**-VOLUME_FRACTION_BITS
         if not spec.two_way:
             with jax.default_device(self.jax_device):
                 dt_np = np.dtype(precision)
                 self._one_way = (jnp.ones(cfg.dims, dt_np), [jnp.zeros(cfg.face_shape(a), dt_np) for a in range(3)])
-        self._deposit_porosity()
-        self.state: FluidState = initial_state(cfg, None if not spec.two_way else wp.to_jax(self.porosity),
-                                               self.jax_device)
         self.pressure_gradient = tuple(jnp.zeros(cfg.face_shape(a), np.dtype(precision)) for a in range(3))
         self.info: dict = {}
         self.exchanges = 0
         self._jax_views = None
+        self.state: FluidState | None = None
+        self.attach(sim)
+        if start:
+            self.start()
+
+    def attach(self, sim) -> None:
+        """Couple the particles of ``sim`` (None: this rank has none now); the fluid state stays."""
+        self.sim = sim
+        n = sim.model.particle_count if sim is not None else 0
+        dev = self.device
+        self._work_count = wp.zeros(1, dtype=wp.int32, device=dev)
+        self._work = wp.zeros(max(n, 1), dtype=wp.int32, device=dev)
+        self._equivalent_radius = wp.zeros(n, dtype=wp.float64, device=dev)
+        self.particle_drag_coefficient = wp.zeros(n, dtype=wp.float64, device=dev)
+        self.particle_drag_force = wp.zeros(n, dtype=wp.vec3d, device=dev)  # sorted order
+
+    def start(self) -> None:
+        """The fluid at rest in the particles' porosity now (collective over the reducer's ranks)."""
+        self._deposit_porosity()
+        self.state = initial_state(self.config, None if not self.spec.two_way else wp.to_jax(self.porosity),
+                                   self.jax_device)
 
     # ------------------------------------------------------------------ checks
     def _check_time_step(self) -> None:
@@ -107,62 +132,78 @@ class FluidCoupling:
         viscous = cfg.density * h * h / (6.0 * cfg.viscosity)
         if self.dt > viscous:
             raise ValueError(
-                f"fluid time step {self.dt:.4g} s (coupling_interval {self.interval} x DEM dt {self.sim.dt:.4g} s) "
+                f"fluid time step {self.dt:.4g} s (coupling_interval {self.interval} x DEM dt {self.dem_dt:.4g} s) "
                 f"is above the explicit viscous limit rho h^2 / (6 mu) = {viscous:.4g} s of {h:.4g} m cells: "
-                f"lower coupling_interval to <= {max(1, int(viscous / self.sim.dt))} or use larger cells")
+                f"lower coupling_interval to <= {max(1, int(viscous / self.dem_dt))} or use larger cells")
 
     # ------------------------------------------------------------------ exchange
     def _grid_inputs(self):
         return [self._origin, self._spacing, self._dims, self._periodic]
 
+    def _particles(self):
+        """(model, state) of the attached particles, or None."""
+        return (self.sim.model, self.sim.solver.state) if self.sim is not None else None
+
+    def _sum(self, arrays) -> None:
+        if self.reducer is not None:
+            self.reducer.sum_int64(arrays)
+
     def _deposit_porosity(self) -> None:
-        st = self.sim.solver.state
         self._solid.zero_()
-        self._equivalent_radii(st)
-        cfg = self.config
-        deposit_solid_volume(st.position, self._equivalent_radius, cfg.lo, cfg.spacing, cfg.dims,
-                             [cfg.periodic(a) for a in range(3)], self._volume_unit, self._solid, self._work_count,
-                             self._work, self.device)
+        particles = self._particles()
+        if particles is not None:
+            m, st = particles
+            wp.launch(self._radius_kernel, m.particle_count,
+                      inputs=[st.radius, st.shape, st.particle_id, m.ghost_start, m.shape_volume],
+                      outputs=[self._equivalent_radius], device=self.device)
+            cfg = self.config
+            deposit_solid_volume(st.position, self._equivalent_radius, cfg.lo, cfg.spacing, cfg.dims,
+                                 [cfg.periodic(a) for a in range(3)], self._volume_unit, self._solid,
+                                 self._work_count, self._work, self.device)
+        self._sum([self._solid])
         wp.launch(self._porosity_kernel, self.config.dims,
                   inputs=[self._solid, self._volume_unit, self.config.cell_volume, POROSITY_FLOOR],
                   outputs=[self.porosity], device=self.device)
 
-    def _equivalent_radii(self, st) -> None:
-        m = self.sim.model
-        wp.launch(self._radius_kernel, m.particle_count, inputs=[st.radius, st.shape, m.shape_volume],
-                  outputs=[self._equivalent_radius], device=self.device)
-
-    def exchange(self) -> None:
-        """One coupling step at the simulation's current time (see the module docstring)."""
+    def exchange(self, time: float | None = None) -> None:
+        """One coupling step at ``time`` [s] (default: the simulation's time; see the module
+        docstring). Collective over the reducer's ranks."""
         self._deposit_porosity()
         self._deposit_drag()
-        self._fluid_step()
+        self._fluid_step(self.sim.time if time is None else time)
         self._forces()
         self.exchanges += 1
-        self._check_solve()
+        self._check_solve(time)
 
     def _deposit_drag(self) -> None:
         """Each particle's drag coefficient, then K and Kv on the faces."""
-        m, cfg, st = self.sim.model, self.config, self.sim.solver.state
+        cfg, particles = self.config, self._particles()
         self._largest.zero_()
-        wp.launch(self._drag_kernel, m.particle_count,
-                  inputs=[st.position, st.velocity, self._equivalent_radius, self.porosity,
-                          *[wp.from_jax(u) for u in self.state.velocity], *self._grid_inputs(), self.spec.density,
-                          self.spec.viscosity],
-                  outputs=[self.particle_drag_coefficient, self._largest], device=self.device)
+        if particles is not None:
+            m, st = particles
+            wp.launch(self._drag_kernel, m.particle_count,
+                      inputs=[st.position, st.velocity, st.material, self._equivalent_radius, m.material_density,
+                              self.porosity, *[wp.from_jax(u) for u in self.state.velocity], *self._grid_inputs(),
+                              self.spec.density, self.spec.viscosity],
+                      outputs=[self.particle_drag_coefficient, self._largest], device=self.device)
+        if self.reducer is not None:
+            self.reducer.max_float64(self._largest)
         for a in range(3):
             self._k_sum[a].zero_()
             self._kv_sum[a].zero_()
-        wp.launch(self._deposit_kernel, m.particle_count,
-                  inputs=[st.position, st.velocity, self.particle_drag_coefficient, self._largest, *self._grid_inputs()],
-                  outputs=[*self._k_sum, *self._kv_sum], device=self.device)
+        if particles is not None:
+            wp.launch(self._deposit_kernel, m.particle_count,
+                      inputs=[st.position, st.velocity, self.particle_drag_coefficient, self._largest,
+                              *self._grid_inputs()],
+                      outputs=[*self._k_sum, *self._kv_sum], device=self.device)
+        self._sum(self._k_sum + self._kv_sum)
         for a in range(3):
             wp.launch(self._faces_kernel, cfg.face_shape(a),
                       inputs=[self._k_sum[a], self._kv_sum[a], self._largest, a, cfg.dims[a], int(cfg.periodic(a)),
                               cfg.cell_volume],
                       outputs=[self.face_drag[a], self.face_drag_velocity[a]], device=self.device)
 
-    def _fluid_step(self) -> None:
+    def _fluid_step(self, time: float) -> None:
         """The JAX step on the Warp fields (DLPack views; the streams synchronised both ways)."""
         wp.synchronize_device(self.device)  # Warp's stream done before JAX reads the arrays
         if self.spec.two_way:
@@ -173,7 +214,7 @@ class FluidCoupling:
         else:
             porosity, drag = self._one_way
             drag_velocity = drag
-        values = jax.device_put(self.spec.boundary_values(self.sim.time).astype(np.dtype(self.precision)),
+        values = jax.device_put(self.spec.boundary_values(time).astype(np.dtype(self.precision)),
                                 self.jax_device)
         self.state, self.pressure_gradient, self.info = self._step(self.state, porosity, drag, drag_velocity,
                                                                    values, self.dt)
@@ -181,7 +222,10 @@ class FluidCoupling:
 
     def _forces(self) -> None:
         """The fluid's force on each particle, held for the coupling interval."""
-        m, st = self.sim.model, self.sim.solver.state
+        particles = self._particles()
+        if particles is None:
+            return
+        m, st = particles
         wp.launch(self._force_kernel, m.particle_count,
                   inputs=[st.position, st.velocity, st.particle_id, self._equivalent_radius,
                           self.particle_drag_coefficient, *[wp.from_jax(u) for u in self.state.velocity],
@@ -189,11 +233,12 @@ class FluidCoupling:
                           self.spec.density, wp.vec3d(*m.gravity)],
                   outputs=[self.sim.solver.external_force, self.particle_drag_force], device=self.device)
 
-    def _check_solve(self) -> None:
+    def _check_solve(self, time: float | None) -> None:
         iterations = int(self.info["iterations"])
         if iterations >= self.config.max_iterations:
+            time = self.sim.time if time is None else time
             warnings.warn(
-                f"fluid pressure solve at t = {self.sim.time:.6g} s stopped at its cap of {iterations} iterations "
+                f"fluid pressure solve at t = {time:.6g} s stopped at its cap of {iterations} iterations "
                 f"with relative residual {float(self.info['residual']):.3g} (tolerance {self.config.tolerance:.1g}); "
                 "usual causes: a porosity or drag that changes by orders of magnitude between cells, or a fluid "
                 "time step far above the bed's response time; use a smaller coupling_interval",
@@ -201,31 +246,27 @@ class FluidCoupling:
 
     def response_time(self) -> float:
         """The shortest particle response time to drag m_i / k_i [s] at the last exchange (inf
-        before one, or without drag)."""
-        k = self.particle_drag_coefficient.numpy()
-        if not self.exchanges or not (k > 0).any():
-            return float("inf")
-        st, m = self.sim.solver.state, self.sim.model
-        density = m.material_density.numpy().astype(np.float64)[st.material.numpy()]
-        mass = density * SPHERE_VOLUME_FACTOR * self._equivalent_radius.numpy() ** 3
-        return float((mass[k > 0] / k[k > 0]).min())
+        before one, or without drag); over all ranks."""
+        rate = float(self._largest.numpy()[2]) if self.exchanges else 0.0  # max k / m
+        return 1.0 / rate if rate > 0.0 else float("inf")
 
-    def check_stability(self) -> None:
+    def check_stability(self, time: float | None = None) -> None:
         """Warn (NumericalSafetyWarning) where the fluid step outruns what its explicit parts allow:
         the drag force is held for a fluid step, so the step must stay below the particles'
         response time m/k (CFDEMcoupling's coupling-interval check); and the Courant number."""
+        time = self.sim.time if time is None else time
         tau = self.response_time()
         if self.dt > 0.5 * tau:
-            limit = max(1, int(0.5 * tau / self.sim.dt))
+            limit = max(1, int(0.5 * tau / self.dem_dt))
             warnings.warn(
-                f"t = {self.sim.time:.6g} s: the fluid step {self.dt:.3g} s exceeds half the shortest particle "
+                f"t = {time:.6g} s: the fluid step {self.dt:.3g} s exceeds half the shortest particle "
                 f"response time to drag m/k = {tau:.3g} s; the drag force held over a fluid step then over-"
                 f"corrects the slip (oscillation, then blow-up). Use coupling_interval <= {limit}",
                 NumericalSafetyWarning, stacklevel=3)
         courant = float(self.info.get("courant", 0.0))
         if courant > 0.5:
             warnings.warn(
-                f"t = {self.sim.time:.6g} s: fluid Courant number {courant:.2f} > 0.5 (explicit advection); "
+                f"t = {time:.6g} s: fluid Courant number {courant:.2f} > 0.5 (explicit advection); "
                 "use a smaller coupling_interval or larger cells", NumericalSafetyWarning, stacklevel=3)
 
     # ------------------------------------------------------------------ restart

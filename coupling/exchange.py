@@ -93,28 +93,33 @@ def exchange_kernels(ft, fl, law: str, superquadrics: bool):
 
     @wp.kernel(enable_backward=False, module="unique")
     def equivalent_radii(radius: wp.array(dtype=ft), shape: wp.array(dtype=wp.int32),
+                         particle_id: wp.array(dtype=wp.int32), ghost_start: int,
                          shape_volume: wp.array(dtype=ft), equivalent_radius: wp.array(dtype=wp.float64)):
-        # a sphere's radius; a superquadric's volume-equivalent radius
+        # a sphere's radius; a superquadric's volume-equivalent radius; 0 for a ghost (another
+        # rank's particle: neither deposited nor pushed here)
         i = wp.tid()
         r = wp.float64(radius[i])
         if wp.static(superquadrics):
             if shape[i] >= 0:
                 r = wp.float64(CUBE_ROOT_OF_3_OVER_4PI) * wp.pow(wp.float64(shape_volume[shape[i]]), wp.float64(ONE_THIRD))
+        if particle_id[i] >= ghost_start:
+            r = wp.float64(0.0)
         equivalent_radius[i] = r
 
     @wp.kernel(enable_backward=False, module="unique")
     def drag_coefficients(
-        position: wp.array(dtype=vec3), velocity: wp.array(dtype=vec3), equivalent_radius: wp.array(dtype=wp.float64),
+        position: wp.array(dtype=vec3), velocity: wp.array(dtype=vec3), material: wp.array(dtype=wp.int32),
+        equivalent_radius: wp.array(dtype=wp.float64), material_density: wp.array(dtype=ft),
         porosity: wp.array3d(dtype=fl), ux: wp.array3d(dtype=fl), uy: wp.array3d(dtype=fl), uz: wp.array3d(dtype=fl),
         origin: wp.vec3d, spacing: wp.vec3d, dims: wp.vec3i, periodic: wp.vec3i, rho: wp.float64, mu: wp.float64,
         coefficient: wp.array(dtype=wp.float64),
-        largest: wp.array(dtype=wp.float64),  # (2,): max k, max |k v_a| (order-independent atomics)
+        largest: wp.array(dtype=wp.float64),  # (3,): max k, max |k v_a|, max k / m (order-independent atomics)
     ):
         i = wp.tid()
         r = equivalent_radius[i]
         s, inside = locate(wp.vec3d(position[i]), origin, spacing, dims, periodic)
         k = wp.float64(0.0)
-        if inside != 0:
+        if inside != 0 and r > wp.float64(0.0):
             c = cell_of(s, dims)
             eps = wp.float64(porosity[c[0], c[1], c[2]])
             v = wp.vec3d(velocity[i])
@@ -122,6 +127,8 @@ def exchange_kernels(ft, fl, law: str, superquadrics: bool):
             k = drag_law(wp.float64(2.0) * r, eps, slip, rho, mu)
             wp.atomic_max(largest, 0, k)
             wp.atomic_max(largest, 1, k * wp.max(wp.max(wp.abs(v[0]), wp.abs(v[1])), wp.abs(v[2])))
+            mass = wp.float64(material_density[material[i]]) * wp.float64(SPHERE_VOLUME_FACTOR) * r * r * r
+            wp.atomic_max(largest, 2, k / mass)  # 1 / the shortest response time to drag
         coefficient[i] = k
 
     @wp.func

@@ -6,6 +6,8 @@ import os
 import sys
 import warnings
 
+os.environ.setdefault("JAX_ENABLE_X64", "1")  # the seepage column's float64 fluid
+
 import numpy as np
 from mpi4py import MPI
 
@@ -35,6 +37,11 @@ def compare(comm, make_scene, steps: int, grid, length: float, migrates: bool = 
             if not np.array_equal(spread.gather(name), mine):
                 problems.append(f"superquadric {name}s differ from one rank's by "
                                 f"{np.abs(spread.gather(name) - mine).max():.3e}")
+    if spread.fluid is not None:  # the whole fluid on every rank: one rank's, bit for bit
+        mine = single.fluid.fields()
+        for name, value in spread.fluid.fields().items():
+            if not np.array_equal(value, mine[name]):
+                problems.append(f"fluid {name} differs from one rank's by {np.abs(value - mine[name]).max():.3e}")
     d = x - single.positions()
     if length:
         d -= length * np.round(d / length)  # the same particle, perhaps wrapped differently
@@ -146,6 +153,27 @@ def mesh_floor():
     return scene
 
 
+def seepage_column():
+    """Spheres of 0.6-1.2 mm settling through water in a laterally periodic column with upward seepage
+    (two-way coupled: every rank holds the whole fluid; drag and porosity deposited by each rank,
+    summed over the ranks), onto a floor."""
+    from warpdem.packing import lattice_positions
+
+    scene = wd.Scene(gravity=(0, 0, -9.81), precision="float64")
+    scene.add_material("sand", density=2650.0, young=1e7, poisson=0.3, friction=0.5, restitution=0.2)
+    scene.set_domain((0.0, 0.0, 0.0), (0.012, 0.006, 0.024), periodic=(True, True, False))
+    scene.add_plane((0, 0, 0), (0, 0, 1), "sand")
+    pos = lattice_positions((0.0005, 0.0005, 0.002), (0.0115, 0.0055, 0.018), 1.25e-3, jitter=1e-4, seed=5)
+    rng = np.random.default_rng(5)
+    radii = rng.uniform(3e-4, 6e-4, len(pos))
+    scene.add_spheres(pos, radii, "sand", velocities=rng.normal(0.0, 0.05, (len(pos), 3)))
+    lateral = {side: "periodic" for side in ("x-", "x+", "y-", "y+")}
+    scene.add_fluid(density=1000.0, viscosity=1e-3, lo=(0, 0, 0), hi=(0.012, 0.006, 0.024), cells=(6, 3, 12),
+                    coupling_interval=10, boundaries={**lateral, "z-": {"kind": "velocity", "value": 2e-3},
+                                                      "z+": "pressure"})
+    return scene
+
+
 def main() -> int:
     warnings.simplefilter("ignore")
     comm = MPI.COMM_WORLD
@@ -168,7 +196,8 @@ def main() -> int:
                                     bitwise=True)
     bench, report_bench = compare(comm, deposition_benchmark, 2500, None, length=0.0, migrates=False,
                                   bitwise=True)
-    gas_grid += grains + bench
+    seepage, report_seepage = compare(comm, seepage_column, 3000, along_x, length=0.012, bitwise=True)
+    gas_grid += grains + bench + seepage
     pile_grid, report_pile_grid = compare(comm, pile, 600, (2, 1, 2) if size == 4 else boxes, length=0.0,
                                           bitwise=True)
     problems = [p for part in comm.gather(problems + more + impact + chung_ooi + gas_bits + mesh + gas_grid
@@ -181,6 +210,7 @@ def main() -> int:
               f"periodic gas on a grid (rows by id): {report_gas_grid}\n"
               f"superquadric cluster (rows by id): {report_grains}\n"
               f"the deposition benchmark's scene, float32 (rows by id): {report_bench}\n"
+              f"seepage column, fluid on every rank (rows by id): {report_seepage}\n"
               f"walled pile on a grid (rows by id): {report_pile_grid}")
         print("\n".join(problems) if problems else f"ok on {comm.Get_size()} ranks")
         return 1 if problems else 0

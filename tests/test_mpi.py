@@ -364,3 +364,82 @@ def test_superquadrics_under_mpirun_equal_one_rank_and_restart_on_other_ranks(tm
     resumed = wd.read_results(tmp_path / f"stop/results_from_step{step}.h5")
     for name in (*STATE, "orientation"):
         np.testing.assert_array_equal(resumed[name][-1], one[name][-1], err_msg=name)
+
+
+SEEPAGE = """# spheres settling through upward seepage in a laterally periodic column (the MPI fluid test)
+gravity = [0.0, 0.0, -9.81]
+precision = "float64"
+
+[materials.sand]
+density = 2650.0
+young = 1.0e7
+poisson = 0.3
+friction = 0.5
+restitution = 0.2
+
+[domain]
+lo = [0.0, 0.0, 0.0]
+hi = [0.006, 0.006, 0.024]
+periodic = [true, true, false]
+
+[[planes]]
+point = [0.0, 0.0, 0.0]
+normal = [0.0, 0.0, 1.0]
+material = "sand"
+
+[[spheres]]
+material = "sand"
+lattice = { lo = [0.0005, 0.0005, 0.002], hi = [0.0055, 0.0055, 0.018], spacing = 0.00125, jitter = 0.0001, count = 150 }
+radius_range = [0.0003, 0.0006]
+seed = 5
+
+[fluid]
+density = 1000.0
+viscosity = 1.0e-3
+cells = [3, 3, 12]
+coupling_interval = 10
+
+[fluid.boundaries]
+"x-" = "periodic"
+"x+" = "periodic"
+"y-" = "periodic"
+"y+" = "periodic"
+"z-" = { kind = "velocity", value = 0.002 }
+"z+" = "pressure"
+
+[run]
+steps = 4000
+
+[output]
+interval = 0.004
+"""
+
+
+def test_a_coupled_scene_under_mpirun_equals_one_rank_and_restarts_on_other_ranks(tmp_path):
+    """A pore fluid on several ranks (every rank holds the whole fluid, the deposits summed over
+    the ranks): `mpiexec -n 2 warpdem run` of spheres settling through upward seepage writes one
+    rank's results bitwise at every snapshot, the fluid's porosity, pressure and velocity fields
+    included; a 2-rank run stopped half way (its checkpoint holds the fluid and the force it held
+    on each particle) and resumed on 3 ranks ends bitwise where one rank does."""
+    import numpy as np
+
+    import warpdem as wd
+
+    (tmp_path / "pile.toml").write_text(SEEPAGE)
+    _warpdem(tmp_path, 1, "--out", "one")
+    out = _warpdem(tmp_path, 2, "--out", "two", "--grid", "2x1x1")
+    assert "fluid" in out and "steps of" in out  # the fluid's summary
+    one, two = wd.read_results(tmp_path / "one/results.h5"), wd.read_results(tmp_path / "two/results.h5")
+    assert len(one["time"]) == len(two["time"]) >= 5
+    assert np.abs(one["fluid_pressure"][-1]).max() > 1.0  # the seepage pushes [Pa]
+    for name in (*STATE, "kinetic_energy", "fluid_porosity", "fluid_pressure", "fluid_velocity"):
+        np.testing.assert_array_equal(two[name], one[name], err_msg=name)
+
+    half = 2005 * float(one["attrs"]["dt"])  # between two fluid steps: the held force must carry over
+    _warpdem(tmp_path, 2, "--out", "half", "--duration", repr(half), "--grid", "2x1x1")
+    out = _warpdem(tmp_path, 3, "--out", "half", "--resume", "half/checkpoint.h5", "--grid", "3x1x1")
+    assert "resumed from half/checkpoint.h5 at step 2005" in out
+    resumed = wd.read_results(tmp_path / "half/results_from_step2005.h5")
+    assert resumed["step"][-1] == 4000
+    for name in (*STATE, "fluid_pressure"):
+        np.testing.assert_array_equal(resumed[name][-1], one[name][-1], err_msg=name)

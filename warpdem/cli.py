@@ -91,6 +91,8 @@ def cmd_run(args) -> int:
     scene = wd.Scene.from_toml(args.scene)
     from .parallel.run import launched_on_several_ranks
 
+    if scene.fluid is not None:
+        _prepare_jax(scene)
     if launched_on_several_ranks():  # mpirun -np K with K > 1
         from .parallel.run import run_distributed
 
@@ -100,8 +102,6 @@ def cmd_run(args) -> int:
                                duration=args.duration, resume=args.resume, grid=args.grid)
     if args.grid:
         raise ValueError("--grid: the sub-domains of a run under mpirun -np K (K > 1)")
-    if scene.fluid is not None:
-        _prepare_jax(scene)
     if scene.stages:
         from .stages import run_stages
 

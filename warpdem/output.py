@@ -83,10 +83,8 @@ class HDF5Writer:
         if header["fluid"] is not None:  # the fluid grid's fields, cell-centred (coupling.coupled.fields)
             grid = f.create_group("fluid")
             grid.attrs.update(header["fluid"])
-            cells = tuple(header["fluid"]["cells"])
-            for name, shape in (("porosity", cells), ("pressure", cells), ("velocity", (*cells, 3))):
-                s.create_dataset(f"fluid_{name}", (0, *shape), maxshape=(None, *shape), dtype=np.float64,
-                                 chunks=(1, *shape))
+            for name, shape in fluid_field_shapes(header["fluid"]["cells"]):
+                s.create_dataset(name, (0, *shape), maxshape=(None, *shape), dtype=np.float64, chunks=(1, *shape))
         if self.store_contacts:
             create_contact_datasets(f)
         f.swmr_mode = True
@@ -168,6 +166,12 @@ def results_header(scene, *, dt: float, dt_critical: float, device: str, periodi
     if scene.fluid is not None:
         fluid = dict(lo=np.asarray(scene.fluid.lo), hi=np.asarray(scene.fluid.hi), cells=np.asarray(scene.fluid.cells))
     return {"attrs": attrs, "fixed": fixed, "meshes": meshes, "fluid": fluid}
+
+
+def fluid_field_shapes(cells) -> tuple:
+    """(snapshot dataset, shape of one snapshot's value) of the fluid's fields on ``cells``."""
+    cells = tuple(int(c) for c in cells)
+    return ("fluid_porosity", cells), ("fluid_pressure", cells), ("fluid_velocity", (*cells, 3))
 
 
 def append_rows(ds, start: int, values) -> None:

@@ -98,6 +98,9 @@ class Simulation:
             rank's part of it: the order contact forces are summed in under the ``rows_by_id``
             tuning (warpdem.step_tuning), so that such a run equals one rank's bitwise; also
             which side of a pair :meth:`contacts` reports (the smaller id's, as one rank does).
+        couple_fluid: False: a scene with a fluid gets the held fluid force in its step but no
+            fluid of its own (``fluid`` None); the caller couples one (warpdem.parallel, where
+            every rank holds the whole fluid and attaches it to its local Simulation).
     """
 
     def __init__(
@@ -117,6 +120,7 @@ class Simulation:
         safety_warnings: bool = True,
         ghosts: int = 0,
         global_ids=None,
+        couple_fluid: bool = True,
     ):
         self.scene = scene
         self.model, state = build_model(scene, device, ghosts)
@@ -150,7 +154,7 @@ class Simulation:
             self.specimen = PeriodicCell(self)
         # the pore fluid of a coupled scene (None when dry: a dry scene never imports JAX)
         self.fluid = None
-        if scene.fluid is not None:
+        if scene.fluid is not None and couple_fluid:
             from coupling.coupled import FluidCoupling
 
             self.fluid = FluidCoupling(self)

@@ -2,13 +2,14 @@
 
 Results: every rank appends to its own part (``results.rank<r>.h5``) the particles it owns at
 each snapshot (ids and state, a variable number of rows since particles migrate) and its share
-of the monitors (:meth:`DistributedSimulation.local_monitor`); rank 0 writes the index
+of the monitors (:meth:`DistributedSimulation.local_monitor`), rank 0 also the fluid's fields; rank 0 writes the index
 (``results.parts.json``: the scene, dt, the parts). :func:`merge_results` turns the index into
 the ordinary results file (``docs/output.md``), snapshot by snapshot, so no rank ever holds the
 whole history; the run merges at its end and ``warpdem merge INDEX`` does it for a killed run.
 
 Checkpoints: every rank writes the state of its particles and their contact history
-(``checkpoint.rank<r>.h5``), rank 0 the index (``checkpoint.h5``: the step, dt, skin, the parts).
+(``checkpoint.rank<r>.h5``; with a fluid also the force it holds on them), rank 0 the index
+(``checkpoint.h5``: the step, dt, skin, the parts, and the fluid's state).
 :func:`read_checkpoint` gathers all parts into the whole scene's state by particle id, which any
 number of ranks can restart from (N ranks onto M).
 """
@@ -23,7 +24,7 @@ import numpy as np
 
 from ..model import kinetic_energy, particle_masses, principal_inertia, rotation_matrices
 from ..output import (CONTACT_FIELDS, HDF5Writer, append_contacts, append_rows, create_contact_datasets,
-                      results_header)
+                      fluid_field_shapes, results_header)
 
 RESULTS_INDEX_FORMAT = "warpdem-results-parts"
 CHECKPOINT_FORMAT = "warpdem-distributed-checkpoint"
@@ -45,7 +46,7 @@ class ResultsPart:
     """One rank's results part: append :meth:`write` snapshots, flushed as they come."""
 
     def __init__(self, path: Path, rank: int, ranks: int, walls: int, meshes: int = 0, contacts: bool = False,
-                 superquadrics: bool = False):
+                 superquadrics: bool = False, fluid_cells=None):
         path.parent.mkdir(parents=True, exist_ok=True)
         self.file = h5py.File(path, "w", libver="latest")
         self.file.attrs.update(rank=rank, ranks=ranks)
@@ -62,6 +63,10 @@ class ResultsPart:
         self.fields = [(name, 3) for name in STATE_FIELDS] + (list(ROTATION_FIELDS) if superquadrics else [])
         for name, width in self.fields:
             rows.create_dataset(name, (0, width), maxshape=(None, width), dtype=np.float64, chunks=(4096, width))
+        self.fluid = fluid_cells is not None  # the fluid's fields, each snapshot (one rank's part)
+        if self.fluid:
+            for name, shape in fluid_field_shapes(fluid_cells):
+                s.create_dataset(name, (0, *shape), maxshape=(None, *shape), dtype=np.float64, chunks=(1, *shape))
         self.contacts = contacts
         if contacts:  # the rank's share of the contacts (DistributedSimulation.owned_contacts), per snapshot
             create_contact_datasets(self.file)
@@ -81,6 +86,8 @@ class ResultsPart:
                                                 for name, (shape, dtype) in CONTACT_FIELDS.items()}
             append_contacts(self.file["contacts"], self.snapshots, contacts)
         values = {"time": run.time, "step": run.step_count, "first": first, "count": count, **run.local_monitor()}
+        if self.fluid:
+            values.update({f"fluid_{name}": value for name, value in run.fluid.fields().items()})
         for name, value in values.items():
             append_rows(s[name], self.snapshots, [value])
         self.snapshots += 1
@@ -195,7 +202,10 @@ def _merged_row(files, k: int, n: int, scene) -> dict:
         energy = kinetic_energy(masses, inertia, state["velocity"], state["angular_velocity"])
         state["orientation"] = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
     poses = [mw.pose(time) for mw in scene.meshes]
+    fluid = {name: f[f"snapshots/{name}"][k] for f in files for name, _ in fluid_field_shapes(scene.fluid.cells)
+             if f"snapshots/{name}" in f} if scene.fluid is not None else {}
     return {
+        **fluid,
         "time": time, "step": step, "kinetic_energy": energy,
         "coordination_number": 2.0 * monitors["contact_count"] / n, "max_overlap_ratio": monitors["max_overlap_ratio"],
         "wall_force": monitors["wall_force"], "wall_point": walls, **state,
@@ -225,6 +235,9 @@ def write_checkpoint(run, path: Path, scene_text: str) -> None:
             f.attrs.update(format=CHECKPOINT_FORMAT, step=run.step_count, dt=run.dt, skin=run.skin,
                            grid=json.dumps(run.grid), scene=scene_text,
                            parts=json.dumps([part_path(path, r).name for r in range(comm.Get_size())]))
+            if run.fluid is not None:  # the whole fluid (every rank holds the same)
+                for name, value in run.fluid.state_arrays().items():
+                    f[name] = value
         tmp.replace(path)
     comm.Barrier()
 
@@ -232,7 +245,8 @@ def write_checkpoint(run, path: Path, scene_text: str) -> None:
 def read_checkpoint(path: Path) -> dict:
     """The whole scene's state from a distributed checkpoint: ``step``, ``dt``, ``skin``,
     ``grid`` (the boxes it ran on, None in older files; a resume picks its own), ``scene`` (text),
-    ``state`` (fields by particle id) and ``history`` (every part's rows)."""
+    ``state`` (fields by particle id), ``history`` (every part's rows) and ``fluid`` (the fluid's
+    state arrays, :meth:`coupling.coupled.FluidCoupling.state_arrays`; None without one)."""
     with h5py.File(path, "r") as f:
         if f.attrs.get("format") != CHECKPOINT_FORMAT:
             raise ValueError(f"{path}: not a distributed warpdem checkpoint (format {f.attrs.get('format')!r}); "
@@ -240,6 +254,7 @@ def read_checkpoint(path: Path) -> dict:
         meta = {k: f.attrs[k] for k in ("step", "dt", "skin", "scene")}
         grid = tuple(json.loads(f.attrs["grid"])) if "grid" in f.attrs else None
         parts = json.loads(f.attrs["parts"])
+        fluid = {f"fluid/{name}": value[()] for name, value in f["fluid"].items()} if "fluid" in f else None
     pieces, histories = [], []
     for name in parts:
         with h5py.File(path.with_name(name), "r") as f:
@@ -259,7 +274,7 @@ def read_checkpoint(path: Path) -> dict:
         state[name] = out
     history = {k: np.concatenate([h[k] for h in histories]) for k in histories[0]}
     return {"step": int(meta["step"]), "dt": float(meta["dt"]), "skin": float(meta["skin"]), "grid": grid,
-            "scene": str(meta["scene"]), "state": state, "history": history}
+            "scene": str(meta["scene"]), "state": state, "history": history, "fluid": fluid}
 
 
 __all__ = ["ResultsPart", "merge_results", "read_checkpoint", "write_checkpoint", "write_results_index"]

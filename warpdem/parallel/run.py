@@ -6,9 +6,9 @@ slabs across the longest axis, or a 2D or 3D grid where that cuts less; ``--grid
 chooses it. Results go to one part per
 rank plus an index, merged into the ordinary results file at the end (:mod:`.parts`); the
 checkpoint is one part per rank plus an index (at the end, every ``[output] checkpoint_interval``
-and on SIGINT / SIGTERM), and ``--resume`` restarts from it on any number of ranks. Scenes the
-runner does not cover yet (specimen walls, a fluid, stages) are refused with the
-reason.
+and on SIGINT / SIGTERM), and ``--resume`` restarts from it on any number of ranks. A pore fluid
+is held whole by every rank (:mod:`.fluid`); rank 0 writes its fields. Scenes the runner does not
+cover yet (specimen walls, stages) are refused with the reason.
 """
 
 from __future__ import annotations
@@ -66,15 +66,13 @@ def rank_device(device: str, local_rank: int, cuda_count: int) -> str:
 
 def _refuse_unsupported(scene) -> None:
     reasons = []
-    if scene.fluid is not None:
-        reasons.append("a pore fluid")
     if scene.specimen_walls is not None:
         reasons.append("specimen walls")
     if scene.stages:
         reasons.append("[[stages]]")
     if reasons:
         raise ValueError(f"mpirun: the scene has {', '.join(reasons)}, which the distributed runner does not "
-                         "cover yet (spheres and superquadrics with plane and mesh walls, periodic or not; "
+                         "cover yet (spheres and superquadrics with plane and mesh walls, periodic or not, and a pore fluid; "
                          "docs/parallel.md); run it on one rank")
 
 
@@ -124,7 +122,10 @@ def run_distributed(scene, device, out_dir: Path, progress: bool = True, duratio
                 getattr(scene.particles, name)[:] = saved["state"][name]
         dist = DistributedSimulation(comm, scene, grid=boxes, device=device, dt=saved["dt"],
                                      skin=saved["skin"], history=saved["history"], step_count=saved["step"],
-                                     angular_momenta=saved["state"].get("angular_momentum"))
+                                     angular_momenta=saved["state"].get("angular_momentum"),
+                                     external_force=saved["state"].get("external_force"))
+        if dist.fluid is not None:
+            dist.fluid.restore_state_arrays(saved["fluid"])
         say(f"resumed from {resume} at step {dist.step_count} (t = {dist.time:.6g} s) on {ranks} ranks")
         path = path.with_name(f"{path.stem}_from_step{dist.step_count}{path.suffix}")
     total = steps if steps is not None else int(round(duration / dist.dt))
@@ -140,7 +141,8 @@ def run_distributed(scene, device, out_dir: Path, progress: bool = True, duratio
     every = remaining if out.get("checkpoint_interval") is None else max(
         1, int(round(out["checkpoint_interval"] / dist.dt)))
     part = ResultsPart(part_path(path, rank), rank, ranks, len(scene.planes), len(scene.meshes), contacts=contacts,
-                       superquadrics=dist.superquadrics)
+                       superquadrics=dist.superquadrics,
+                       fluid_cells=tuple(scene.fluid.cells) if scene.fluid is not None and rank == 0 else None)
     if rank == 0:
         write_results_index(path, scene.source_text or "", dist.dt, dist.dt_critical, str(device), ranks,
                             contacts=contacts)
@@ -155,6 +157,8 @@ def run_distributed(scene, device, out_dir: Path, progress: bool = True, duratio
         if not written or written[-1] != dist.step_count:
             part.write(dist)
             written.append(dist.step_count)
+            if dist.fluid is not None and rank == 0:  # the fluid's numerical-safety checks (the same on every rank)
+                dist.fluid.check_stability(dist.time)
 
     try:
         write_snapshot()
@@ -207,6 +211,8 @@ def run_distributed(scene, device, out_dir: Path, progress: bool = True, duratio
         print(f"checkpoint            {checkpoint}  (parts: {checkpoint.stem}.rank*.h5)")
         if vtu is not None:
             print(f"ParaView              {vtu}/particles.pvd")
+        if dist.fluid is not None:
+            print(dist.fluid.summary())
     else:
         dist.imbalance()  # collective
     if interrupted is not None:

@@ -1,10 +1,12 @@
-"""A scene run over several MPI ranks on a grid of sub-domains (spheres, plane and mesh walls).
+"""A scene run over several MPI ranks on a grid of sub-domains (spheres and superquadrics, plane
+and mesh walls, a pore fluid).
 
 Every rank builds the same global Scene; rank r integrates the particles of its box (a local
 :class:`warpdem.Simulation` whose last particles are ghosts, see ``Simulation(ghosts=...)``).
 Each step:
 
-1. every rank steps its local Simulation once;
+1. every rank steps its local Simulation once (with a fluid, at each coupling step first the
+   fluid exchange, collective: :mod:`warpdem.parallel.fluid`);
 2. the owners send the new states of the particles other ranks hold as ghosts (the send lists
    fixed at the last decomposition) and each rank writes what it receives
    (``set_ghost_states``);
@@ -41,17 +43,20 @@ class DistributedSimulation:
     the least area (:func:`~warpdem.parallel.decomposition.grid_shape`).
 
     ``dt`` / ``dt_factor`` / ``skin`` as for :class:`warpdem.Simulation` (the same on every
-    rank); spheres and superquadrics, plane walls and mesh walls; no fluid or specimen controls
-    yet. A restart passes the contact ``history`` (:mod:`warpdem.parallel.history`, by particle
-    id: each rank keeps the rows of its particles), the ``step_count`` the scene's state is at
-    and, with superquadrics, their ``angular_momenta`` (N, 3) (recomputed from the angular
-    velocities they would lose bits)."""
+    rank); spheres and superquadrics, plane walls and mesh walls, a pore fluid (``fluid``: the
+    whole fluid, on every rank); no specimen controls yet. A restart passes the contact
+    ``history`` (:mod:`warpdem.parallel.history`, by particle id: each rank keeps the rows of its
+    particles), the ``step_count`` the scene's state is at, with superquadrics their
+    ``angular_momenta`` (N, 3) (recomputed from the angular velocities they would lose bits) and
+    with a fluid the ``external_force`` (N, 3) it held on each particle [N] (then restore the
+    fluid's state: ``fluid.restore_state_arrays``)."""
 
     def __init__(self, comm, scene, grid=None, axis=None, device="cpu", dt=None, dt_factor: float = 0.2, skin=None,
-                 history=None, step_count: int = 0, angular_momenta=None):
+                 history=None, step_count: int = 0, angular_momenta=None, external_force=None):
         p = scene.particles
-        if scene.fluid is not None or scene.specimen_walls is not None:
-            raise ValueError("DistributedSimulation: spheres and superquadrics with plane and mesh walls only for now")
+        if scene.specimen_walls is not None:
+            raise ValueError("DistributedSimulation: no specimen walls yet (spheres and superquadrics with plane and "
+                             "mesh walls and a pore fluid)")
         self.superquadrics = bool(p.is_superquadric.any())
         self.motion = FIELDS + (ROTATION if self.superquadrics else ())
         self.comm, self.scene, self.device = comm, scene, device
@@ -85,9 +90,18 @@ class DistributedSimulation:
             everything["orientation"] = p.orientation.astype(np.float64)
             if angular_momenta is not None:
                 everything["angular_momentum"] = np.asarray(angular_momenta, dtype=np.float64).reshape(-1, 3)
+        self.fluid = None
+        if scene.fluid is not None:
+            from .fluid import replicated_fluid
+
+            self.fluid = replicated_fluid(comm, scene, self.dt, device)
+            everything["external_force"] = (np.zeros((p.count, 3)) if external_force is None
+                                             else np.asarray(external_force, dtype=np.float64).reshape(-1, 3))
         decomposition = self._balanced(everything["position"])
         mine = decomposition.owner(everything["position"]) == comm.Get_rank()
         self._build({k: v[mine] for k, v in everything.items()}, decomposition, history=history)
+        if self.fluid is not None:
+            self.fluid.start()
 
     # ------------------------------------------------------------------ decomposition
     def _balanced(self, owned_positions) -> GridDecomposition:
@@ -105,7 +119,7 @@ class DistributedSimulation:
         # delivers the same ghosts in the same (id, image) order as this first exchange
         self._send = send_lists(decomposition, rank, owned["position"])
         ghosts = self._exchange(owned)
-        local = {k: np.concatenate([owned[k], ghosts[k]]) for k in owned}
+        local = {k: np.concatenate([owned[k], ghosts[k]]) for k in owned if k in ghosts}
         self.owned_count, self.ghost_count = len(owned["id"]), len(ghosts["id"])
         self.ids = local["id"]
         self._fixed = {k: owned[k] for k in ATTRIBUTES}  # the owned particles' attributes
@@ -114,7 +128,11 @@ class DistributedSimulation:
         if len(self.ids):
             self.sim = wd.Simulation(self._local_scene(local), device=self.device, dt=self.dt, skin=self.skin,
                                      allow_overlap=True, ghosts=self.ghost_count, safety_warnings=False,
-                                     global_ids=self.ids)
+                                     global_ids=self.ids, couple_fluid=False)
+            if "external_force" in owned:  # the fluid's force, held until the next coupling step (scene order)
+                held = np.zeros((len(self.ids), 3))
+                held[:self.owned_count] = owned["external_force"]
+                self.sim.solver.external_force.assign(held.astype(np.dtype(self.scene.precision)))
             self.sim.step_count = self.step_count
             if "angular_momentum" in local:
                 self.sim.set_angular_momenta(local["angular_momentum"])
@@ -122,6 +140,8 @@ class DistributedSimulation:
                 self.sim.solver.rebuild_now(self.step_count)  # mesh candidates where the meshes are now
             if history is not None:
                 set_contact_history(self.sim, history, ids=self.ids)
+        if self.fluid is not None:
+            self.fluid.attach(self.sim)
 
     def _local_scene(self, local: dict):
         """The scene with ``local``'s particles (owned, then ghosts), their values as they are."""
@@ -138,6 +158,8 @@ class DistributedSimulation:
     # ------------------------------------------------------------------ stepping
     def step(self, count: int) -> None:
         for _ in range(count):
+            if self.fluid is not None and self.step_count % self.fluid.interval == 0:
+                self.fluid.exchange(self.time)  # collective (as Simulation.step does it on one rank)
             if self.sim is not None:
                 self.sim.step(1)
             self.step_count += 1
@@ -149,8 +171,10 @@ class DistributedSimulation:
     def _owned_state(self, attributes: bool = True, fields=None) -> dict:
         """The owned particles' ids and motion (host copies; ``fields``: only these of
         ``self.motion``), with radius, material and shape if ``attributes`` (they do not change
-        between decompositions)."""
+        between decompositions) and then, with a fluid, its held force on them."""
         fields = self.motion if fields is None else tuple(fields)
+        if attributes and self.fluid is not None:
+            fields += ("external_force",)
         if self.sim is None:
             owned = {k: self._empty[k] if k in self._empty else np.zeros((0, 4 if k == "orientation" else 3))
                      for k in ("id", *fields)}
@@ -163,6 +187,8 @@ class DistributedSimulation:
                     owned[k] = self.sim.orientations()[:n]
                 elif k == "angular_momentum":
                     owned[k] = self.sim.angular_momenta()[:n]
+                elif k == "external_force":  # scene order already
+                    owned[k] = self.sim.solver.external_force.numpy()[:n].astype(np.float64)
                 else:
                     owned[k] = self.sim._scene_order(getattr(state, k), ids)[:n]
         return {**owned, **self._fixed} if attributes else owned
