@@ -1,11 +1,14 @@
-"""Writing the ghosts' state on the device (``Simulation.set_ghost_states``).
+"""The ghosts' state on the device: writing what arrives (``Simulation.set_ghost_states``) and
+packing what a rank sends (:func:`pack_rows`).
 
 A ghost is a read-only copy of a particle another MPI rank integrates (``Simulation(ghosts=G)``:
 the scene's last G particles). After each step its owner's new state (and a superquadric's
 orientation) arrives on the host in scene order; one kernel over the particles writes it into
 the sorted state (a ghost's sorted slot is wherever the last rebuild put it) and raises the
 rebuild flag when a ghost moved more than skin / 2 from where the last rebuild saw it - the
-step's own trigger for the others. No array is read back to the host.
+step's own trigger for the others. No array is read back to the host. The other way, one kernel
+gathers the rows a rank's neighbours hold as ghosts (by scene index) from the sorted state, so
+only those rows come back to the host for the exchange.
 """
 
 import functools
@@ -84,4 +87,62 @@ def set_ghost_states(sim, positions, velocities, angular_velocities, orientation
     solver.refresh_packed()
 
 
-__all__ = ["set_ghost_states"]
+@functools.cache
+def make_pack_kernels(ft, orientations: bool):
+    vec3 = wp.types.vector(3, ft)
+    quat = wp.types.quaternion(ft)
+
+    @wp.kernel(module="unique", enable_backward=False)
+    def scene_slots(particle_id: wp.array(dtype=wp.int32), slot: wp.array(dtype=wp.int32)):
+        i = wp.tid()
+        slot[particle_id[i]] = i
+
+    @wp.kernel(module="unique", enable_backward=False)
+    def pack(rows: wp.array(dtype=wp.int32), slot: wp.array(dtype=wp.int32), position: wp.array(dtype=vec3),
+             velocity: wp.array(dtype=vec3), angular_velocity: wp.array(dtype=vec3),
+             orientation: wp.array(dtype=quat), out: wp.array2d(dtype=wp.float64)):
+        # row r: particle rows[r] (scene index) as x, v, w (and a superquadric's q as w, x, y, z)
+        r = wp.tid()
+        i = slot[rows[r]]
+        for c in range(3):
+            out[r, c] = wp.float64(position[i][c])
+            out[r, 3 + c] = wp.float64(velocity[i][c])
+            out[r, 6 + c] = wp.float64(angular_velocity[i][c])
+        if wp.static(orientations):
+            q = orientation[i]
+            out[r, 9] = wp.float64(q[3])
+            for c in range(3):
+                out[r, 10 + c] = wp.float64(q[c])
+
+    return scene_slots, pack
+
+
+class RowPacker:
+    """Packs fixed rows of a Simulation's state for sending (scene indices ``rows``): position,
+    velocity, angular velocity and, with ``orientations``, the orientation (w, x, y, z) of each,
+    as one (R, 9 or 13) float64 host array. Two small kernels a call (the sorted order may change
+    at any rebuild) and one read-back of the packed rows only."""
+
+    def __init__(self, sim, rows, orientations: bool = False):
+        m = sim.model
+        self.sim = sim
+        self.kernels = make_pack_kernels(m.config.float_type, bool(orientations))
+        self.width = 13 if orientations else 9
+        dev = m.device
+        self.rows = wp.array(np.asarray(rows, dtype=np.int32), dtype=wp.int32, device=dev)
+        self.slot = wp.zeros(m.particle_count, dtype=wp.int32, device=dev)
+        self.out = wp.zeros((len(rows), self.width), dtype=wp.float64, device=dev)
+
+    def __call__(self) -> np.ndarray:
+        sim, (scene_slots, pack) = self.sim, self.kernels
+        state, dev = sim.solver.state, sim.model.device
+        if self.out.shape[0] == 0:
+            return np.zeros((0, self.width))
+        wp.launch(scene_slots, sim.model.particle_count, inputs=[state.particle_id], outputs=[self.slot], device=dev)
+        wp.launch(pack, self.out.shape[0], inputs=[self.rows, self.slot, state.position, state.velocity,
+                                                   state.angular_velocity, state.orientation],
+                  outputs=[self.out], device=dev)
+        return self.out.numpy()
+
+
+__all__ = ["RowPacker", "set_ghost_states"]

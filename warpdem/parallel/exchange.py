@@ -89,12 +89,21 @@ class GhostRefresh:
         self.pick = np.asarray(pick)
         self.width = width
 
+    @property
+    def send_rows(self) -> np.ndarray:
+        """The owned particles sent, in sending order (indices into the arrays the lists index)."""
+        return np.concatenate(self.indices).astype(np.int64) if self.indices else np.zeros(0, np.int64)
+
     def __call__(self, owned: dict) -> dict:
         """The ghosts' fields from ``owned`` (this rank's particles, the arrays the lists index)."""
+        everything = np.hstack([np.asarray(owned[name], dtype=np.float64).reshape(-1, w) for name, w in self.fields])
+        return self.exchange(everything[self.send_rows])
+
+    def exchange(self, send: np.ndarray) -> dict:
+        """The ghosts' fields from ``send``: the rows :attr:`send_rows` names, packed (R, width)."""
         from mpi4py import MPI
 
-        everything = np.hstack([np.asarray(owned[name], dtype=np.float64).reshape(-1, w) for name, w in self.fields])
-        send = np.ascontiguousarray(everything[np.concatenate(self.indices).astype(np.int64)])
+        send = np.ascontiguousarray(send, dtype=np.float64)
         receive = np.empty(int(self.receive_counts.sum()), dtype=np.float64)
         self.comm.Alltoallv([send, self.send_counts, _displacements(self.send_counts), MPI.DOUBLE],
                             [receive, self.receive_counts, _displacements(self.receive_counts), MPI.DOUBLE])

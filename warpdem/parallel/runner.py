@@ -24,6 +24,7 @@ in another order), and bitwise with rows sorted by particle id (``rows_by_id`` i
 """
 
 import copy
+import time
 
 import numpy as np
 
@@ -35,6 +36,9 @@ from .history import contact_history, empty_history, rows_of, set_contact_histor
 FIELDS = ("position", "velocity", "angular_velocity")  # the motion every particle has
 ROTATION = ("orientation", "angular_momentum")  # and a superquadric scene's
 ATTRIBUTES = ("radius", "material", "shape")  # fixed between decompositions
+# where a rank's wall time goes (DistributedSimulation.seconds): the fluid exchange, its local
+# step, the ghost refresh, the vote on a rebuild (where a rank waits for the slowest), re-decompositions
+TIMED = ("fluid", "local step", "ghost refresh", "rebuild vote", "re-decomposition")
 
 
 class DistributedSimulation:
@@ -77,6 +81,7 @@ class DistributedSimulation:
         if int(np.prod(self.grid)) != size:
             raise ValueError(f"grid {self.grid}: {int(np.prod(self.grid))} boxes for {size} MPI ranks")
         self.step_count = int(step_count)
+        self.seconds = dict.fromkeys(TIMED, 0.0)  # this rank's wall time in each part of a step [s]
         self.decompositions = 0
         self.arrivals = 0  # particles this rank took over from another at re-decompositions
         everything = {"id": np.arange(p.count, dtype=np.int64), "position": p.position.astype(np.float64),
@@ -157,16 +162,27 @@ class DistributedSimulation:
 
     # ------------------------------------------------------------------ stepping
     def step(self, count: int) -> None:
+        clock, spent = time.perf_counter, self.seconds
         for _ in range(count):
+            t0 = clock()
             if self.fluid is not None and self.step_count % self.fluid.interval == 0:
                 self.fluid.exchange(self.time)  # collective (as Simulation.step does it on one rank)
+            t1 = clock()
             if self.sim is not None:
                 self.sim.step(1)
+                self.sim.solver.rebuild_flag.numpy()  # (the step done: its time is the step's)
             self.step_count += 1
+            t2 = clock()
             self._refresh_ghosts()
+            t3 = clock()
             rebuild = self.sim is not None and bool(self.sim.solver.rebuild_flag.numpy()[0])
-            if self.comm.allreduce(rebuild, op=_lor()):
+            rebuild = self.comm.allreduce(rebuild, op=_lor())
+            t4 = clock()
+            if rebuild:
                 self._redecompose()
+            t5 = clock()
+            for name, seconds in zip(TIMED, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4)):
+                spent[name] += seconds
 
     def _owned_state(self, attributes: bool = True, fields=None) -> dict:
         """The owned particles' ids and motion (host copies; ``fields``: only these of
@@ -208,10 +224,20 @@ class DistributedSimulation:
             keep = keep[~np.isin(ghosts["id"][keep], owned["id"])]
         fields = GhostRefresh.FIELDS + ((("orientation", 4),) if self.superquadrics else ())
         self._refresh = GhostRefresh(self.comm, self._send, received, order[keep], fields=fields)
+        self._packer = None  # the device-side pack of what this rank sends (made with the local Simulation)
         return {k: v[keep] for k, v in ghosts.items()}
 
     def _refresh_ghosts(self) -> None:
-        ghosts = self._refresh(self._owned_state(attributes=False, fields=[name for name, _ in self._refresh.fields]))
+        # the rows the neighbours hold, gathered on the device (owned particles are the local
+        # Simulation's first ones in scene order, so the send lists index its scene order too)
+        if self.sim is None:
+            ghosts = self._refresh.exchange(np.zeros((0, self._refresh.width)))
+        else:
+            if self._packer is None:
+                from ..ghosts import RowPacker
+
+                self._packer = RowPacker(self.sim, self._refresh.send_rows, orientations=self.superquadrics)
+            ghosts = self._refresh.exchange(self._packer())
         if self.ghost_count:
             self.sim.set_ghost_states(ghosts["position"], ghosts["velocity"], ghosts["angular_velocity"],
                                       ghosts.get("orientation"))
