@@ -21,17 +21,30 @@ from test_ghosts import R, _pile_arrays, _scene  # noqa: E402
 
 
 def compare(comm, make_scene, steps: int, grid, length: float, migrates: bool = True,
-            bitwise: bool = False) -> tuple:
+            bitwise: bool = False, prepare=None) -> tuple:
     """(problems, report) of one scene on all ranks (``grid``: the boxes along x, y, z; None: the
     runner's choice) against one Simulation: to round-off, or with ``bitwise`` (rows sorted by
-    particle id in both) to the last bit."""
+    particle id in both) to the last bit. ``prepare(run)``: called on both before stepping."""
     os.environ["WARPDEM_STEP_TUNING"] = "rows_by_id=1" if bitwise else ""
     single = wd.Simulation(make_scene(), device="cpu", safety_warnings=False)
-    single.step(steps)
     spread = DistributedSimulation(comm, make_scene(), grid=grid, dt=single.dt, skin=single.skin)
+    if prepare is not None:
+        prepare(single)
+        prepare(spread)
+    walls_before = single.specimen.wall_positions() if single.specimen is not None else None
+    single.step(steps)
     spread.step(steps)
     x, w = spread.gather("position"), spread.gather("angular_velocity")
     problems = []
+    if spread.specimen is not None:  # the walls moved on every rank's loads: as on one rank, bit for bit
+        walls, mine = spread.specimen.wall_positions(), single.specimen.wall_positions()
+        if not np.array_equal(walls, mine):
+            problems.append(f"specimen walls differ from one rank's by {np.abs(walls - mine).max():.3e} m")
+        if not np.abs(mine - walls_before).max() > 1e-4:
+            problems.append("the specimen walls did not move: the run did not test their control")
+        stress, stress_single = spread.specimen.stress(), single.specimen.stress()
+        if not np.allclose(stress, stress_single, rtol=1e-12, atol=0.0):
+            problems.append(f"specimen stress {stress} against one rank's {stress_single} Pa")
     if spread.superquadrics:  # the rotational state too, bit for bit
         for name, mine in (("orientation", single.orientations()), ("angular_momentum", single.angular_momenta())):
             if not np.array_equal(spread.gather(name), mine):
@@ -153,6 +166,57 @@ def mesh_floor():
     return scene
 
 
+def specimen_box():
+    """A loose specimen of ~260 spheres in a specimen box, its walls servoed to an isotropic 20 kPa
+    (``prepare`` sets the control): the walls close in on the loads every rank's particles put
+    on them."""
+    from warpdem.generate import random_packing
+
+    scene = wd.Scene(gravity=(0, 0, 0), precision="float64")
+    scene.add_material("sand", density=2650.0, young=5e7, poisson=0.25, friction=0.3, restitution=0.5)
+    diameters = np.random.default_rng(3).uniform(1.6e-3, 2.2e-3, 800)
+    positions, radii = random_packing((0, 0, 0), (0.024, 0.012, 0.012), diameters, porosity=0.72, seed=4)
+    scene.add_spheres(positions, radii, "sand")
+    scene.add_box((0, 0, 0), (0.024, 0.012, 0.012), "sand", specimen=True)
+    return scene
+
+
+def compress(run):
+    run.specimen.control(stress={"x": 2e4, "y": 2e4, "z": 2e4})
+
+
+def specimen_resume(comm, steps: int) -> tuple:
+    """(problems, report): the servoed specimen box run half way on all ranks, checkpointed, and
+    continued from the checkpoint on a fresh decomposition (slabs along y instead of x), against
+    one Simulation's straight run: bitwise, walls included (the checkpoint carries their servo)."""
+    import tempfile
+    from pathlib import Path
+
+    from warpdem.parallel.parts import write_checkpoint
+
+    os.environ["WARPDEM_STEP_TUNING"] = "rows_by_id=1"
+    single = wd.Simulation(specimen_box(), device="cpu", safety_warnings=False)
+    compress(single)
+    single.step(steps)
+    first = DistributedSimulation(comm, specimen_box(), grid=slabs(comm.Get_size(), 0), dt=single.dt,
+                                  skin=single.skin)
+    compress(first)
+    first.step(steps // 2)
+    folder = Path(comm.bcast(tempfile.mkdtemp() if comm.Get_rank() == 0 else None))
+    write_checkpoint(first, folder / "checkpoint.h5", "")
+    second = DistributedSimulation.from_checkpoint(comm, specimen_box(), folder / "checkpoint.h5",
+                                                   grid=slabs(comm.Get_size(), 1))
+    second.step(steps - steps // 2)
+    problems = []
+    error = float(np.abs(second.gather("position") - single.positions()).max())
+    if error != 0.0:
+        problems.append(f"specimen resumed on slabs along y: positions differ from one rank's by {error:.3e} m")
+    walls = float(np.abs(second.specimen.wall_positions() - single.specimen.wall_positions()).max())
+    if walls != 0.0:
+        problems.append(f"specimen resumed on slabs along y: walls differ from one rank's by {walls:.3e} m")
+    return problems, f"at step {steps // 2} onto {second.decomposition.describe()}, max |dx| {error:.3e} m"
+
+
 def seepage_column():
     """Spheres of 0.6-1.2 mm settling through water in a laterally periodic column with upward seepage
     (two-way coupled: every rank holds the whole fluid; drag and porosity deposited by each rank,
@@ -197,7 +261,9 @@ def main() -> int:
     bench, report_bench = compare(comm, deposition_benchmark, 2500, None, length=0.0, migrates=False,
                                   bitwise=True)
     seepage, report_seepage = compare(comm, seepage_column, 3000, along_x, length=0.012, bitwise=True)
-    gas_grid += grains + bench + seepage
+    box, report_box = compare(comm, specimen_box, 4000, along_x, length=0.0, bitwise=True, prepare=compress)
+    box_resumed, report_box_resumed = specimen_resume(comm, 4000)
+    gas_grid += grains + bench + seepage + box + box_resumed
     pile_grid, report_pile_grid = compare(comm, pile, 600, (2, 1, 2) if size == 4 else boxes, length=0.0,
                                           bitwise=True)
     problems = [p for part in comm.gather(problems + more + impact + chung_ooi + gas_bits + mesh + gas_grid
@@ -211,6 +277,8 @@ def main() -> int:
               f"superquadric cluster (rows by id): {report_grains}\n"
               f"the deposition benchmark's scene, float32 (rows by id): {report_bench}\n"
               f"seepage column, fluid on every rank (rows by id): {report_seepage}\n"
+              f"specimen box servoed to 20 kPa (rows by id): {report_box}\n"
+              f"... checkpointed and resumed: {report_box_resumed}\n"
               f"walled pile on a grid (rows by id): {report_pile_grid}")
         print("\n".join(problems) if problems else f"ok on {comm.Get_size()} ranks")
         return 1 if problems else 0

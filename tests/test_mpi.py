@@ -165,10 +165,16 @@ def test_what_the_distributed_runner_refuses_and_how_it_cuts():
         parse_grid("2x2", 4)
     scene.add_mesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], "glass", triangles=[[0, 1, 2]])
     scene.add_superquadrics([[0.05, 0.005, 0.02]], (0.001, 0.0008, 0.0006), exponents=(1.0, 1.0), material="glass")
-    _refuse_unsupported(scene)  # planes, meshes and superquadrics are covered
     scene.add_box((-0.01, -0.01, -0.01), (0.02, 0.02, 0.05), "glass", specimen=True)
-    with pytest.raises(ValueError, match="specimen walls.*run it on one rank"):
+    _refuse_unsupported(scene)  # planes, meshes, superquadrics and a specimen box are covered
+    scene.stages = [{"name": "consolidate", "procedure": "isotropic_compression", "p0": 5e4}]
+    with pytest.raises(ValueError, match=r"\[\[stages\]\].*run it on one rank"):
         _refuse_unsupported(scene)
+    cell = scene_from_text(PILE, name="pile.toml")
+    cell.planes.clear()
+    cell.set_domain((0, 0, 0), (0.012, 0.012, 0.03), periodic=(True, True, True), deformable=True)
+    with pytest.raises(ValueError, match="deformable periodic cell"):
+        _refuse_unsupported(cell)
     assert launched_on_several_ranks() in (False, True)  # (depends on how pytest was started)
 
 

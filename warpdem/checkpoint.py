@@ -66,8 +66,7 @@ def _host_settings(sim) -> dict:
     box = sim.specimen
     if box is not None:
         settings["specimen"] = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in vars(box).items()
-                                if k in ("reference_spans", "_modes", "max_speed", "gain", "drift_gain",
-                                         "max_strain_rate")}
+                                if k in box.HOST_STATE}
     return settings
 
 

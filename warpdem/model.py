@@ -131,9 +131,10 @@ class State:
                    **{f: getattr(attributes, f) for f in ATTRIBUTE_FIELDS})
 
 
-def build_model(scene: Scene, device, ghosts: int = 0) -> tuple[Model, State]:
+def build_model(scene: Scene, device, ghosts: int = 0, load_units=None) -> tuple[Model, State]:
     """Validate the scene and upload it; returns the Model and the initial State (scene order).
-    ``ghosts``: the scene's last ``ghosts`` particles are ghosts (see Simulation)."""
+    ``ghosts``: the scene's last ``ghosts`` particles are ghosts (see Simulation); ``load_units``:
+    those of the wall-load sums (default: from the scene's particles)."""
     scene.validate()
     if not 0 <= ghosts <= scene.particles.count:
         raise ValueError(f"ghosts = {ghosts}: must be in [0, {scene.particles.count}] (the scene's particle count)")
@@ -189,7 +190,7 @@ def build_model(scene: Scene, device, ghosts: int = 0) -> tuple[Model, State]:
         **_shape_table(scene, dev, ft, np_ft),
         specimen_walls=tuple(scene.specimen_walls or ()),
         wall_slot=wp.array(_wall_slots(scene), dtype=wp.int32, device=dev),
-        load_units=_load_units(scene),
+        load_units=tuple(load_units) if load_units is not None else load_units_of(scene),
         cell=wp.array(np.array([hi - lo, np.zeros(3), hi - lo], dtype=np_ft), dtype=v3, device=dev),
         **_mesh_arrays(scene, dev, ft, np_ft),
     )
@@ -253,7 +254,9 @@ def _wall_slots(scene: Scene) -> np.ndarray:
 LOAD_FRACTION_BITS = 40
 
 
-def _load_units(scene: Scene) -> tuple[float, float, float]:
+def load_units_of(scene: Scene) -> tuple[float, float, float]:
+    """(force [N], stiffness [N/m], damping [N s/m]) of one count of the wall-load sums for the
+    scene's particles (the largest radius and stiffest material set them)."""
     p = scene.particles
     r = float(p.radius.max())
     mats = [scene.materials[n] for n in np.array(scene.material_names())[np.unique(p.material)]]

@@ -101,6 +101,8 @@ class Simulation:
         couple_fluid: False: a scene with a fluid gets the held fluid force in its step but no
             fluid of its own (``fluid`` None); the caller couples one (warpdem.parallel, where
             every rank holds the whole fluid and attaches it to its local Simulation).
+        load_units: the fixed-point units of the specimen walls' load sums (default: from the
+            scene's particles; the ranks of one run pass the whole scene's, so their sums add up).
     """
 
     def __init__(
@@ -121,9 +123,10 @@ class Simulation:
         ghosts: int = 0,
         global_ids=None,
         couple_fluid: bool = True,
+        load_units=None,
     ):
         self.scene = scene
-        self.model, state = build_model(scene, device, ghosts)
+        self.model, state = build_model(scene, device, ghosts, load_units)
         self.device = self.model.device
         self.dt_critical = critical_time_step(scene)
         if dt is None:

@@ -97,6 +97,9 @@ class Solver:
         # 0: compacted anywhere; k > 0: k threads per row. Set it before the first step, or call
         # _invalidate() after.
         self.pair_threads_per_row = None
+        # True: the specimen walls' control is not launched after each step; the caller launches
+        # it (control_walls_now) after each single step (warpdem.parallel sums the loads first)
+        self.walls_controlled_outside = False
         # squared displacement that triggers a rebuild; negative: every step
         self._trigger = -1.0 if rebuild_every_step else (0.5 * self.neighbors.skin) ** 2
         # the same for a mesh's travel [m] (its half: particle and mesh each move up to skin / 2)
@@ -171,6 +174,8 @@ class Solver:
         """The specimen's update after each step, as (launch, takes block_step): the walls of a
         specimen box, or the reduction and the rates of a deformable cell (empty without either)."""
         wc, cc, m = self.wall_control, self.cell_control, self.model
+        if wc is not None and self.walls_controlled_outside:
+            return []  # control_walls_now, after the caller has summed the loads (warpdem.parallel)
         if cc is not None:
             return [
                 (wp.launch(cc.reduce_kernel, cc.chunks,
@@ -243,6 +248,16 @@ class Solver:
                 launches.append([wp.launch(sq.solve_rows, (per_row, n), inputs=[*bodies, per_row], outputs=results,
                                            device=m.device, record_cmd=True)])
         return launches
+
+    def control_walls_now(self) -> None:
+        """The specimen walls' update for the step just taken, outside the step's launches (with
+        ``walls_controlled_outside``: over MPI ranks the caller first sums each rank's wall loads,
+        ``wall_control.wall_load``); the same kernel and inputs as inside them."""
+        wc, m = self.wall_control, self.model
+        wp.launch(wc.kernel, 1,
+                  inputs=[wc.wall_load, wc.box_walls, wc.mode, wc.target, wc.settings, wc.drift, wc.position,
+                          wc.measured, m.wall_origin, m.wall_normal, m.wall_velocity, self.clock,
+                          wp.float64(self.dt), 0, self.status], device=m.device)
 
     def _launch_steps(self, count: int) -> None:
         """Launch ``count`` steps from the current parity (no host synchronisation)."""

@@ -147,17 +147,26 @@ class WallControl:
         self.kernel = wall_control_kernel(model.config.float_type)
 
 
+def default_max_speed(radius_min: float, dt_critical: float) -> float:
+    """The servo's default speed limit [m/s]: 1 % of the smallest radius per critical time step."""
+    return 0.01 * radius_min / dt_critical
+
+
 class SpecimenBox:
     """Control and read-out of the specimen box (``Simulation.specimen``).
 
     Stresses and strains are compression positive; axes are "x", "y", "z"."""
+
+    # what the box keeps on the host (the rest is in the device arrays of its WallControl and the
+    # model's wall planes): what a checkpoint, or the next local Simulation of an MPI rank, carries
+    HOST_STATE = ("reference_spans", "_modes", "max_speed", "gain", "drift_gain")
 
     def __init__(self, sim):
         self._sim = sim
         self._control = sim.solver.wall_control
         self.reference_spans = self.spans()
         self._modes = {a: ("fixed", 0.0) for a in AXES}
-        self.max_speed = 0.01 * sim.model.radius_min / sim.dt_critical  # see set_servo
+        self.max_speed = default_max_speed(sim.model.radius_min, sim.dt_critical)  # see set_servo
         self.gain = 0.5
         self.drift_gain = DRIFT_GAIN
         self._write_settings()
@@ -215,7 +224,7 @@ class SpecimenBox:
     # ------------------------------------------------------------------ read-out
     def wall_positions(self) -> np.ndarray:
         """Plane points of the six walls now, (6, 3) [m] (-x, +x, -y, +y, -z, +z)."""
-        return self._control.position.numpy()
+        return self._control.position.numpy().copy()  # (on a CPU numpy() is a view of the live array)
 
     def spans(self) -> np.ndarray:
         """Box dimensions between opposite walls (3,) [m]."""
@@ -234,15 +243,21 @@ class SpecimenBox:
     def wall_loads(self) -> np.ndarray:
         """Last step's load on each wall, (6, 4): normal force [N], summed contact stiffness [N/m]
         and damping coefficient [N s/m], contact count."""
-        return self._control.measured.numpy()
+        return self._control.measured.numpy().copy()
 
     def stress(self, contacts: dict | None = None) -> np.ndarray:
         """Boundary stress per axis (3,) [Pa]: the mean of the two walls' normal contact force
         over the face area, from the contacts as they are now (what the next step applies; the
         servo's own per-step loads are in :meth:`wall_loads`), or the ``contacts`` dict given."""
         c = self._sim.contacts() if contacts is None else contacts
-        forces = self._sim._wall_forces(c)[list(self._control.walls)]
-        normals = self._sim.model.wall_normal.numpy().astype(np.float64)[list(self._control.walls)]
+        return self.stress_from_wall_forces(self._sim._wall_forces(c))
+
+    def stress_from_wall_forces(self, wall_forces) -> np.ndarray:
+        """:meth:`stress` from the scene's wall forces (W, 3) [N] (each wall's contact force on the
+        particles, ``Monitor.wall_forces``)."""
+        walls = list(self._control.walls)
+        forces = np.asarray(wall_forces, dtype=np.float64)[walls]
+        normals = self._sim.model.wall_normal.numpy().astype(np.float64)[walls]
         push = -(forces * normals).sum(axis=1)  # along each wall's outward direction
         s = self.spans()
         area = np.array([s[1] * s[2], s[0] * s[2], s[0] * s[1]])

@@ -9,7 +9,7 @@ whole history; the run merges at its end and ``warpdem merge INDEX`` does it for
 
 Checkpoints: every rank writes the state of its particles and their contact history
 (``checkpoint.rank<r>.h5``; with a fluid also the force it holds on them), rank 0 the index
-(``checkpoint.h5``: the step, dt, skin, the parts, and the fluid's state).
+(``checkpoint.h5``: the step, dt, skin, the parts, the fluid's and the specimen walls' state).
 :func:`read_checkpoint` gathers all parts into the whole scene's state by particle id, which any
 number of ranks can restart from (N ranks onto M).
 """
@@ -221,6 +221,11 @@ def write_checkpoint(run, path: Path, scene_text: str) -> None:
     (rank 0 also writes the index ``path``)."""
     comm, rank = run.comm, run.comm.Get_rank()
     state = run._owned_state()
+    box = None
+    if run.specimen is not None:  # the walls' state (the same on every rank)
+        from .specimen import box_state
+
+        box = box_state(run.sim)
     history = run.owned_history(state["id"])
     with h5py.File(part_path(path, rank), "w") as f:
         f.attrs.update(rank=rank, step=run.step_count)
@@ -238,6 +243,10 @@ def write_checkpoint(run, path: Path, scene_text: str) -> None:
             if run.fluid is not None:  # the whole fluid (every rank holds the same)
                 for name, value in run.fluid.state_arrays().items():
                     f[name] = value
+            if box is not None:
+                from .specimen import write_box_state
+
+                write_box_state(f.create_group("specimen"), box)
         tmp.replace(path)
     comm.Barrier()
 
@@ -246,7 +255,8 @@ def read_checkpoint(path: Path) -> dict:
     """The whole scene's state from a distributed checkpoint: ``step``, ``dt``, ``skin``,
     ``grid`` (the boxes it ran on, None in older files; a resume picks its own), ``scene`` (text),
     ``state`` (fields by particle id), ``history`` (every part's rows) and ``fluid`` (the fluid's
-    state arrays, :meth:`coupling.coupled.FluidCoupling.state_arrays`; None without one)."""
+    state arrays, :meth:`coupling.coupled.FluidCoupling.state_arrays`; None without one) and
+    ``specimen`` (the specimen walls' state, :func:`.specimen.box_state`; None without)."""
     with h5py.File(path, "r") as f:
         if f.attrs.get("format") != CHECKPOINT_FORMAT:
             raise ValueError(f"{path}: not a distributed warpdem checkpoint (format {f.attrs.get('format')!r}); "
@@ -255,6 +265,11 @@ def read_checkpoint(path: Path) -> dict:
         grid = tuple(json.loads(f.attrs["grid"])) if "grid" in f.attrs else None
         parts = json.loads(f.attrs["parts"])
         fluid = {f"fluid/{name}": value[()] for name, value in f["fluid"].items()} if "fluid" in f else None
+        box = None
+        if "specimen" in f:
+            from .specimen import read_box_state
+
+            box = read_box_state(f["specimen"])
     pieces, histories = [], []
     for name in parts:
         with h5py.File(path.with_name(name), "r") as f:
@@ -274,7 +289,7 @@ def read_checkpoint(path: Path) -> dict:
         state[name] = out
     history = {k: np.concatenate([h[k] for h in histories]) for k in histories[0]}
     return {"step": int(meta["step"]), "dt": float(meta["dt"]), "skin": float(meta["skin"]), "grid": grid,
-            "scene": str(meta["scene"]), "state": state, "history": history, "fluid": fluid}
+            "scene": str(meta["scene"]), "state": state, "history": history, "fluid": fluid, "specimen": box}
 
 
 __all__ = ["ResultsPart", "merge_results", "read_checkpoint", "write_checkpoint", "write_results_index"]

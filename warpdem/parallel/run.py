@@ -7,8 +7,9 @@ chooses it. Results go to one part per
 rank plus an index, merged into the ordinary results file at the end (:mod:`.parts`); the
 checkpoint is one part per rank plus an index (at the end, every ``[output] checkpoint_interval``
 and on SIGINT / SIGTERM), and ``--resume`` restarts from it on any number of ranks. A pore fluid
-is held whole by every rank (:mod:`.fluid`); rank 0 writes its fields. Scenes the runner does not
-cover yet (specimen walls, stages) are refused with the reason.
+is held whole by every rank (:mod:`.fluid`); rank 0 writes its fields; a specimen box's walls are
+moved on the loads of every rank's particles (:mod:`.specimen`). Scenes the runner does not cover
+yet (a deformable periodic cell, stages) are refused with the reason.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ import numpy as np
 
 from ..progress import ProgressBar
 from ..simulation import StopRequest
-from .parts import ResultsPart, merge_results, part_path, read_checkpoint, write_checkpoint, write_results_index
+from .parts import ResultsPart, merge_results, part_path, write_checkpoint, write_results_index
 
 # [run] keys the distributed run honours; the others are refused (they name single-rank machinery)
 RUN_KEYS = ("duration", "steps", "dt", "dt_factor", "skin", "device")
@@ -66,13 +67,14 @@ def rank_device(device: str, local_rank: int, cuda_count: int) -> str:
 
 def _refuse_unsupported(scene) -> None:
     reasons = []
-    if scene.specimen_walls is not None:
-        reasons.append("specimen walls")
+    if scene.domain is not None and scene.domain.deformable:
+        reasons.append("a deformable periodic cell")
     if scene.stages:
         reasons.append("[[stages]]")
     if reasons:
         raise ValueError(f"mpirun: the scene has {', '.join(reasons)}, which the distributed runner does not "
-                         "cover yet (spheres and superquadrics with plane and mesh walls, periodic or not, and a pore fluid; "
+                         "cover yet (spheres and superquadrics with plane and mesh walls, periodic or not, a specimen box "
+                         "and a pore fluid; "
                          "docs/parallel.md); run it on one rank")
 
 
@@ -116,16 +118,7 @@ def run_distributed(scene, device, out_dir: Path, progress: bool = True, duratio
         dist = DistributedSimulation(comm, scene, grid=boxes, device=device, dt=run.get("dt"),
                                      dt_factor=run.get("dt_factor", 0.2), skin=run.get("skin"))
     else:
-        saved = read_checkpoint(Path(resume))
-        for name in ("position", "velocity", "angular_velocity", "orientation"):
-            if name in saved["state"]:
-                getattr(scene.particles, name)[:] = saved["state"][name]
-        dist = DistributedSimulation(comm, scene, grid=boxes, device=device, dt=saved["dt"],
-                                     skin=saved["skin"], history=saved["history"], step_count=saved["step"],
-                                     angular_momenta=saved["state"].get("angular_momentum"),
-                                     external_force=saved["state"].get("external_force"))
-        if dist.fluid is not None:
-            dist.fluid.restore_state_arrays(saved["fluid"])
+        dist = DistributedSimulation.from_checkpoint(comm, scene, Path(resume), grid=boxes, device=device)
         say(f"resumed from {resume} at step {dist.step_count} (t = {dist.time:.6g} s) on {ranks} ranks")
         path = path.with_name(f"{path.stem}_from_step{dist.step_count}{path.suffix}")
     total = steps if steps is not None else int(round(duration / dist.dt))

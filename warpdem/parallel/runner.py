@@ -1,12 +1,13 @@
 """A scene run over several MPI ranks on a grid of sub-domains (spheres and superquadrics, plane
-and mesh walls, a pore fluid).
+and mesh walls, a specimen box, a pore fluid).
 
 Every rank builds the same global Scene; rank r integrates the particles of its box (a local
 :class:`warpdem.Simulation` whose last particles are ghosts, see ``Simulation(ghosts=...)``).
 Each step:
 
 1. every rank steps its local Simulation once (with a fluid, at each coupling step first the
-   fluid exchange, collective: :mod:`warpdem.parallel.fluid`);
+   fluid exchange, collective: :mod:`warpdem.parallel.fluid`; with a specimen box, then the wall
+   loads summed over the ranks and the walls moved: :mod:`warpdem.parallel.specimen`);
 2. the owners send the new states of the particles other ranks hold as ghosts (the send lists
    fixed at the last decomposition) and each rank writes what it receives
    (``set_ghost_states``);
@@ -47,20 +48,22 @@ class DistributedSimulation:
     the least area (:func:`~warpdem.parallel.decomposition.grid_shape`).
 
     ``dt`` / ``dt_factor`` / ``skin`` as for :class:`warpdem.Simulation` (the same on every
-    rank); spheres and superquadrics, plane walls and mesh walls, a pore fluid (``fluid``: the
-    whole fluid, on every rank); no specimen controls yet. A restart passes the contact
+    rank); spheres and superquadrics, plane walls and mesh walls, a specimen box (``specimen``:
+    its walls controlled over the ranks), a pore fluid (``fluid``: the whole fluid, on every
+    rank); no deformable periodic cell yet. A restart passes the contact
     ``history`` (:mod:`warpdem.parallel.history`, by particle id: each rank keeps the rows of its
     particles), the ``step_count`` the scene's state is at, with superquadrics their
     ``angular_momenta`` (N, 3) (recomputed from the angular velocities they would lose bits) and
     with a fluid the ``external_force`` (N, 3) it held on each particle [N] (then restore the
-    fluid's state: ``fluid.restore_state_arrays``)."""
+    fluid's state: ``fluid.restore_state_arrays``), with a specimen box its walls' ``box_state``
+    (:func:`warpdem.parallel.specimen.box_state`)."""
 
     def __init__(self, comm, scene, grid=None, axis=None, device="cpu", dt=None, dt_factor: float = 0.2, skin=None,
-                 history=None, step_count: int = 0, angular_momenta=None, external_force=None):
+                 history=None, step_count: int = 0, angular_momenta=None, external_force=None, box_state=None):
         p = scene.particles
-        if scene.specimen_walls is not None:
-            raise ValueError("DistributedSimulation: no specimen walls yet (spheres and superquadrics with plane and "
-                             "mesh walls and a pore fluid)")
+        if scene.domain is not None and scene.domain.deformable:
+            raise ValueError("DistributedSimulation: a deformable periodic cell is not covered yet (its images "
+                             "move with the cell); run it on one rank")
         self.superquadrics = bool(p.is_superquadric.any())
         self.motion = FIELDS + (ROTATION if self.superquadrics else ())
         self.comm, self.scene, self.device = comm, scene, device
@@ -95,6 +98,15 @@ class DistributedSimulation:
             everything["orientation"] = p.orientation.astype(np.float64)
             if angular_momenta is not None:
                 everything["angular_momentum"] = np.asarray(angular_momenta, dtype=np.float64).reshape(-1, 3)
+        from ..model import load_units_of
+
+        self.load_units = load_units_of(scene)  # the wall loads' fixed point: the same on every rank
+        self.specimen = None  # the specimen box's walls, controlled over the ranks (parallel/specimen.py)
+        self._box_state = box_state  # the walls' state for the next local Simulations (None: the scene's)
+        if scene.specimen_walls is not None:
+            from .specimen import DistributedSpecimen
+
+            self.specimen = DistributedSpecimen(self)
         self.fluid = None
         if scene.fluid is not None:
             from .fluid import replicated_fluid
@@ -107,6 +119,25 @@ class DistributedSimulation:
         self._build({k: v[mine] for k, v in everything.items()}, decomposition, history=history)
         if self.fluid is not None:
             self.fluid.start()
+
+    @classmethod
+    def from_checkpoint(cls, comm, scene, path, grid=None, device="cpu") -> "DistributedSimulation":
+        """The run a distributed checkpoint (``path``, its index) holds, on this run's ranks
+        (any number: a fresh decomposition) and ``grid``; ``scene`` is the checkpoint's scene
+        (its particles' state is overwritten with the checkpoint's)."""
+        from .parts import read_checkpoint
+
+        saved = read_checkpoint(path)
+        for name in ("position", "velocity", "angular_velocity", "orientation"):
+            if name in saved["state"]:
+                getattr(scene.particles, name)[:] = saved["state"][name]
+        run = cls(comm, scene, grid=grid, device=device, dt=saved["dt"], skin=saved["skin"],
+                  history=saved["history"], step_count=saved["step"],
+                  angular_momenta=saved["state"].get("angular_momentum"),
+                  external_force=saved["state"].get("external_force"), box_state=saved["specimen"])
+        if run.fluid is not None:
+            run.fluid.restore_state_arrays(saved["fluid"])
+        return run
 
     # ------------------------------------------------------------------ decomposition
     def _balanced(self, owned_positions) -> GridDecomposition:
@@ -133,7 +164,7 @@ class DistributedSimulation:
         if len(self.ids):
             self.sim = wd.Simulation(self._local_scene(local), device=self.device, dt=self.dt, skin=self.skin,
                                      allow_overlap=True, ghosts=self.ghost_count, safety_warnings=False,
-                                     global_ids=self.ids, couple_fluid=False)
+                                     global_ids=self.ids, couple_fluid=False, load_units=self.load_units)
             if "external_force" in owned:  # the fluid's force, held until the next coupling step (scene order)
                 held = np.zeros((len(self.ids), 3))
                 held[:self.owned_count] = owned["external_force"]
@@ -145,6 +176,21 @@ class DistributedSimulation:
                 self.sim.solver.rebuild_now(self.step_count)  # mesh candidates where the meshes are now
             if history is not None:
                 set_contact_history(self.sim, history, ids=self.ids)
+            if self.specimen is not None:
+                from .specimen import set_box_state
+
+                self.sim.solver.walls_controlled_outside = True  # after the loads are summed (step)
+                self.sim.solver._invalidate()
+                if self._box_state is not None:  # the walls as the last local Simulation left them
+                    set_box_state(self.sim, self._box_state)
+                else:  # the servo's speed limit of the whole scene (the local one's smallest particle differs)
+                    from ..wall_control import default_max_speed
+
+                    self.sim.specimen.set_servo(max_speed=default_max_speed(float(self.scene.particles.radius.min()),
+                                                                            self.dt_critical))
+        if self.specimen is not None and self.sim is None:
+            raise ValueError(f"specimen walls over MPI ranks: rank {rank} holds no particle (every rank must, "
+                             "since each moves the walls; use fewer ranks or slabs)")
         if self.fluid is not None:
             self.fluid.attach(self.sim)
 
@@ -170,6 +216,11 @@ class DistributedSimulation:
             t1 = clock()
             if self.sim is not None:
                 self.sim.step(1)
+                if self.specimen is not None:  # the walls move on the loads of every rank's particles
+                    from .specimen import sum_wall_loads
+
+                    sum_wall_loads(self.comm, self.sim)
+                    self.sim.solver.control_walls_now()
                 self.sim.solver.rebuild_flag.numpy()  # (the step done: its time is the step's)
             self.step_count += 1
             t2 = clock()
@@ -250,6 +301,10 @@ class DistributedSimulation:
         return rows_of(contact_history(self.sim, ids=self.ids), owned_ids)
 
     def _redecompose(self) -> None:
+        if self.specimen is not None:
+            from .specimen import box_state
+
+            self._box_state = box_state(self.sim)
         state = self._owned_state()
         history = self.owned_history(state["id"])
         decomposition = self._balanced(state["position"])

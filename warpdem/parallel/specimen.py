@@ -1,0 +1,86 @@
+"""The specimen box of an element test on several MPI ranks.
+
+Each rank's local Simulation sums the loads of its own particles on the six walls (int64 fixed
+point, as one rank does; ghosts add none). After every step the ranks sum these loads
+(``Allreduce``: integers, exact in any order) and each launches the same wall-control kernel on
+the same sums (``Solver.control_walls_now``; the step's own launch of it is off), so every rank
+moves the walls as one rank would, bit for bit. At a re-decomposition the walls' whole state
+(:func:`box_state`: the planes' anchors and velocities, the servo's positions, learned drift, last
+loads, modes, targets and settings, and the box's host settings) passes from each rank's old
+local Simulation to its new one. :class:`DistributedSpecimen` is ``DistributedSimulation.specimen``:
+the methods of :class:`warpdem.wall_control.SpecimenBox`, called on every rank alike.
+"""
+
+import copy
+import json
+
+import numpy as np
+
+
+def box_state(sim) -> dict:
+    """The specimen walls' state in ``sim``: host copies of the wall-control arrays, the wall
+    planes (anchors, velocities) and the box's host settings."""
+    wc, m, box = sim.solver.wall_control, sim.model, sim.specimen
+    device = {name: value.numpy().copy() for name, value in vars(wc).items() if hasattr(value, "numpy")}
+    device["wall_origin"], device["wall_velocity"] = m.wall_origin.numpy().copy(), m.wall_velocity.numpy().copy()
+    return {"device": device, "host": {k: copy.deepcopy(getattr(box, k)) for k in box.HOST_STATE}}
+
+
+def set_box_state(sim, state: dict) -> None:
+    """Give ``sim``'s specimen walls the ``state`` of :func:`box_state`."""
+    wc, m, box = sim.solver.wall_control, sim.model, sim.specimen
+    for name, value in state["device"].items():
+        target = getattr(m, name) if name in ("wall_origin", "wall_velocity") else getattr(wc, name)
+        target.assign(value)
+    for key, value in state["host"].items():
+        setattr(box, key, copy.deepcopy(value))
+
+
+def write_box_state(group, state: dict) -> None:
+    """Store a :func:`box_state` in an HDF5 group (a checkpoint's index)."""
+    for name, value in state["device"].items():
+        group[name] = value
+    host = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in state["host"].items()}
+    group.attrs["host"] = json.dumps(host)
+
+
+def read_box_state(group) -> dict:
+    """A :func:`box_state` from :func:`write_box_state`'s group."""
+    host = json.loads(group.attrs["host"])
+    host["reference_spans"] = np.array(host["reference_spans"])
+    host["_modes"] = {axis: tuple(mode) for axis, mode in host["_modes"].items()}
+    return {"device": {name: value[()] for name, value in group.items()}, "host": host}
+
+
+def sum_wall_loads(comm, sim) -> None:
+    """This step's wall loads of ``sim`` (int64, (6, 4)) summed over the ranks of ``comm``."""
+    from mpi4py import MPI
+
+    load = sim.solver.wall_control.wall_load
+    local = np.ascontiguousarray(load.numpy())
+    total = np.empty_like(local)
+    comm.Allreduce(local, total, op=MPI.SUM)
+    load.assign(total)
+
+
+class DistributedSpecimen:
+    """``DistributedSimulation.specimen``: the specimen box over the ranks. Control calls
+    (``control``, ``set_servo``, ``reset_strain``) and read-outs of the walls (``spans``,
+    ``strain``, ``wall_loads``, ...) go to the rank's local box, the same on every rank (call
+    them on all ranks alike); :meth:`stress` sums the wall forces over the ranks."""
+
+    def __init__(self, run):
+        self._run = run
+
+    def __getattr__(self, name):
+        return getattr(self._run.sim.specimen, name)
+
+    def stress(self) -> np.ndarray:
+        """Boundary stress per axis (3,) [Pa], as ``SpecimenBox.stress`` from the contacts now
+        (their forces summed over the ranks: equal to one rank's to round-off). Collective."""
+        run = self._run
+        return run.sim.specimen.stress_from_wall_forces(run.comm.allreduce(run.local_monitor()["wall_force"]))
+
+
+__all__ = ["DistributedSpecimen", "box_state", "read_box_state", "set_box_state", "sum_wall_loads",
+           "write_box_state"]
