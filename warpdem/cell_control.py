@@ -134,6 +134,9 @@ class PeriodicCell:
     """Control and read-out of a deformable periodic cell (``Simulation.specimen``); the same
     interface as the specimen box (compression positive; axes "x", "y", "z")."""
 
+    # what the cell keeps on the host (the rest is in its CellControl's device arrays): what a checkpoint carries
+    HOST_STATE = ("_modes", "gain", "max_strain_rate")
+
     def __init__(self, sim):
         self._sim = sim
         self._control = sim.solver.cell_control
