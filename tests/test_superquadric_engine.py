@@ -255,7 +255,8 @@ def test_superquadric_runs_are_bitwise_reproducible(monkeypatch):
     a list that starts too small regrows without changing a bit; and the pair pass gives the same
     bits with several threads per row (3 threads, each every third entry) and with the entries to
     solve compacted into a work list (the GPU layout, here on the CPU; also with its register cap
-    option, which only CUDA applies, and split into a midway and a finishing kernel)."""
+    option, which only CUDA applies, and split into a midway and a finishing kernel; on CUDA the
+    split agrees only to round-off, measured on an H100)."""
     def run(pair_threads=None, **kw):  # noqa: E306
         sim = wd.Simulation(_cluster(precision="float32"), device="cpu", **kw)
         sim.solver.pair_threads_per_row = pair_threads

@@ -48,11 +48,14 @@ class StepTuning:
     # order, so runs on any number of MPI ranks equal one rank's bitwise; costs the warp coherence touching_first buys
     rows_by_id: bool = False
     # CUDA register cap per thread of the superquadric pair solve (superquadric_pass.solve_listed;
-    # 0: the compiler's choice, 239 registers on an H100, which caps it at 8 warps per SM)
+    # 0: the compiler's choice, 239-244 registers on an H100, which caps it at 8 warps per SM;
+    # a cap of 128 measured 2 % slower there, bitwise the same)
     pair_max_registers: int = 0
     # the compacted superquadric pair solve as two kernels, the midway point over the work list and
-    # the normal polish with the law over the pairs overlapping there (fewer registers each, and
-    # no lane of the second idles beside a pair found apart); bitwise the same as one kernel
+    # the normal polish with the law over the pairs overlapping there. Measured on an H100 (1e5
+    # ellipsoids): no gain (-3 %; +1 % with a 128-register cap), since the midway kernel alone
+    # still takes 215 registers (one kernel 244); off. Bitwise the same as one kernel on a CPU
+    # (tested); on CUDA the trajectories part by round-off (the compiled arithmetic differs)
     split_pair_solve: bool = False
 
     @classmethod

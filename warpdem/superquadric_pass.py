@@ -15,6 +15,10 @@ Two layouts of the same per-entry work (:func:`make_superquadric_pass`):
   lane of a warp has a solve (with one thread per entry most lanes of a warp held an entry that
   needed none: the other side of a pair, a pair known apart, an empty slot);
 - CPU: ``solve_rows``, one thread per row taking its entries in turn (no lanes to fill).
+
+``StepTuning.split_pair_solve`` runs the GPU layout's solve as two kernels instead
+(``midway_listed``, then ``finish_listed`` over the pairs that overlap at their midway point);
+measured on an H100 it buys nothing (docs/performance.md), so it is off.
 """
 
 import functools
