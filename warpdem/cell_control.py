@@ -217,7 +217,7 @@ class PeriodicCell:
     def cell_loads(self) -> np.ndarray:
         """The servo's view from the last step, (3, 3): per axis stress [Pa], affine modulus E [Pa],
         damping C [Pa s]."""
-        return self._control.measured.numpy()
+        return self._control.measured.numpy().copy()  # (on a CPU numpy() is a live view)
 
     def strain(self) -> np.ndarray:
         """Engineering strain (3,) [-], compression positive, from the reference lengths."""
