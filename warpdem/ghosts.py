@@ -68,23 +68,35 @@ def set_ghost_states(sim, positions, velocities, angular_velocities, orientation
     if m.config.superquadrics and orientations is None:
         raise ValueError("set_ghost_states: superquadric ghosts need their orientations")
     count = m.particle_count - m.ghost_start
-    ft, dev = m.config.float_type, m.device
+    ft, dev, precision = m.config.float_type, m.device, np.dtype(sim.scene.precision)
     xvw = np.concatenate([np.asarray(a, dtype=np.float64).reshape(count, 3)
-                          for a in (positions, velocities, angular_velocities)])
+                          for a in (positions, velocities, angular_velocities)]).astype(precision)
+    buffers = _upload_buffers(sim, count)  # allocated once per Simulation, refilled each call
+    buffers[0].assign(xvw)
     state = solver.state
     wp.launch(make_set_ghosts_kernel(ft, tuple(m.periodic)), m.particle_count,
-              inputs=[state.particle_id, m.ghost_start, count, wp.array(xvw, dtype=m.vec3, device=dev),
-                      solver.neighbors.reference_position,
+              inputs=[state.particle_id, m.ghost_start, count, buffers[0], solver.neighbors.reference_position,
                       m.vec3(*m.box_length), ft(solver._trigger)],
               outputs=[state.position, state.velocity, state.angular_velocity, solver.rebuild_flag], device=dev)
     if m.config.superquadrics:
         # (w, x, y, z) rows as Warp's (x, y, z, w)
         q = np.asarray(orientations, dtype=np.float64).reshape(count, 4)[:, [1, 2, 3, 0]]
+        buffers[1].assign(q.astype(precision))
         wp.launch(make_set_ghost_orientations_kernel(ft), m.particle_count,
-                  inputs=[state.particle_id, m.ghost_start,
-                          wp.array(q.astype(np.dtype(sim.scene.precision)), dtype=wp.types.quaternion(ft), device=dev)],
-                  outputs=[state.orientation], device=dev)
+                  inputs=[state.particle_id, m.ghost_start, buffers[1]], outputs=[state.orientation], device=dev)
     solver.refresh_packed()
+
+
+def _upload_buffers(sim, count: int):
+    """The device arrays the ghosts' states are uploaded into: (3 G vec3, G quaternions)."""
+    buffers = getattr(sim, "_ghost_upload", None)
+    if buffers is None:
+        m = sim.model
+        buffers = (wp.zeros(3 * count, dtype=m.vec3, device=m.device),
+                   wp.zeros(count if m.config.superquadrics else 0, dtype=wp.types.quaternion(m.config.float_type),
+                            device=m.device))
+        sim._ghost_upload = buffers
+    return buffers
 
 
 @functools.cache
