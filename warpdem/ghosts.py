@@ -1,5 +1,5 @@
 """The ghosts' state on the device: writing what arrives (``Simulation.set_ghost_states``) and
-packing what a rank sends (:func:`pack_rows`).
+packing what a rank sends (:class:`RowPacker`).
 
 A ghost is a read-only copy of a particle another MPI rank integrates (``Simulation(ghosts=G)``:
 the scene's last G particles). After each step its owner's new state (and a superquadric's

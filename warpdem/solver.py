@@ -188,14 +188,17 @@ class Solver:
                            device=m.device, record_cmd=True), False),
             ]
         if wc is not None:
-            return [(wp.launch(
-                wc.kernel, 1,
-                inputs=[wc.wall_load, wc.box_walls, wc.mode, wc.target, wc.settings, wc.drift, wc.position,
-                        wc.measured, m.wall_origin, m.wall_normal, m.wall_velocity, self.clock, wp.float64(self.dt),
-                        0, self.status],
-                device=m.device, record_cmd=True,
-            ), True)]
+            return [(self._launch_wall_control(record_cmd=True), True)]
         return []
+
+    def _launch_wall_control(self, record_cmd: bool = False):
+        """The specimen walls' update for the step just taken (block_step 0: the clock's step)."""
+        wc, m = self.wall_control, self.model
+        return wp.launch(wc.kernel, 1,
+                         inputs=[wc.wall_load, wc.box_walls, wc.mode, wc.target, wc.settings, wc.drift, wc.position,
+                                 wc.measured, m.wall_origin, m.wall_normal, m.wall_velocity, self.clock,
+                                 wp.float64(self.dt), 0, self.status],
+                         device=m.device, record_cmd=record_cmd)
 
     def _record_pair_launches(self):
         """The superquadric pair pass for each parity: a list of launches (empty without
@@ -252,12 +255,8 @@ class Solver:
     def control_walls_now(self) -> None:
         """The specimen walls' update for the step just taken, outside the step's launches (with
         ``walls_controlled_outside``: over MPI ranks the caller first sums each rank's wall loads,
-        ``wall_control.wall_load``); the same kernel and inputs as inside them."""
-        wc, m = self.wall_control, self.model
-        wp.launch(wc.kernel, 1,
-                  inputs=[wc.wall_load, wc.box_walls, wc.mode, wc.target, wc.settings, wc.drift, wc.position,
-                          wc.measured, m.wall_origin, m.wall_normal, m.wall_velocity, self.clock,
-                          wp.float64(self.dt), 0, self.status], device=m.device)
+        ``wall_control.wall_load``); the same launch as inside them."""
+        self._launch_wall_control()
 
     def _launch_steps(self, count: int) -> None:
         """Launch ``count`` steps from the current parity (no host synchronisation)."""

@@ -9,7 +9,8 @@ rank calls them) and deterministic: received particles are ordered by (id, shift
 
 The transport is mpi4py's pickle-based ``alltoall`` at a decomposition and the buffer-based
 ``Alltoallv`` for the per-step refresh (:class:`GhostRefresh`); CUDA-aware transfers are still
-to come. Host arrays only.
+to come. Host arrays only, except :class:`RankReducer`, which sums or maxes device arrays over
+the ranks through the host (the fluid's and the specimen walls' fixed-point deposits).
 """
 
 import numpy as np
@@ -119,6 +120,30 @@ def _displacements(counts: np.ndarray) -> np.ndarray:
     return np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
 
 
+class RankReducer:
+    """Sums and maxima of device arrays over the ranks of ``comm`` (through the host; in place)."""
+
+    def __init__(self, comm):
+        from mpi4py import MPI
+
+        self.comm, self._sum, self._max = comm, MPI.SUM, MPI.MAX
+
+    def _reduce(self, array, op) -> None:
+        local = np.ascontiguousarray(array.numpy())
+        total = np.empty_like(local)
+        self.comm.Allreduce(local, total, op=op)
+        array.assign(total)
+
+    def sum_int64(self, arrays) -> None:
+        """Each int64 array summed over the ranks (exact: integers)."""
+        for array in arrays:
+            self._reduce(array, self._sum)
+
+    def max_float64(self, array) -> None:
+        """The float64 array's element-wise maximum over the ranks (exact in any order)."""
+        self._reduce(array, self._max)
+
+
 def migrate(comm, decomposition: GridDecomposition, owned: dict) -> dict:
     """This rank's particles after each went to the owner of its current position (periodic axes
     wrap the position into the domain), ordered by id."""
@@ -134,4 +159,4 @@ def migrate(comm, decomposition: GridDecomposition, owned: dict) -> dict:
     return _select(mine, np.argsort(mine["id"], kind="stable"))
 
 
-__all__ = ["GhostRefresh", "exchange_ghosts", "migrate", "send_lists"]
+__all__ = ["GhostRefresh", "RankReducer", "exchange_ghosts", "migrate", "send_lists"]

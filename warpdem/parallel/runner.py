@@ -31,7 +31,7 @@ import numpy as np
 
 from ..contact_params import critical_time_step
 from .decomposition import GridDecomposition, grid_shape, slabs
-from .exchange import GhostRefresh, exchange_ghosts, migrate, send_lists
+from .exchange import GhostRefresh, RankReducer, exchange_ghosts, migrate, send_lists
 from .history import contact_history, empty_history, rows_of, set_contact_history
 
 FIELDS = ("position", "velocity", "angular_velocity")  # the motion every particle has
@@ -101,6 +101,7 @@ class DistributedSimulation:
         from ..model import load_units_of
 
         self.load_units = load_units_of(scene)  # the wall loads' fixed point: the same on every rank
+        self.reducer = RankReducer(comm)  # sums of the fluid's and the walls' fixed-point deposits
         self.specimen = None  # the specimen box's walls, controlled over the ranks (parallel/specimen.py)
         self._box_state = box_state  # the walls' state for the next local Simulations (None: the scene's)
         if scene.specimen_walls is not None:
@@ -111,7 +112,7 @@ class DistributedSimulation:
         if scene.fluid is not None:
             from .fluid import replicated_fluid
 
-            self.fluid = replicated_fluid(comm, scene, self.dt, device)
+            self.fluid = replicated_fluid(self.reducer, scene, self.dt, device)
             everything["external_force"] = (np.zeros((p.count, 3)) if external_force is None
                                              else np.asarray(external_force, dtype=np.float64).reshape(-1, 3))
         decomposition = self._balanced(everything["position"])
@@ -217,9 +218,7 @@ class DistributedSimulation:
             if self.sim is not None:
                 self.sim.step(1)
                 if self.specimen is not None:  # the walls move on the loads of every rank's particles
-                    from .specimen import sum_wall_loads
-
-                    sum_wall_loads(self.comm, self.sim)
+                    self.reducer.sum_int64([self.sim.solver.wall_control.wall_load])
                     self.sim.solver.control_walls_now()
                 self.sim.solver.rebuild_flag.numpy()  # (the step done: its time is the step's)
             self.step_count += 1

@@ -2,7 +2,7 @@
 
 Each rank's local Simulation sums the loads of its own particles on the six walls (int64 fixed
 point, as one rank does; ghosts add none). After every step the ranks sum these loads
-(``Allreduce``: integers, exact in any order) and each launches the same wall-control kernel on
+(:class:`.exchange.RankReducer`: integers, exact in any order) and each launches the same wall-control kernel on
 the same sums (``Solver.control_walls_now``; the step's own launch of it is off), so every rank
 moves the walls as one rank would, bit for bit. At a re-decomposition the walls' whole state
 (:func:`box_state`: the planes' anchors and velocities, the servo's positions, learned drift, last
@@ -52,17 +52,6 @@ def read_box_state(group) -> dict:
     return {"device": {name: value[()] for name, value in group.items()}, "host": host}
 
 
-def sum_wall_loads(comm, sim) -> None:
-    """This step's wall loads of ``sim`` (int64, (6, 4)) summed over the ranks of ``comm``."""
-    from mpi4py import MPI
-
-    load = sim.solver.wall_control.wall_load
-    local = np.ascontiguousarray(load.numpy())
-    total = np.empty_like(local)
-    comm.Allreduce(local, total, op=MPI.SUM)
-    load.assign(total)
-
-
 class DistributedSpecimen:
     """``DistributedSimulation.specimen``: the specimen box over the ranks. Control calls
     (``control``, ``set_servo``, ``reset_strain``) and read-outs of the walls (``spans``,
@@ -82,5 +71,4 @@ class DistributedSpecimen:
         return run.sim.specimen.stress_from_wall_forces(run.comm.allreduce(run.local_monitor()["wall_force"]))
 
 
-__all__ = ["DistributedSpecimen", "box_state", "read_box_state", "set_box_state", "sum_wall_loads",
-           "write_box_state"]
+__all__ = ["DistributedSpecimen", "box_state", "read_box_state", "set_box_state", "write_box_state"]
