@@ -185,9 +185,13 @@ class NeighborList:
         arrays = [self.neighbor, self.new_neighbor, self.spring, self.new_spring, self.warm_start,
                   self.new_warm_start, self.pair_gap, self.pair_force, self.pair_torque]
         per_entry = sum(a.capacity for a in arrays if a.shape[0] == self.capacity and a.shape != (1, 1))
-        if self.pair_work.shape[0] > 1:
-            per_entry += self.pair_work.capacity
+        per_entry += sum(a.capacity for a in self._work_arrays() if a.shape[0] > 1)  # flat, one row per entry
         return int(per_entry * capacity // self.capacity)
+
+    def _work_arrays(self) -> list:
+        """The superquadric pair pass's work lists (one row per list entry; a placeholder row
+        where not used)."""
+        return [self.pair_work, self.pair_finish_work, self.midway_point, self.midway_normal]
 
     def grow_mesh_candidates(self, needed: int) -> None:
         """Reallocate for at least ``needed`` candidate triangles per particle."""
@@ -205,7 +209,8 @@ class NeighborList:
                   self.contact_mask, self.new_contact_mask, self.wall_contact_mask, self.sorted_wall_contact_mask,
                   self.keys, self.order, self.neighbor, self.spring, self.new_neighbor, self.new_spring,
                   self.warm_start, self.new_warm_start, self.pair_gap, self.pair_force, self.pair_torque,
-                  self.pair_work, self.pair_finish_work, self.midway_point, self.midway_normal, self.cell_start, self.cell_end, self.mesh_candidate_count, self.mesh_candidate]
+                  *self._work_arrays(), self.cell_start, self.cell_end, self.mesh_candidate_count,
+                  self.mesh_candidate]
         return sum(a.capacity for a in arrays) / self.model.particle_count
 
     def rebuild(self, state: State, scratch: State, status: wp.array, rebuild_flag: wp.array, block_step: int = 0):
