@@ -32,8 +32,8 @@ def make_contact_funcs(cfg: KernelConfig) -> ContactFuncs:
     px, py, pz = cfg.periodic
     sq = cfg.superquadrics
     sq_forces = make_superquadric_forces(cfg)
-    mass_and_inertia, sq_pair_contact = sq_forces.mass_and_inertia, sq_forces.pair_contact
-    sq_wall_contact, sq_support_contact = sq_forces.wall_contact, sq_forces.support_contact
+    mass_and_inertia, sq_wall_contact, sq_support_contact = (sq_forces.mass_and_inertia, sq_forces.wall_contact,
+                                                             sq_forces.support_contact)
     mesh_touch, sq_mesh_touch, match_slot, clear_slots, mesh_travel_exceeds = make_mesh_contacts(ft, cfg.moving_meshes)
 
     @wp.func
@@ -135,23 +135,6 @@ def make_contact_funcs(cfg: KernelConfig) -> ContactFuncs:
                 shape_of(shape_i, shape_exponents))
 
     @wp.func
-    def superquadric_pair(
-        d: vec3, id_i: int, id_j: int, mat_j: int,
-        qi: quat, shape_i: int, axes_i: vec3, exps_i: vec3, ri: ft, mi: ft, inertia_i: vec3, vi: vec3, wi: vec3,
-        qj: quat, shape_j: int, rj: ft, vj: vec3, wj: vec3, spring: vec3, warm: vec3, p: params_t,
-        material_density: wp.array(dtype=ft), shape_half_axes: wp.array(dtype=vec3),
-        shape_exponents: wp.array(dtype=vec3), shape_volume: wp.array(dtype=ft), shape_inertia: wp.array(dtype=vec3),
-        dt: ft,
-    ):
-        # A pair with a superquadric, j's shape and mass looked up: superquadric_forces.pair_contact.
-        mj, inertia_j = mass_and_inertia(shape_j, rj, material_density[mat_j], shape_volume, shape_inertia)
-        return sq_pair_contact(
-            d, id_i, id_j, qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi, wi, qj, shape_j,
-            shape_of(shape_j, shape_half_axes), shape_of(shape_j, shape_exponents), rj, mj, inertia_j, vj, wj,
-            spring, warm, p, dt,
-        )
-
-    @wp.func
     def superquadric_midway(
         d: vec3, id_i: int, id_j: int, qi: quat, shape_i: int, axes_i: vec3, exps_i: vec3, ri: ft,
         qj: quat, shape_j: int, rj: ft, warm: vec3, shape_half_axes: wp.array(dtype=vec3),
@@ -177,6 +160,25 @@ def make_contact_funcs(cfg: KernelConfig) -> ContactFuncs:
             shape_of(shape_j, shape_half_axes), shape_of(shape_j, shape_exponents), rj, mj, inertia_j, vj, wj,
             spring, p, dt, x_mid, n_mid, g, evals_mid, converged,
         )
+
+    @wp.func
+    def superquadric_pair(
+        d: vec3, id_i: int, id_j: int, mat_j: int,
+        qi: quat, shape_i: int, axes_i: vec3, exps_i: vec3, ri: ft, mi: ft, inertia_i: vec3, vi: vec3, wi: vec3,
+        qj: quat, shape_j: int, rj: ft, vj: vec3, wj: vec3, spring: vec3, warm: vec3, p: params_t,
+        material_density: wp.array(dtype=ft), shape_half_axes: wp.array(dtype=vec3),
+        shape_exponents: wp.array(dtype=vec3), shape_volume: wp.array(dtype=ft), shape_inertia: wp.array(dtype=vec3),
+        dt: ft,
+    ):
+        # A pair with a superquadric (d = x_j - x_i, the minimum image): superquadric_midway then
+        # superquadric_finish. Returns (touching, normal from i to j, overlap, normal force
+        # magnitude, force on i, torque on i, torque on j, i's new spring, new warm start, lever
+        # arm of i [m], solver evaluations, converged).
+        x_mid, n_mid, g, evals_mid, converged = superquadric_midway(d, id_i, id_j, qi, shape_i, axes_i, exps_i, ri, qj,
+                                                                    shape_j, rj, warm, shape_half_axes, shape_exponents)
+        return superquadric_finish(d, id_i, id_j, mat_j, qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi, wi, qj,
+                                   shape_j, rj, vj, wj, spring, p, material_density, shape_half_axes, shape_exponents,
+                                   shape_volume, shape_inertia, dt, x_mid, n_mid, g, evals_mid, converged)
 
     @wp.func
     def particle_pair(

@@ -55,7 +55,7 @@ MAX_TURN = 0.5  # rad per Newton step
 
 SuperquadricGeometry = namedtuple(
     "SuperquadricGeometry",
-    "tangent_basis body_support midway_point_solve contact_normal_solve pair_midway pair_finish pair_geometry hertz_radius"
+    "tangent_basis body_support midway_point_solve contact_normal_solve pair_midway pair_finish hertz_radius"
     " radius_of_curvature inscribed_gap",
 )
 
@@ -63,8 +63,9 @@ SuperquadricGeometry = namedtuple(
 @functools.cache
 def make_superquadric_geometry(ft, ellipsoids: bool = False):
     """Warp functions for one float type, as a ``SuperquadricGeometry``: the tangent basis, the
-    support point with its shape operator, the two solve stages, the whole pair solve and the
-    Hertz radius (see the module docstring). ``ellipsoids``: every superquadric of the scene has
+    support point with its shape operator, the two solve stages, the pair solve as its two halves
+    (``pair_midway``, then ``pair_finish`` from its results) and the Hertz radius (see the module
+    docstring). ``ellipsoids``: every superquadric of the scene has
     eps1 = eps2 = 1; the inside-outside function is then a quadratic form and the gauge its
     square root, computed without a logarithm or exponential (the same solve, fewer registers)."""
     vec3 = wp.types.vector(3, ft)
@@ -405,8 +406,8 @@ def make_superquadric_geometry(ft, ellipsoids: bool = False):
     @wp.func
     def pair_midway(xa: vec3, qa: quat, shape_a: int, axes_a: vec3, ea1: ft, ea2: ft, ra: ft,
                     xb: vec3, qb: quat, shape_b: int, axes_b: vec3, eb1: ft, eb2: ft, rb: ft, warm: vec3):
-        # Stage 1 of pair_geometry: (the midway point, its normal, the common gauge value,
-        # evaluations, converged). `warm` = 0: cold start; a warm start beyond both bounding
+        # Stage 1 of the contact of A and B: (the midway point, its normal, the common gauge
+        # value, evaluations, converged). `warm` = 0: cold start; a warm start beyond both bounding
         # spheres cannot be a midway point, so it starts cold too.
         reach = ra + rb
         cold = wp.length_sq(warm) == ft(0.0) or wp.length_sq(warm) > reach * reach
@@ -417,7 +418,9 @@ def make_superquadric_geometry(ft, ellipsoids: bool = False):
     def pair_finish(xa: vec3, qa: quat, shape_a: int, axes_a: vec3, ea1: ft, ea2: ft, ra: ft,
                     xb: vec3, qb: quat, shape_b: int, axes_b: vec3, eb1: ft, eb2: ft, rb: ft,
                     x_mid: vec3, n_mid: vec3, g: ft, evals_mid: int, converged: wp.bool):
-        # Stage 2 of pair_geometry, from stage 1's results: apart (g >= 1) or the normal polish.
+        # Stage 2 of the contact of A and B, from stage 1's results: apart (g >= 1) or the
+        # normal polish. Returns (touching, n from A to B, overlap delta, contact point, S_A + S_B,
+        # the midway point relative to x_A (next step's warm start), evaluations, converged).
         warm_next = vec3(ft(0.0))  # an unconverged point is not kept: the next step starts cold
         if converged:
             warm_next = x_mid - xa
@@ -428,20 +431,8 @@ def make_superquadric_geometry(ft, ellipsoids: bool = False):
             xa, qa, shape_a, axes_a, ea1, ea2, ra, xb, qb, shape_b, axes_b, eb1, eb2, rb, n_mid)
         return delta > ft(0.0), n, delta, x_mid, s_sum, warm_next, evals_mid + evals_polish, converged
 
-    @wp.func
-    def pair_geometry(xa: vec3, qa: quat, shape_a: int, axes_a: vec3, ea1: ft, ea2: ft, ra: ft,
-                      xb: vec3, qb: quat, shape_b: int, axes_b: vec3, eb1: ft, eb2: ft, rb: ft, warm: vec3):
-        # The contact of A and B: (touching, n from A to B, overlap delta, contact point,
-        # S_A + S_B, the midway point relative to x_A (next step's warm start), evaluations,
-        # converged). `warm` = 0: cold start. pair_midway then pair_finish: a GPU pass may run
-        # the two stages as separate kernels (superquadric_pass.py).
-        x_mid, n_mid, g, evals_mid, converged = pair_midway(
-            xa, qa, shape_a, axes_a, ea1, ea2, ra, xb, qb, shape_b, axes_b, eb1, eb2, rb, warm)
-        return pair_finish(xa, qa, shape_a, axes_a, ea1, ea2, ra, xb, qb, shape_b, axes_b, eb1, eb2, rb,
-                           x_mid, n_mid, g, evals_mid, converged)
-
     return SuperquadricGeometry(tangent_basis, body_support, midway_point_solve, contact_normal_solve, pair_midway,
-                                pair_finish, pair_geometry, hertz_radius, radius_of_curvature, inscribed_gap)
+                                pair_finish, hertz_radius, radius_of_curvature, inscribed_gap)
 
 
 __all__ = ["make_superquadric_geometry", "NEWTON_MAX_EVALUATIONS", "NEWTON_TOLERANCE", "HERTZ_RADIUS_CAP"]

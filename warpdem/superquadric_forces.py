@@ -24,13 +24,14 @@ from .rigid_rotation import make_free_rotation
 from .superquadric_contact import HERTZ_RADIUS_CAP, make_superquadric_geometry
 
 SuperquadricForces = namedtuple(
-    "SuperquadricForces", "mass_and_inertia pair_contact wall_contact rotate support_contact pair_midway pair_finish")
+    "SuperquadricForces", "mass_and_inertia wall_contact rotate support_contact pair_midway pair_finish")
 
 
 @functools.cache
 def make_superquadric_forces(cfg: KernelConfig):
     """The Warp functions of superquadric bodies for one configuration, as ``SuperquadricForces``
-    (pair_contact is pair_midway then pair_finish: a GPU pass may run the two as separate kernels)."""
+    (a pair's contact is pair_midway then pair_finish: a GPU pass may run the two as separate
+    kernels)."""
     ft = cfg.float_type
     vec3 = wp.types.vector(3, ft)
     quat = wp.types.quaternion(ft)
@@ -70,7 +71,7 @@ def make_superquadric_forces(cfg: KernelConfig):
         d: vec3, id_i: int, id_j: int, qi: quat, shape_i: int, axes_i: vec3, exps_i: vec3, ri: ft,
         qj: quat, shape_j: int, axes_j: vec3, exps_j: vec3, rj: ft, warm: vec3,
     ):
-        # Stage 1 of pair_contact, in the canonical order: (midway point relative to A, normal
+        # Stage 1 of a pair's contact, in the canonical order: (midway point relative to A, normal
         # from A, gauge value, evaluations, converged).
         d_ab, qa, qb, shape_a, shape_b, axes_a, axes_b, ea, eb, ra, rb = canonical_pair(
             d, id_j < id_i, qi, shape_i, axes_i, exps_i, ri, qj, shape_j, axes_j, exps_j, rj)
@@ -84,7 +85,10 @@ def make_superquadric_forces(cfg: KernelConfig):
         qj: quat, shape_j: int, axes_j: vec3, exps_j: vec3, rj: ft, mj: ft, inertia_j: vec3, vj: vec3, wj: vec3,
         spring: vec3, p: params_t, dt: ft, x_mid: vec3, n_mid: vec3, g: ft, evals_mid: int, converged: wp.bool,
     ):
-        # Stage 2 of pair_contact from stage 1's results: the normal polish and the law.
+        # Stage 2 of a pair's contact from stage 1's results: the normal polish and the law.
+        # d = x_j - x_i (minimum image). Returns (touching, normal from i to j, overlap, normal
+        # force magnitude, force on i, torque on i, torque on j, i's new spring, new warm start,
+        # lever arm of i [m], solver evaluations, converged).
         swap = id_j < id_i
         d_ab, qa, qb, shape_a, shape_b, axes_a, axes_b, ea, eb, ra, rb = canonical_pair(
             d, swap, qi, shape_i, axes_i, exps_i, ri, qj, shape_j, axes_j, exps_j, rj)
@@ -122,21 +126,6 @@ def make_superquadric_forces(cfg: KernelConfig):
             return (True, -n, delta, fn, -force_a, torque_b, torque_a, -s_new, warm_new, lever_b, evaluations,
                     converged_out)
         return True, n, delta, fn, force_a, torque_a, torque_b, s_new, warm_new, lever_a, evaluations, converged_out
-
-    @wp.func
-    def pair_contact(
-        d: vec3, id_i: int, id_j: int,
-        qi: quat, shape_i: int, axes_i: vec3, exps_i: vec3, ri: ft, mi: ft, inertia_i: vec3, vi: vec3, wi: vec3,
-        qj: quat, shape_j: int, axes_j: vec3, exps_j: vec3, rj: ft, mj: ft, inertia_j: vec3, vj: vec3, wj: vec3,
-        spring: vec3, warm: vec3, p: params_t, dt: ft,
-    ):
-        # d = x_j - x_i (minimum image). Returns (touching, normal from i to j, overlap, normal
-        # force magnitude, force on i, torque on i, torque on j, i's new spring, new warm start,
-        # lever arm of i [m], solver evaluations, converged): pair_midway, then pair_finish.
-        x_mid, n_mid, g, evals_mid, converged = pair_midway(d, id_i, id_j, qi, shape_i, axes_i, exps_i, ri, qj,
-                                                            shape_j, axes_j, exps_j, rj, warm)
-        return pair_finish(d, id_i, id_j, qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi, wi, qj, shape_j, axes_j,
-                           exps_j, rj, mj, inertia_j, vj, wj, spring, p, dt, x_mid, n_mid, g, evals_mid, converged)
 
     @wp.func
     def support_contact(
@@ -178,8 +167,7 @@ def make_superquadric_forces(cfg: KernelConfig):
         q_new, pi_new = free_rotation(q, wp.quat_rotate_inv(q, angular_momentum), inertia, dt)
         return q_new, wp.quat_rotate(q_new, wp.cw_div(pi_new, inertia))
 
-    return SuperquadricForces(mass_and_inertia, pair_contact, wall_contact, rotate, support_contact, pair_midway,
-                              pair_finish)
+    return SuperquadricForces(mass_and_inertia, wall_contact, rotate, support_contact, pair_midway, pair_finish)
 
 
 __all__ = ["SuperquadricForces", "make_superquadric_forces"]
