@@ -78,6 +78,27 @@ def test_resume_continues_bitwise(build, tmp_path):
         np.testing.assert_array_equal(resumed.specimen.spans(), straight.specimen.spans())
 
 
+def test_resume_after_radius_growth_continues_bitwise(tmp_path):
+    """Grown radii (scale_radii) and a servo: the restart keeps the model's fixed-point wall-load
+    units and grid origin as the run set them at its start (a model built from the grown scene
+    derives other units, and the servo then moves the walls by other round-off)."""
+    def grown():
+        sim = wd.Simulation(_servo_box(), device="cpu")
+        _control(sim)
+        sim.scale_radii(1.08)
+        return sim
+
+    straight = grown()
+    straight.step(3000)
+    first = grown()
+    first.step(1500)
+    first.save_checkpoint(tmp_path / "run.ckpt")
+    resumed = wd.Simulation.from_checkpoint(tmp_path / "run.ckpt")
+    resumed.step(1500)
+    np.testing.assert_array_equal(resumed.positions(), straight.positions())
+    np.testing.assert_array_equal(resumed.specimen.spans(), straight.specimen.spans())
+
+
 def test_bad_checkpoints_give_clear_errors(tmp_path):
     sim = wd.Simulation(_pile(), device="cpu")
     sim.step(100)

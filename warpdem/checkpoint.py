@@ -62,6 +62,9 @@ def _host_settings(sim) -> dict:
         "capacity": nl.capacity, "mesh_capacity": nl.mesh_capacity, "grid": {"lo": nl.grid.lo.tolist(), "cell": nl.grid.cell.tolist(),
                                            "dims": list(nl.grid.dims)},
         "radius_max": m.radius_max, "radius_min": m.radius_min, "domain_hi": np.asarray(m.domain_hi).tolist(),
+        # set when the model was built; a Simulation built from the scene as it is now (after
+        # scale_radii) would derive others
+        "domain_lo": np.asarray(m.domain_lo).tolist(), "load_units": [float(u) for u in m.load_units],
     }
     box = sim.specimen
     if box is not None:
@@ -151,7 +154,7 @@ def load_checkpoint(path, device=None):
                      skin=settings["skin"], allow_overlap=True, block_steps=settings["block_steps"],
                      rebuild_every_step=settings["rebuild_every_step"], graph=settings["use_graph"],
                      overlap_warning=settings["overlap_warning"], overlap_action=settings["overlap_action"],
-                     neighbor_capacity=settings["capacity"])
+                     neighbor_capacity=settings["capacity"], load_units=settings["load_units"])
     solver, nl, m = sim.solver, sim.solver.neighbors, sim.model
     if nl.capacity != settings["capacity"]:
         nl._allocate_lists(settings["capacity"])
@@ -159,7 +162,7 @@ def load_checkpoint(path, device=None):
         nl.allocate_mesh_candidates(settings["mesh_capacity"])
     g = settings["grid"]
     m.radius_max, m.radius_min = settings["radius_max"], settings["radius_min"]
-    m.domain_hi = np.array(settings["domain_hi"])
+    m.domain_lo, m.domain_hi = np.array(settings["domain_lo"]), np.array(settings["domain_hi"])
     nl.grid = CellGrid(lo=np.array(g["lo"]), cell=np.array(g["cell"]), dims=tuple(g["dims"]))
     nl.regrid_arrays()
     solver.parity = settings["parity"]
