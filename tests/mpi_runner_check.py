@@ -43,7 +43,7 @@ def compare(comm, make_scene, steps: int, grid, length: float, migrates: bool = 
         if not np.abs(mine - walls_before).max() > 1e-4:
             problems.append("the specimen walls did not move: the run did not test their control")
         stress, stress_single = spread.specimen.stress(), single.specimen.stress()
-        if not np.allclose(stress, stress_single, rtol=1e-12, atol=0.0):
+        if not np.array_equal(stress, stress_single):  # from the gathered contacts in one rank's order
             problems.append(f"specimen stress {stress} against one rank's {stress_single} Pa")
     if spread.superquadrics:  # the rotational state too, bit for bit
         for name, mine in (("orientation", single.orientations()), ("angular_momentum", single.angular_momenta())):

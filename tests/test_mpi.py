@@ -43,6 +43,15 @@ def test_runs_on_several_ranks_are_the_single_rank_runs(ranks):
     _run("mpi_runner_check.py", ranks)
 
 
+@pytest.mark.parametrize("ranks", [2, 4])
+def test_stages_on_several_ranks_are_the_single_rank_stages(ranks):
+    """`warpdem run` of a scene's [[stages]] (radius expansion with a friction change, isotropic
+    compression, a hold, drained shear) on K ranks: every stage file bitwise one rank's, and the
+    shear stage rerun from the ranks' checkpoint of the hold on other boxes bitwise the same
+    (tests/mpi_stages_check.py)."""
+    _run("mpi_stages_check.py", ranks)
+
+
 PILE = """# 200 spheres falling into a box (the MPI command-line tests)
 gravity = [0.0, 0.0, -9.81]
 precision = "float64"
@@ -166,10 +175,8 @@ def test_what_the_distributed_runner_refuses_and_how_it_cuts():
     scene.add_mesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], "glass", triangles=[[0, 1, 2]])
     scene.add_superquadrics([[0.05, 0.005, 0.02]], (0.001, 0.0008, 0.0006), exponents=(1.0, 1.0), material="glass")
     scene.add_box((-0.01, -0.01, -0.01), (0.02, 0.02, 0.05), "glass", specimen=True)
-    _refuse_unsupported(scene)  # planes, meshes, superquadrics and a specimen box are covered
     scene.stages = [{"name": "consolidate", "procedure": "isotropic_compression", "p0": 5e4}]
-    with pytest.raises(ValueError, match=r"\[\[stages\]\].*run it on one rank"):
-        _refuse_unsupported(scene)
+    _refuse_unsupported(scene)  # planes, meshes, superquadrics, a specimen box and stages are covered
     cell = scene_from_text(PILE, name="pile.toml")
     cell.planes.clear()
     cell.set_domain((0, 0, 0), (0.012, 0.012, 0.03), periodic=(True, True, True), deformable=True)

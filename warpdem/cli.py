@@ -93,11 +93,17 @@ def cmd_run(args) -> int:
 
     if scene.fluid is not None:
         _prepare_jax(scene)
+    if scene.stages and (args.resume or args.duration is not None):
+        raise ValueError("a scene with [[stages]] runs them in full; --from-stage NAME restarts it at a stage "
+                         "(not --resume / --duration)")
     if launched_on_several_ranks():  # mpirun -np K with K > 1
-        from .parallel.run import run_distributed
+        from .parallel.run import run_distributed, run_distributed_stages
 
+        if scene.stages:
+            return run_distributed_stages(scene, args.device, Path(args.out), from_stage=args.from_stage,
+                                          progress=not args.no_progress, grid=args.grid)
         if args.from_stage:
-            raise ValueError("--from-stage: stages run on one rank")
+            raise ValueError(f"--from-stage {args.from_stage!r}: the scene has no [[stages]]")
         return run_distributed(scene, args.device, Path(args.out), progress=not args.no_progress,
                                duration=args.duration, resume=args.resume, grid=args.grid)
     if args.grid:

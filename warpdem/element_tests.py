@@ -58,7 +58,7 @@ def run_to_equilibrium(sim, unbalanced: float = 0.01, kinetic_energy: float | No
     ``check_every`` steps (default: 4 blocks; each check evaluates the contacts on the host), for
     at most ``max_time`` [s] of simulated time. Overlaps above ``sim.overlap_warning`` are warned
     (once per call) as in the monitors."""
-    check_every = int(check_every or 4 * sim.solver.block_steps)
+    check_every = int(check_every or 4 * sim.block_steps)
     start = sim.step_count
     limit = start + int(np.ceil(check_positive("max_time", max_time, "s") / sim.dt))
     warned = False

@@ -9,18 +9,19 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
+from . import readouts
 from .contact_params import critical_time_step
 from .errors import NumericalSafetyWarning, SimulationError, check_choice, check_positive, check_range
 from .contact_table import ContactTableWatch
 from .safety import EnergyWatch, SafetyReport, safety_report, warn_findings
-from .model import (build_model, kinetic_energy, particle_masses, particle_sizes, principal_inertia,
-                    rotation_matrices)
+from .model import build_model, particle_masses, particle_sizes, principal_inertia
 from .progress import ProgressBar
 from .scene import Scene
 from .solver import Solver
 from .cell_control import PeriodicCell
 from .wall_control import SpecimenBox
 
+DEFAULT_BLOCK_STEPS = 64  # steps per recorded block (one CUDA graph each)
 OVERLAP_TOUCH_TOLERANCE = 1e-6  # initial overlaps below this fraction of the smaller radius are ignored
 
 
@@ -115,7 +116,7 @@ class Simulation:
         allow_overlap: bool = False,
         overlap_warning: float = 0.05,
         overlap_action: str = "warn",
-        block_steps: int = 64,
+        block_steps: int = DEFAULT_BLOCK_STEPS,
         rebuild_every_step: bool = False,
         neighbor_capacity: int = 16,
         graph: bool = True,
@@ -282,11 +283,14 @@ class Simulation:
         if self.model.config.superquadrics:
             raise ValueError("scale_radii: superquadric scenes cannot grow in place (their shapes are tabled); "
                              "compress them with a specimen box instead")
-        radius = self.solver.state.radius
-        grown = radius.numpy() * factor
-        radius.assign(grown)
+        # the device radii are the scene's (float64) in the run's precision, as a new Simulation of
+        # the grown scene would have them: a scene, a checkpoint or an MPI rank's part built from it
+        # holds the same bits
         p = self.scene.particles
         p.radius = p.radius * factor
+        state = self.solver.state
+        grown = p.radius[state.particle_id.numpy()].astype(np.dtype(self.scene.precision))
+        state.radius.assign(grown)
         m = self.model
         m.radius_max, m.radius_min = float(grown.max()), float(grown.min())
         self._refresh_particle_constants()
@@ -306,6 +310,11 @@ class Simulation:
     @property
     def particle_count(self) -> int:
         return self.model.particle_count
+
+    @property
+    def block_steps(self) -> int:
+        """Steps per recorded block: stepping in whole blocks replays whole graphs."""
+        return self.solver.block_steps
 
     def step(self, count: int = 1) -> None:
         """Advance ``count`` time steps (with a fluid: one fluid step at each multiple of the
@@ -440,9 +449,7 @@ class Simulation:
 
     def solid_volume(self) -> float:
         """Total volume of the particles [m^3] (spheres and superquadrics, overlaps not removed)."""
-        names = self.scene.material_names()
-        density = np.array([self.scene.materials[names[m]].density for m in self.scene.particles.material])
-        return float((self._masses / density).sum())
+        return readouts.solid_volume(self.scene, self._masses)
 
     def kinetic_energy(self) -> float:
         """Translational plus rotational kinetic energy [J] (float64 on the host).
@@ -450,9 +457,9 @@ class Simulation:
         Superquadrics: 1/2 pi . I^-1 pi with the body-frame momentum pi = R^T L."""
         v = self.velocities()
         if self.model.config.superquadrics:
-            body = np.einsum("nji,nj->ni", rotation_matrices(self.orientations()), self.angular_momenta())
-            return kinetic_energy(self._masses, self._inertia, v, body_momenta=body)
-        return kinetic_energy(self._masses, self._inertia, v, self.angular_velocities())
+            return readouts.state_kinetic_energy(self._masses, self._inertia, v, orientations=self.orientations(),
+                                                 angular_momenta=self.angular_momenta())
+        return readouts.state_kinetic_energy(self._masses, self._inertia, v, self.angular_velocities())
 
     def _evaluate_contacts(self):
         """Launch the evaluate kernel; returns host arrays of per-entry, per-wall and per-mesh-candidate results."""
@@ -501,7 +508,8 @@ class Simulation:
         magnitude [N] (pushes i along -normal), ``tangential_force`` (N, 3) on i [N], ``point`` (N, 3)
         the contact point [m] (for a periodic pair, near i's image), ``solver_evaluations``
         (superquadric pairs: the contact solver's work, 0 otherwise) and ``solver_converged`` (False:
-        it hit a cap and kept its best point; see docs/physics.md).
+        it hit a cap and kept its best point; see docs/physics.md). Ordered by (i, j, wall, mesh)
+        (:func:`warpdem.readouts.sort_contacts`), whatever the device or the neighbour list's layout.
         """
         return self._contacts(self._evaluate_contacts())
 
@@ -522,7 +530,7 @@ class Simulation:
         mk_idx, mi_idx = self._mesh_contact_entries(m_ov)
         mesh = self.model.triangle_mesh.numpy()[nl.mesh_candidate.numpy()[mk_idx, mi_idx]] if len(mk_idx) else mk_idx
         pairs, walls, meshes = len(i_idx), len(w_idx), len(mk_idx)
-        return {
+        return readouts.sort_contacts({
             "i": np.concatenate([ids[i_idx], ids[wi_idx], ids[mi_idx]]).astype(np.int64),
             "j": np.concatenate([ids[j_idx], np.full(walls + meshes, -1)]).astype(np.int64),
             "wall": np.concatenate([np.full(pairs, -1), w_idx, np.full(meshes, -1)]).astype(np.int64),
@@ -536,7 +544,7 @@ class Simulation:
                                      x[mi_idx] + m_lever[mk_idx, mi_idx]]).reshape(-1, 3),
             "solver_evaluations": np.abs(np.concatenate([evals[k_idx, i_idx], np.zeros(walls + meshes)])).astype(np.int64),
             "solver_converged": np.concatenate([evals[k_idx, i_idx] >= 0, np.ones(walls + meshes, dtype=bool)]),
-        }
+        })
 
     def _mesh_contact_entries(self, mesh_overlap: np.ndarray):
         """(k, i) of the candidate entries that touch (sorted slots)."""
@@ -576,26 +584,11 @@ class Simulation:
         in float64 from :meth:`contacts` (or the ``contacts`` dict given, from the same state).
         """
         c = self.contacts() if contacts is None else contacts
-        n = self.particle_count
-        x = self.positions()
-        on_i = _force_on_i(c)
-        force, torque = np.zeros((n, 3)), np.zeros((n, 3))
-        pair = c["j"] >= 0
-        lever_i = c["point"] - x[c["i"]]
-        np.add.at(force, c["i"], on_i)
-        np.add.at(torque, c["i"], np.cross(lever_i, on_i))
-        j = c["j"][pair]
-        lever_j = lever_i[pair] - self._separation(x[c["i"][pair]], x[j])
-        np.add.at(force, j, -on_i[pair])
-        np.add.at(torque, j, np.cross(lever_j, -on_i[pair]))
-        return force, torque
+        return readouts.contact_force_sums(c, self.positions(), self._separation)
 
     def _separation(self, xi: np.ndarray, xj: np.ndarray) -> np.ndarray:
         """x_j - x_i, shortest periodic image [m]."""
-        d = xj - xi
-        box = self.model.box_length
-        periodic = np.asarray(self.model.periodic)
-        return np.where(periodic, d - box * np.round(d / box), d)
+        return readouts.periodic_separation(xi, xj, self.model.periodic, self.model.box_length)
 
     def wall_points(self) -> np.ndarray:
         """A point of each wall plane now, (W, 3) [m] (walls move at their velocity or under a
@@ -609,10 +602,7 @@ class Simulation:
         return self._wall_forces(self.contacts())
 
     def _wall_forces(self, c: dict) -> np.ndarray:
-        on_wall = c["wall"] >= 0
-        forces = np.zeros((self.model.wall_count, 3))
-        np.add.at(forces, c["wall"][on_wall], -_force_on_i(c)[on_wall])
-        return forces
+        return readouts.wall_force_sums(c, self.model.wall_count)
 
     def monitor(self, warn: bool = True) -> Monitor:
         """Compute the health figures; warns (NumericalSafetyWarning) on large overlaps."""
@@ -669,17 +659,8 @@ class Simulation:
         """Warn (or raise, with ``overlap_action="error"``) when the largest overlap / radius exceeds
         ``overlap_warning``; returns whether it did. The monitors call it, and so do the element
         tests' equilibrium loops."""
-        if max_overlap_ratio <= self.overlap_warning:
-            return False
-        message = (
-            f"step {self.step_count} (t = {self.time:.6g} s): max overlap {max_overlap_ratio:.3f} of the radius exceeds "
-            f"{self.overlap_warning}; stiffen the material, lower the impact speed or the applied stress, or reduce "
-            "dt_factor"
-        )
-        if self.overlap_action == "error":
-            raise SimulationError(message)
-        warnings.warn(message, NumericalSafetyWarning, stacklevel=stacklevel + 1)
-        return True
+        return readouts.check_overlap_ratio(max_overlap_ratio, self.overlap_warning, self.overlap_action,
+                                            self.step_count, self.time, stacklevel=stacklevel + 1)
 
     def max_overlap_ratio(self, c: dict) -> float:
         """The largest overlap over the smaller size among the contacts ``c`` (0 without any)."""
@@ -689,9 +670,7 @@ class Simulation:
     def _overlap_ratios(self, c: dict) -> np.ndarray:
         """Overlap of each contact over the smaller size (the particle's, for a wall): the radius
         of a sphere, the smallest half-axis of a superquadric."""
-        size = self._sizes
-        partner = np.where(c["j"] >= 0, size[np.maximum(c["j"], 0)], np.inf)
-        return c["overlap"] / np.minimum(size[c["i"]], partner)
+        return readouts.overlap_ratios(c, self._sizes)
 
     def _check_initial_overlaps(self) -> None:
         c = self.contacts()
@@ -732,8 +711,3 @@ class StopRequest:
 
         for sig, handler in self._previous.items():
             signal.signal(sig, handler)
-
-
-def _force_on_i(c: dict) -> np.ndarray:
-    """Contact force on the first body of each contact of a ``contacts()`` dict, (C, 3) [N]."""
-    return -c["normal_force"][:, None] * c["normal"] + c["tangential_force"]

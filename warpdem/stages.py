@@ -16,6 +16,11 @@ for ``shear``, its record; next to it ``stage_NN_NAME.ckpt`` is a checkpoint of 
 instead of redoing the earlier stages, and continues bitwise as the full run would (on the same
 device). Without the checkpoint it starts from the stage file's scene: the same particles with
 fresh contacts (no tangential history in a scene), the same test but not the same bits.
+
+Under ``mpirun -np K`` the stages run on K ranks (:class:`warpdem.parallel.DistributedSimulation`,
+whose whole scene reads as one Simulation); the files are the same, the checkpoints are one part
+per rank plus an index, and ``--from-stage`` resumes from them on any number of ranks (a
+checkpoint of the other kind, one rank's or the ranks', is passed over for the stage file).
 """
 
 from __future__ import annotations
@@ -82,17 +87,24 @@ def stage_checkpoint(out_dir: Path, index: int, name: str) -> Path:
     return Path(out_dir) / f"stage_{index:02d}_{name}.ckpt"
 
 
-def run_stages(scene, device, out_dir: Path, from_stage: str | None = None, progress: bool = True) -> None:
+def run_stages(scene, device, out_dir: Path, from_stage: str | None = None, progress: bool = True,
+               comm=None, grid=None) -> None:
     """Run the scene's stages in order (from ``from_stage`` on, starting from the file the stage
-    before it wrote), writing each stage's end state into ``out_dir``."""
-    import warpdem as wd
+    before it wrote), writing each stage's end state into ``out_dir``.
 
+    ``comm`` (mpi4py, under ``mpirun -np K``): on a DistributedSimulation over its ranks (on
+    ``grid`` boxes, else the runner's choice) — the same stages, files and checkpoints (one part
+    per rank plus an index), rank 0 writing the stage files; bitwise the one-rank run with rows
+    sorted by particle id (``rows_by_id``)."""
     stages = scene.stages
     if not stages:
         raise ValueError("run_stages: the scene has no [[stages]]")
+    rank = 0 if comm is None else comm.Get_rank()
+    say = print if rank == 0 else (lambda *a, **k: None)
     start = 0
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    if rank == 0:
+        out_dir.mkdir(parents=True, exist_ok=True)
     device = device or scene.run_settings.get("device")
     sim = None
     if from_stage is not None:
@@ -103,59 +115,104 @@ def run_stages(scene, device, out_dir: Path, from_stage: str | None = None, prog
         if start > 0:
             checkpoint = stage_checkpoint(out_dir, start - 1, names[start - 1])
             previous = stage_file(out_dir, start - 1, names[start - 1])
-            if checkpoint.exists():
-                sim = wd.Simulation.from_checkpoint(checkpoint, device=device)
-                print(f"resumed from {checkpoint} (bitwise)", flush=True)
+            kind = _checkpoint_kind(checkpoint)
+            if kind == ("distributed" if comm is not None else "one rank"):
+                sim = _resume(checkpoint, scene, device, comm, grid)
+                say(f"resumed from {checkpoint} (bitwise)", flush=True)
             elif previous.exists():
                 scene = read_stage_scene(previous, scene)
-                print(f"starting from {previous} (no checkpoint: fresh contacts)", flush=True)
+                why = "no checkpoint" if kind is None else f"its checkpoint is a {kind} run's"
+                say(f"starting from {previous} ({why}: fresh contacts)", flush=True)
             else:
                 raise ValueError(f"--from-stage {from_stage!r}: {previous} is missing; run the earlier stages first")
     if sim is None:
-        settings = {k: v for k, v in scene.run_settings.items() if k not in ("duration", "steps", "device")}
-        sim = wd.Simulation(scene, device=device, allow_overlap=start > 0,
-                            **{k: v for k, v in settings.items() if k != "allow_overlap"})
+        sim = _open(scene, device, comm, grid, allow_overlap=start > 0)
     for index in range(start, len(stages)):
         stage = dict(stages[index])
         name, procedure = stage.pop("name"), stage.pop("procedure")
         friction = stage.pop("friction", None)
-        print(f"stage {index + 1}/{len(stages)} {name!r}: {procedure} {stage}", flush=True)
+        say(f"stage {index + 1}/{len(stages)} {name!r}: {procedure} {stage}", flush=True)
         if friction is not None:
             sim.set_friction(friction)
         record = None
+        shown = progress and rank == 0
         if procedure == "run":
-            report = sim.run(progress=progress, **stage)
+            report = sim.run(progress=shown, **stage)
         elif procedure == "shear":
-            record = et.shear(sim, progress=progress, **stage)
+            record = et.shear(sim, progress=shown, **stage)
             report = f"sheared to axial strain {record['axial_strain'][-1]:+.4f}"
         else:
             report = PROCEDURES[procedure](sim, **stage)
         if friction is not None:
             sim.set_friction(None)
-        print(f"  {report}", flush=True)
+        say(f"  {report}", flush=True)
         path = stage_file(out_dir, index, name)
-        write_stage(path, sim, name, procedure, str(report), record)
+        write_stage(path, sim, name, procedure, str(report), record, write=rank == 0)
         sim.save_checkpoint(stage_checkpoint(out_dir, index, name))
-        print(f"  wrote {path} and its checkpoint", flush=True)
+        say(f"  wrote {path} and its checkpoint", flush=True)
 
 
-def write_stage(path: Path, sim, name: str, procedure: str, report: str, record: dict | None) -> None:
-    """One stage's end: the current scene (JSON), its report, the specimen state, the record."""
+def _open(scene, device, comm, grid, allow_overlap: bool):
+    """The simulation of ``scene``: one Simulation, or a DistributedSimulation over ``comm``."""
+    import warpdem as wd
+
+    settings = {k: v for k, v in scene.run_settings.items() if k not in ("duration", "steps", "device")}
+    if comm is None:
+        return wd.Simulation(scene, device=device, allow_overlap=allow_overlap,
+                             **{k: v for k, v in settings.items() if k != "allow_overlap"})
+    from .parallel.runner import DistributedSimulation
+
+    unknown = sorted(set(settings) - {"dt", "dt_factor", "skin", "allow_overlap"})
+    if unknown:
+        raise ValueError(f"mpirun: [run] {', '.join(unknown)} not supported on several ranks")
+    return DistributedSimulation(comm, scene, grid=grid, device=device or "cpu", dt=settings.get("dt"),
+                                 dt_factor=settings.get("dt_factor", 0.2), skin=settings.get("skin"))
+
+
+def _checkpoint_kind(path: Path) -> str | None:
+    """"one rank", "distributed" (:mod:`warpdem.parallel.parts`) or None (no such file)."""
+    import h5py
+
+    from .checkpoint import FORMAT
+
+    if not path.exists():
+        return None
+    with h5py.File(path, "r") as f:
+        return "one rank" if f.attrs.get("format") == FORMAT else "distributed"
+
+
+def _resume(checkpoint: Path, scene, device, comm, grid):
+    import warpdem as wd
+
+    if comm is None:
+        return wd.Simulation.from_checkpoint(checkpoint, device=device)
+    from .parallel.runner import DistributedSimulation
+
+    return DistributedSimulation.from_checkpoint(comm, scene, checkpoint, grid=grid, device=device or "cpu")
+
+
+def write_stage(path: Path, sim, name: str, procedure: str, report: str, record: dict | None,
+                write: bool = True) -> None:
+    """One stage's end: the current scene (JSON), its report, the specimen state, the record
+    (collective for a DistributedSimulation: every rank gathers, the one with ``write`` writes)."""
     import h5py
 
     from .scene_toml import scene_to_dict
 
+    data = scene_to_dict(sim.current_scene())
+    state = et.specimen_state(sim) if sim.specimen is not None else None
+    if not write:
+        return
     with h5py.File(path, "w") as f:
         f.attrs["stage"] = name
         f.attrs["procedure"] = procedure
         f.attrs["report"] = report
         f.attrs["time"] = sim.time
-        data = scene_to_dict(sim.current_scene())
         f.attrs["scene_json"] = json.dumps(data)
-        if sim.specimen is not None:
-            state = f.create_group("state")
-            for key, value in et.specimen_state(sim).items():
-                state.create_dataset(key, data=np.asarray(value, dtype=np.float64))
+        if state is not None:
+            group = f.create_group("state")
+            for key, value in state.items():
+                group.create_dataset(key, data=np.asarray(value, dtype=np.float64))
     if record is not None:
         et.write_record(path, record, group="record")
 

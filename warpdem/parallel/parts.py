@@ -22,9 +22,10 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from ..model import kinetic_energy, particle_masses, principal_inertia, rotation_matrices
+from ..model import particle_masses, principal_inertia
 from ..output import (CONTACT_FIELDS, HDF5Writer, append_contacts, append_rows, create_contact_datasets,
                       fluid_field_shapes, results_header)
+from ..readouts import sort_contacts, state_kinetic_energy
 
 RESULTS_INDEX_FORMAT = "warpdem-results-parts"
 CHECKPOINT_FORMAT = "warpdem-distributed-checkpoint"
@@ -147,16 +148,14 @@ def merge_results(index: Path, out: Path | None = None, vtu: Path | None = None)
 
 
 def _merged_contacts(files, k: int) -> dict:
-    """Snapshot ``k``'s contacts from every part, ordered by (i, j, wall, mesh) as one rank's are
-    not (its order is its neighbour list's): a merged file's contact set is one rank's."""
+    """Snapshot ``k``'s contacts from every part, in the order one rank's are
+    (:func:`warpdem.readouts.sort_contacts`): a merged file's contacts are one rank's."""
     parts = []
     for f in files:
         c = f["contacts"]
         first, count = int(c["first"][k]), int(c["count"][k])
         parts.append({name: c[name][first:first + count] for name in CONTACT_FIELDS})
-    merged = {name: np.concatenate([p[name] for p in parts]) for name in CONTACT_FIELDS}
-    order = np.lexsort((merged["mesh"], merged["wall"], merged["j"], merged["i"]))
-    return {name: value[order] for name, value in merged.items()}
+    return sort_contacts({name: np.concatenate([p[name] for p in parts]) for name in CONTACT_FIELDS})
 
 
 def _complete_snapshots(f) -> int:
@@ -195,11 +194,11 @@ def _merged_row(files, k: int, n: int, scene) -> dict:
     planes = scene.planes
     walls = np.array([np.asarray(pl.point) + time * np.asarray(pl.velocity) for pl in planes]).reshape(-1, 3)
     masses, inertia = particle_masses(scene), principal_inertia(scene)
-    if "orientation" in state:  # superquadrics: 1/2 pi . I^-1 pi with pi = R^T L, as Simulation.kinetic_energy
-        body = np.einsum("nji,nj->ni", rotation_matrices(state["orientation"]), state.pop("angular_momentum"))
-        energy = kinetic_energy(masses, inertia, state["velocity"], body_momenta=body)
+    if "orientation" in state:  # superquadrics: from the body momenta, as Simulation.kinetic_energy
+        energy = state_kinetic_energy(masses, inertia, state["velocity"], orientations=state["orientation"],
+                                      angular_momenta=state.pop("angular_momentum"))
     else:
-        energy = kinetic_energy(masses, inertia, state["velocity"], state["angular_velocity"])
+        energy = state_kinetic_energy(masses, inertia, state["velocity"], state["angular_velocity"])
         state["orientation"] = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
     poses = [mw.pose(time) for mw in scene.meshes]
     fluid = {name: f[f"snapshots/{name}"][k] for f in files for name, _ in fluid_field_shapes(scene.fluid.cells)
@@ -238,6 +237,7 @@ def write_checkpoint(run, path: Path, scene_text: str) -> None:
         tmp = path.with_name(path.name + ".tmp")
         with h5py.File(tmp, "w") as f:
             f.attrs.update(format=CHECKPOINT_FORMAT, step=run.step_count, dt=run.dt, skin=run.skin,
+                           load_units=json.dumps([float(u) for u in run.load_units]),
                            grid=json.dumps(run.grid), scene=scene_text,
                            parts=json.dumps([part_path(path, r).name for r in range(comm.Get_size())]))
             if run.fluid is not None:  # the whole fluid (every rank holds the same)
@@ -253,7 +253,8 @@ def write_checkpoint(run, path: Path, scene_text: str) -> None:
 
 def read_checkpoint(path: Path) -> dict:
     """The whole scene's state from a distributed checkpoint: ``step``, ``dt``, ``skin``,
-    ``grid`` (the boxes it ran on, None in older files; a resume picks its own), ``scene`` (text),
+    ``grid`` (the boxes it ran on, None in older files; a resume picks its own), ``load_units``
+    (the wall loads' fixed point the run kept since its start), ``scene`` (text),
     ``state`` (fields by particle id), ``history`` (every part's rows) and ``fluid`` (the fluid's
     state arrays, :meth:`coupling.coupled.FluidCoupling.state_arrays`; None without one) and
     ``specimen`` (the specimen walls' state, :func:`.specimen.box_state`; None without)."""
@@ -263,6 +264,7 @@ def read_checkpoint(path: Path) -> dict:
                              "a one-rank checkpoint restarts with `warpdem run --resume` without mpirun")
         meta = {k: f.attrs[k] for k in ("step", "dt", "skin", "scene")}
         grid = tuple(json.loads(f.attrs["grid"])) if "grid" in f.attrs else None
+        load_units = tuple(json.loads(f.attrs["load_units"])) if "load_units" in f.attrs else None
         parts = json.loads(f.attrs["parts"])
         fluid = {f"fluid/{name}": value[()] for name, value in f["fluid"].items()} if "fluid" in f else None
         box = None
@@ -289,6 +291,7 @@ def read_checkpoint(path: Path) -> dict:
         state[name] = out
     history = {k: np.concatenate([h[k] for h in histories]) for k in histories[0]}
     return {"step": int(meta["step"]), "dt": float(meta["dt"]), "skin": float(meta["skin"]), "grid": grid,
+            "load_units": load_units,
             "scene": str(meta["scene"]), "state": state, "history": history, "fluid": fluid, "specimen": box}
 
 

@@ -8,8 +8,9 @@ rank plus an index, merged into the ordinary results file at the end (:mod:`.par
 checkpoint is one part per rank plus an index (at the end, every ``[output] checkpoint_interval``
 and on SIGINT / SIGTERM), and ``--resume`` restarts from it on any number of ranks. A pore fluid
 is held whole by every rank (:mod:`.fluid`); rank 0 writes its fields; a specimen box's walls are
-moved on the loads of every rank's particles (:mod:`.specimen`). Scenes the runner does not cover
-yet (a deformable periodic cell, stages) are refused with the reason.
+moved on the loads of every rank's particles (:mod:`.specimen`). A scene's ``[[stages]]`` run
+through :func:`run_distributed_stages` (the element-test procedures on the whole scene,
+:mod:`.whole_scene`). A deformable periodic cell is not covered yet: refused with the reason.
 """
 
 from __future__ import annotations
@@ -66,16 +67,39 @@ def rank_device(device: str, local_rank: int, cuda_count: int) -> str:
 
 
 def _refuse_unsupported(scene) -> None:
-    reasons = []
     if scene.domain is not None and scene.domain.deformable:
-        reasons.append("a deformable periodic cell")
-    if scene.stages:
-        reasons.append("[[stages]]")
-    if reasons:
-        raise ValueError(f"mpirun: the scene has {', '.join(reasons)}, which the distributed runner does not "
-                         "cover yet (spheres and superquadrics with plane and mesh walls, periodic or not, a specimen box "
-                         "and a pore fluid; "
-                         "docs/parallel.md); run it on one rank")
+        raise ValueError("mpirun: the scene has a deformable periodic cell, which the distributed runner does not "
+                         "cover yet (spheres and superquadrics with plane and mesh walls, periodic or not, a specimen "
+                         "box, a pore fluid, [[stages]]; docs/parallel.md); run it on one rank")
+
+
+def _rank_device(comm, device: str) -> str:
+    """This rank's device: ``"cuda"`` spreads a host's ranks over its GPUs (:func:`rank_device`)."""
+    if device != "cuda":
+        return device
+    import warp as wp
+    from mpi4py import MPI
+
+    local = comm.Split_type(MPI.COMM_TYPE_SHARED)
+    try:
+        return rank_device(device, local.Get_rank(), wp.get_cuda_device_count())
+    finally:
+        local.Free()
+
+
+def run_distributed_stages(scene, device, out_dir: Path, from_stage=None, progress: bool = True,
+                           grid: str | None = None) -> int:
+    """A scene's ``[[stages]]`` on the ranks of MPI.COMM_WORLD (:func:`warpdem.stages.run_stages`)."""
+    from mpi4py import MPI
+
+    from ..stages import run_stages
+
+    comm = MPI.COMM_WORLD
+    _refuse_unsupported(scene)
+    device = _rank_device(comm, device or scene.run_settings.get("device") or "cpu")
+    run_stages(scene, device, out_dir, from_stage=from_stage, progress=progress, comm=comm,
+               grid=parse_grid(grid, comm.Get_size()))
+    return 0
 
 
 def run_distributed(scene, device, out_dir: Path, progress: bool = True, duration=None, resume=None,
@@ -95,13 +119,7 @@ def run_distributed(scene, device, out_dir: Path, progress: bool = True, duratio
     unknown = sorted(set(run) - set(RUN_KEYS))
     if unknown:
         raise ValueError(f"mpirun: [run] {', '.join(unknown)} not supported on several ranks (known: {', '.join(RUN_KEYS)})")
-    device = device or run.get("device") or "cpu"
-    if device == "cuda":  # one GPU per rank of a host
-        import warp as wp
-
-        local = comm.Split_type(MPI.COMM_TYPE_SHARED)
-        device = rank_device(device, local.Get_rank(), wp.get_cuda_device_count())
-        local.Free()
+    device = _rank_device(comm, device or run.get("device") or "cpu")
     steps = run.get("steps")
     if duration is None:
         duration = run.get("duration")
@@ -213,4 +231,4 @@ def run_distributed(scene, device, out_dir: Path, progress: bool = True, duratio
     return 0
 
 
-__all__ = ["launched_on_several_ranks", "parse_grid", "rank_device", "run_distributed"]
+__all__ = ["launched_on_several_ranks", "parse_grid", "rank_device", "run_distributed", "run_distributed_stages"]

@@ -33,6 +33,7 @@ from ..contact_params import critical_time_step
 from .decomposition import GridDecomposition, grid_shape, slabs
 from .exchange import GhostRefresh, RankReducer, exchange_ghosts, migrate, send_lists
 from .history import contact_history, empty_history, rows_of, set_contact_history
+from .whole_scene import WholeScene
 
 FIELDS = ("position", "velocity", "angular_velocity")  # the motion every particle has
 ROTATION = ("orientation", "angular_momentum")  # and a superquadric scene's
@@ -42,7 +43,7 @@ ATTRIBUTES = ("radius", "material", "shape")  # fixed between decompositions
 TIMED = ("fluid", "local step", "ghost refresh", "rebuild vote", "re-decomposition")
 
 
-class DistributedSimulation:
+class DistributedSimulation(WholeScene):
     """``scene`` run on the ranks of ``comm`` (mpi4py), on a grid of ``grid`` = (k_x, k_y, k_z)
     boxes (their product the rank count), or slabs along ``axis``; neither: the grid that cuts
     the least area (:func:`~warpdem.parallel.decomposition.grid_shape`).
@@ -56,10 +57,16 @@ class DistributedSimulation:
     ``angular_momenta`` (N, 3) (recomputed from the angular velocities they would lose bits) and
     with a fluid the ``external_force`` (N, 3) it held on each particle [N] (then restore the
     fluid's state: ``fluid.restore_state_arrays``), with a specimen box its walls' ``box_state``
-    (:func:`warpdem.parallel.specimen.box_state`)."""
+    (:func:`warpdem.parallel.specimen.box_state`) and its ``load_units``.
+
+    The whole scene reads and is controlled as one Simulation (:class:`.whole_scene.WholeScene`:
+    contacts, positions, kinetic energy, ``scale_radii``, ``set_friction``, ``current_scene``,
+    ``save_checkpoint``, ...), collectively, so the element-test procedures and ``[[stages]]``
+    run on it as on a Simulation."""
 
     def __init__(self, comm, scene, grid=None, axis=None, device="cpu", dt=None, dt_factor: float = 0.2, skin=None,
-                 history=None, step_count: int = 0, angular_momenta=None, external_force=None, box_state=None):
+                 history=None, step_count: int = 0, angular_momenta=None, external_force=None, box_state=None,
+                 load_units=None):
         p = scene.particles
         if scene.domain is not None and scene.domain.deformable:
             raise ValueError("DistributedSimulation: a deformable periodic cell is not covered yet (its images "
@@ -77,6 +84,7 @@ class DistributedSimulation:
         lo = p.position.min(axis=0) - self.halo if domain is None else np.asarray(domain.lo, dtype=np.float64)
         hi = p.position.max(axis=0) + self.halo if domain is None else np.asarray(domain.hi, dtype=np.float64)
         self.bounds = (lo.astype(np.float64), hi.astype(np.float64))
+        self._whole_scene_setup()
         size = comm.Get_size()
         if grid is None:
             grid = slabs(size, axis) if axis is not None else grid_shape(size, hi - lo, self.halo)
@@ -100,7 +108,9 @@ class DistributedSimulation:
                 everything["angular_momentum"] = np.asarray(angular_momenta, dtype=np.float64).reshape(-1, 3)
         from ..model import load_units_of
 
-        self.load_units = load_units_of(scene)  # the wall loads' fixed point: the same on every rank
+        # the wall loads' fixed point: the same on every rank, kept as the run started (a restart
+        # after scale_radii passes them: the grown scene would give others)
+        self.load_units = load_units_of(scene) if load_units is None else tuple(load_units)
         self.reducer = RankReducer(comm)  # sums of the fluid's and the walls' fixed-point deposits
         self.specimen = None  # the specimen box's walls, controlled over the ranks (parallel/specimen.py)
         self._box_state = box_state  # the walls' state for the next local Simulations (None: the scene's)
@@ -129,13 +139,14 @@ class DistributedSimulation:
         from .parts import read_checkpoint
 
         saved = read_checkpoint(path)
-        for name in ("position", "velocity", "angular_velocity", "orientation"):
+        for name in ("position", "velocity", "angular_velocity", "orientation", "radius"):
             if name in saved["state"]:
                 getattr(scene.particles, name)[:] = saved["state"][name]
         run = cls(comm, scene, grid=grid, device=device, dt=saved["dt"], skin=saved["skin"],
                   history=saved["history"], step_count=saved["step"],
                   angular_momenta=saved["state"].get("angular_momentum"),
-                  external_force=saved["state"].get("external_force"), box_state=saved["specimen"])
+                  external_force=saved["state"].get("external_force"), box_state=saved["specimen"],
+                  load_units=saved["load_units"])
         if run.fluid is not None:
             run.fluid.restore_state_arrays(saved["fluid"])
         return run
@@ -177,6 +188,8 @@ class DistributedSimulation:
                 self.sim.solver.rebuild_now(self.step_count)  # mesh candidates where the meshes are now
             if history is not None:
                 set_contact_history(self.sim, history, ids=self.ids)
+            if self._friction is not None:  # a friction change for the time being (set_friction)
+                self.sim.set_friction(*self._friction)
             if self.specimen is not None:
                 from .specimen import set_box_state
 

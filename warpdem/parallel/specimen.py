@@ -56,7 +56,7 @@ class DistributedSpecimen:
     """``DistributedSimulation.specimen``: the specimen box over the ranks. Control calls
     (``control``, ``set_servo``, ``reset_strain``) and read-outs of the walls (``spans``,
     ``strain``, ``wall_loads``, ...) go to the rank's local box, the same on every rank (call
-    them on all ranks alike); :meth:`stress` sums the wall forces over the ranks."""
+    them on all ranks alike); :meth:`stress` takes the wall forces of every rank's contacts."""
 
     def __init__(self, run):
         self._run = run
@@ -64,11 +64,13 @@ class DistributedSpecimen:
     def __getattr__(self, name):
         return getattr(self._run.sim.specimen, name)
 
-    def stress(self) -> np.ndarray:
-        """Boundary stress per axis (3,) [Pa], as ``SpecimenBox.stress`` from the contacts now
-        (their forces summed over the ranks: equal to one rank's to round-off). Collective."""
+    def stress(self, contacts: dict | None = None) -> np.ndarray:
+        """Boundary stress per axis (3,) [Pa], as ``SpecimenBox.stress``: from the whole scene's
+        contacts now (gathered, in one rank's order: one rank's stress bit for bit) or the
+        ``contacts`` given (``DistributedSimulation.contacts``). Collective without ``contacts``."""
         run = self._run
-        return run.sim.specimen.stress_from_wall_forces(run.comm.allreduce(run.local_monitor()["wall_force"]))
+        c = run.contacts() if contacts is None else contacts
+        return run.sim.specimen.stress_from_wall_forces(run._wall_forces(c))
 
 
 __all__ = ["DistributedSpecimen", "box_state", "read_box_state", "set_box_state", "write_box_state"]

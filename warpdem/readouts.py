@@ -1,0 +1,105 @@
+"""Host read-outs computed from a ``contacts()`` dict and the particles' state (float64, NumPy).
+
+One implementation for :class:`warpdem.Simulation` and for the whole scene of a run over MPI
+ranks (:class:`warpdem.parallel.DistributedSimulation`), so that the two give the same numbers
+bit for bit: the contacts come in one canonical order (:func:`sort_contacts`) and every sum
+below runs over them, or over the particles in id order, in that order.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from .errors import NumericalSafetyWarning, SimulationError
+from .model import kinetic_energy, rotation_matrices
+
+
+def sort_contacts(c: dict) -> dict:
+    """``c`` ordered by (i, j, wall, mesh, point): an order that does not depend on the neighbour
+    list's layout, the device or how the particles are spread over ranks (the point separates
+    several contacts of one particle with one mesh)."""
+    point = c["point"].reshape(-1, 3)
+    order = np.lexsort((point[:, 2], point[:, 1], point[:, 0], c["mesh"], c["wall"], c["j"], c["i"]))
+    return {name: value[order] for name, value in c.items()}
+
+
+def force_on_i(c: dict) -> np.ndarray:
+    """Contact force on the first body of each contact, (C, 3) [N]."""
+    return -c["normal_force"][:, None] * c["normal"] + c["tangential_force"]
+
+
+def contact_force_sums(c: dict, positions: np.ndarray, separation) -> tuple[np.ndarray, np.ndarray]:
+    """Total contact force [N] and torque about the centre [N m] on each particle, (N, 3) each,
+    from the contacts ``c`` (particle ids index ``positions`` (N, 3) [m]); ``separation(xi, xj)``
+    gives x_j - x_i (the nearest periodic image)."""
+    x = positions
+    on_i = force_on_i(c)
+    force, torque = np.zeros_like(x), np.zeros_like(x)
+    pair = c["j"] >= 0
+    lever_i = c["point"] - x[c["i"]]
+    np.add.at(force, c["i"], on_i)
+    np.add.at(torque, c["i"], np.cross(lever_i, on_i))
+    j = c["j"][pair]
+    lever_j = lever_i[pair] - separation(x[c["i"][pair]], x[j])
+    np.add.at(force, j, -on_i[pair])
+    np.add.at(torque, j, np.cross(lever_j, -on_i[pair]))
+    return force, torque
+
+
+def wall_force_sums(c: dict, wall_count: int) -> np.ndarray:
+    """Total contact force on each wall plane, (W, 3) [N]."""
+    on_wall = c["wall"] >= 0
+    forces = np.zeros((wall_count, 3))
+    np.add.at(forces, c["wall"][on_wall], -force_on_i(c)[on_wall])
+    return forces
+
+
+def overlap_ratios(c: dict, sizes: np.ndarray) -> np.ndarray:
+    """Overlap of each contact over the smaller size (the particle's, for a wall): ``sizes`` (N,)
+    [m], a sphere's radius, a superquadric's smallest half-axis."""
+    partner = np.where(c["j"] >= 0, sizes[np.maximum(c["j"], 0)], np.inf)
+    return c["overlap"] / np.minimum(sizes[c["i"]], partner)
+
+
+def periodic_separation(xi: np.ndarray, xj: np.ndarray, periodic, box_length) -> np.ndarray:
+    """x_j - x_i [m], the shortest image along the ``periodic`` axes of a box ``box_length`` (3,)."""
+    d = xj - xi
+    box = np.asarray(box_length, dtype=np.float64)
+    return np.where(np.asarray(periodic), d - box * np.round(d / box), d)
+
+
+def solid_volume(scene, masses: np.ndarray) -> float:
+    """Total volume of the particles [m^3] from their ``masses`` (N,) [kg] and the materials'
+    densities (overlaps not removed)."""
+    names = scene.material_names()
+    density = np.array([scene.materials[names[m]].density for m in scene.particles.material])
+    return float((masses / density).sum())
+
+
+def state_kinetic_energy(masses, inertia, velocities, angular_velocities=None, orientations=None,
+                         angular_momenta=None) -> float:
+    """Translational plus rotational kinetic energy [J]: spheres 1/2 I w^2; superquadrics (give
+    ``orientations`` (N, 4) w-first and space-frame ``angular_momenta`` (N, 3)) 1/2 pi . I^-1 pi
+    with the body-frame momentum pi = R^T L."""
+    if orientations is not None:
+        body = np.einsum("nji,nj->ni", rotation_matrices(orientations), angular_momenta)
+        return kinetic_energy(masses, inertia, velocities, body_momenta=body)
+    return kinetic_energy(masses, inertia, velocities, angular_velocities)
+
+
+def check_overlap_ratio(max_overlap_ratio: float, limit: float, action: str, step: int, time: float,
+                        stacklevel: int = 2) -> bool:
+    """Warn (or raise a SimulationError, ``action="error"``) when the largest overlap / radius
+    exceeds ``limit``; returns whether it did."""
+    if max_overlap_ratio <= limit:
+        return False
+    message = (
+        f"step {step} (t = {time:.6g} s): max overlap {max_overlap_ratio:.3f} of the radius exceeds "
+        f"{limit}; stiffen the material, lower the impact speed or the applied stress, or reduce dt_factor"
+    )
+    if action == "error":
+        raise SimulationError(message)
+    warnings.warn(message, NumericalSafetyWarning, stacklevel=stacklevel + 1)
+    return True
