@@ -26,6 +26,7 @@ from warpdem.errors import NumericalSafetyWarning
 from .exchange import exchange_kernels
 from .fluid import FluidConfig, FluidState, initial_state, make_step
 from .porosity import POROSITY_FLOOR, VOLUME_FRACTION_BITS, deposit_solid_volume
+from .sharding import FluidSharding
 
 DEFAULT_TOLERANCE = {"float32": 1e-5, "float64": 1e-10}
 _WP_FLOAT = {"float32": wp.float32, "float64": wp.float64}
@@ -73,14 +74,17 @@ class FluidCoupling:
             density=spec.density, viscosity=spec.viscosity, dtype=precision, advection=spec.advection,
             tolerance=spec.tolerance or DEFAULT_TOLERANCE[precision])
         self._check_time_step()
+        cfg = self.config
         self.device = sim.device if sim is not None else device
         self.jax_device = jax_device_for(self.device)
+        # the fluid split over several JAX devices (None: all of it on the Warp device's)
+        self.sharding = FluidSharding(cfg.dims, spec.devices, self.jax_device) if spec.devices > 1 else None
         self._step = make_step(self.config)
         fl = _WP_FLOAT[precision]
         (self._radius_kernel, self._drag_kernel, self._deposit_kernel, self._faces_kernel, self._porosity_kernel,
          self._force_kernel) = exchange_kernels(_WP_FLOAT[scene.precision], fl, spec.drag_law,
                                                 bool(scene.particles.is_superquadric.any()))
-        cfg, dev = self.config, self.device
+        dev = self.device
         self._origin = wp.vec3d(*cfg.lo)
         self._spacing = wp.vec3d(*cfg.spacing)
         self._dims = wp.vec3i(*cfg.dims)
@@ -98,8 +102,10 @@ class FluidCoupling:
         if not spec.two_way:
             with jax.default_device(self.jax_device):
                 dt_np = np.dtype(precision)
-                self._one_way = (jnp.ones(cfg.dims, dt_np), [jnp.zeros(cfg.face_shape(a), dt_np) for a in range(3)])
+                self._one_way = self._on_mesh((jnp.ones(cfg.dims, dt_np),
+                                               [jnp.zeros(cfg.face_shape(a), dt_np) for a in range(3)]))
         self.pressure_gradient = tuple(jnp.zeros(cfg.face_shape(a), np.dtype(precision)) for a in range(3))
+        self.velocity = None  # the fluid's face velocities on the Warp device (what its kernels read)
         self.info: dict = {}
         self.exchanges = 0
         self._jax_views = None
@@ -122,8 +128,17 @@ class FluidCoupling:
     def start(self) -> None:
         """The fluid at rest in the particles' porosity now (collective over the reducer's ranks)."""
         self._deposit_porosity()
-        self.state = initial_state(self.config, None if not self.spec.two_way else wp.to_jax(self.porosity),
-                                   self.jax_device)
+        self._set_state(initial_state(self.config, None if not self.spec.two_way else wp.to_jax(self.porosity),
+                                      self.jax_device))
+
+    def _on_mesh(self, tree):
+        """``tree``'s arrays where the fluid lives (split over the devices, or as they are)."""
+        return tree if self.sharding is None else self.sharding.put_all(tree)
+
+    def _set_state(self, state: FluidState) -> None:
+        self.state = self._on_mesh(state)
+        self.velocity = (state.velocity if self.sharding is None
+                         else tuple(self.sharding.gather(u) for u in self.state.velocity))
 
     # ------------------------------------------------------------------ checks
     def _check_time_step(self) -> None:
@@ -183,7 +198,7 @@ class FluidCoupling:
             m, st = particles
             wp.launch(self._drag_kernel, m.particle_count,
                       inputs=[st.position, st.velocity, st.material, self._equivalent_radius, m.material_density,
-                              self.porosity, *[wp.from_jax(u) for u in self.state.velocity], *self._grid_inputs(),
+                              self.porosity, *[wp.from_jax(u) for u in self.velocity], *self._grid_inputs(),
                               self.spec.density, self.spec.viscosity],
                       outputs=[self.particle_drag_coefficient, self._largest], device=self.device)
         if self.reducer is not None:
@@ -210,15 +225,17 @@ class FluidCoupling:
             if self._jax_views is None:  # JAX views of the Warp fields: made once, read at every step
                 self._jax_views = (wp.to_jax(self.porosity), [wp.to_jax(k) for k in self.face_drag],
                                    [wp.to_jax(k) for k in self.face_drag_velocity])
-            porosity, drag, drag_velocity = self._jax_views
+            porosity, drag, drag_velocity = self._on_mesh(self._jax_views)
         else:
             porosity, drag = self._one_way
             drag_velocity = drag
-        values = jax.device_put(self.spec.boundary_values(time).astype(np.dtype(self.precision)),
-                                self.jax_device)
-        self.state, self.pressure_gradient, self.info = self._step(self.state, porosity, drag, drag_velocity,
-                                                                   values, self.dt)
-        jax.block_until_ready(self.state)  # JAX done before Warp reads its results
+        values = self._on_mesh(jax.device_put(self.spec.boundary_values(time).astype(np.dtype(self.precision)),
+                                              self.jax_device))
+        state, gradient, self.info = self._step(self.state, porosity, drag, drag_velocity, values, self.dt)
+        self._set_state(state)
+        self.pressure_gradient = gradient if self.sharding is None else tuple(self.sharding.gather(g)
+                                                                              for g in gradient)
+        jax.block_until_ready((self.state, self.velocity, self.pressure_gradient))  # before Warp reads them
 
     def _forces(self) -> None:
         """The fluid's force on each particle, held for the coupling interval."""
@@ -228,7 +245,7 @@ class FluidCoupling:
         m, st = particles
         wp.launch(self._force_kernel, m.particle_count,
                   inputs=[st.position, st.velocity, st.particle_id, self._equivalent_radius,
-                          self.particle_drag_coefficient, *[wp.from_jax(u) for u in self.state.velocity],
+                          self.particle_drag_coefficient, *[wp.from_jax(u) for u in self.velocity],
                           *[wp.from_jax(g) for g in self.pressure_gradient], *self._grid_inputs(),
                           self.spec.density, wp.vec3d(*m.gravity)],
                   outputs=[self.sim.solver.external_force, self.particle_drag_force], device=self.device)
@@ -279,8 +296,8 @@ class FluidCoupling:
 
     def restore_state_arrays(self, arrays: dict) -> None:
         put = lambda name: jax.device_put(np.asarray(arrays[name], np.dtype(self.precision)), self.jax_device)  # noqa: E731
-        self.state = FluidState(tuple(put(f"fluid/velocity_{c}") for c in "xyz"), put("fluid/pressure"),
-                                put("fluid/porosity"))
+        self._set_state(FluidState(tuple(put(f"fluid/velocity_{c}") for c in "xyz"), put("fluid/pressure"),
+                                   put("fluid/porosity")))
 
     # ------------------------------------------------------------------ reports
     def fields(self) -> dict:

@@ -12,7 +12,7 @@ import numpy as np  # noqa: E402
 import warpdem as wd  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(__file__))
-from mpi_runner_check import seepage_column  # noqa: E402
+from helpers import seepage_column  # noqa: E402
 
 
 def run(devices: int, steps: int = 1500):
@@ -38,7 +38,12 @@ def main() -> int:
         for name, value in split.fluid.fields().items():
             scale = float(np.abs(fields[name]).max())
             error = float(np.abs(value - fields[name]).max())
-            if not error <= 1e-9 * scale:
+            # The split solve sums in another order, so the particles part by round-off (1e-14 m
+            # here) and a cell's solid volume sooner or later by one fixed-point quantum (2^-40 of
+            # the largest sphere's volume, 1e-13 in porosity); divided by the fluid step in the
+            # continuity source d(eps)/dt, one quantum moves this column's pressure by ~3e-7 Pa
+            # (1e-8 of it, whatever the solver tolerance: measured at 1e-10 to 1e-13).
+            if not error <= (1e-6 if name == "pressure" else 1e-9) * scale:
                 problems.append(f"devices = {devices}: {name} differs from one device's by {error:.3e} (of {scale:.3e})")
         moved = float(np.abs(one.positions() - seepage_column().particles.position).max())
         dx = float(np.abs(split.positions() - one.positions()).max())

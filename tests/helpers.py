@@ -90,3 +90,24 @@ def brute_force_pairs(x, r, cutoff_extra=0.0, box=None):
     dist = np.linalg.norm(d, axis=-1)
     i, j = np.nonzero(np.triu(dist < (r[:, None] + r[None, :] + cutoff_extra), k=1))
     return set(zip(i.tolist(), j.tolist()))
+
+
+def seepage_column():
+    """Spheres of 0.6-1.2 mm settling through water in a laterally periodic column with upward seepage
+    (two-way coupled: every rank holds the whole fluid; drag and porosity deposited by each rank,
+    summed over the ranks), onto a floor."""
+    from warpdem.packing import lattice_positions
+
+    scene = wd.Scene(gravity=(0, 0, -9.81), precision="float64")
+    scene.add_material("sand", density=2650.0, young=1e7, poisson=0.3, friction=0.5, restitution=0.2)
+    scene.set_domain((0.0, 0.0, 0.0), (0.012, 0.006, 0.024), periodic=(True, True, False))
+    scene.add_plane((0, 0, 0), (0, 0, 1), "sand")
+    pos = lattice_positions((0.0005, 0.0005, 0.002), (0.0115, 0.0055, 0.018), 1.25e-3, jitter=1e-4, seed=5)
+    rng = np.random.default_rng(5)
+    radii = rng.uniform(3e-4, 6e-4, len(pos))
+    scene.add_spheres(pos, radii, "sand", velocities=rng.normal(0.0, 0.05, (len(pos), 3)))
+    lateral = {side: "periodic" for side in ("x-", "x+", "y-", "y+")}
+    scene.add_fluid(density=1000.0, viscosity=1e-3, lo=(0, 0, 0), hi=(0.012, 0.006, 0.024), cells=(6, 3, 12),
+                    coupling_interval=10, boundaries={**lateral, "z-": {"kind": "velocity", "value": 2e-3},
+                                                      "z+": "pressure"})
+    return scene

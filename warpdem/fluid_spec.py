@@ -49,6 +49,7 @@ class FluidSpec:
     two_way: bool = True
     advection: bool = True
     tolerance: float | None = None  # relative residual of the pressure solve (None: by precision)
+    devices: int = 1  # JAX devices of this process the grid is split over (coupling.sharding)
 
     @property
     def spacing(self) -> np.ndarray:
@@ -64,7 +65,7 @@ class FluidSpec:
 
 def make_fluid_spec(density, viscosity, lo, hi, cells, boundaries=None, drag_law="di_felice",
                     coupling_interval=50, precision=None, two_way=True, advection=True,
-                    tolerance=None) -> FluidSpec:
+                    tolerance=None, devices=1) -> FluidSpec:
     """Validate the arguments of ``Scene.add_fluid`` (each error names the field, value and unit)."""
     density = check_positive("add_fluid density", density, "kg/m^3")
     viscosity = check_positive("add_fluid viscosity", viscosity, "Pa s")
@@ -101,8 +102,9 @@ def make_fluid_spec(density, viscosity, lo, hi, cells, boundaries=None, drag_law
         precision = check_choice("add_fluid precision", precision, FLUID_PRECISIONS)
     if tolerance is not None:
         tolerance = check_range("add_fluid tolerance", tolerance, 0.0, 1.0, "-", lo_open=True, hi_open=True)
+    devices = int(check_range("add_fluid devices", devices, 1, 4096, "JAX devices"))
     return FluidSpec(density=density, viscosity=viscosity, lo=tuple(lo), hi=tuple(hi),
                      cells=tuple(int(c) for c in cells_arr), boundaries=sides,
                      drag_law=check_choice("add_fluid drag_law", drag_law, DRAG_LAWS),
                      coupling_interval=coupling_interval, precision=precision, two_way=bool(two_way),
-                     advection=bool(advection), tolerance=tolerance)
+                     advection=bool(advection), tolerance=tolerance, devices=devices)

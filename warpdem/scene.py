@@ -463,7 +463,7 @@ class Scene:
 
     def add_fluid(self, density: float = 1000.0, viscosity: float = 1.0e-3, lo=None, hi=None, cells=None,
                   boundaries=None, drag_law: str = "di_felice", coupling_interval: int = 50, precision=None,
-                  two_way: bool = True, advection: bool = True, tolerance=None) -> None:
+                  two_way: bool = True, advection: bool = True, tolerance=None, devices: int = 1) -> None:
         """Saturate the scene with a pore fluid on a uniform grid (unresolved CFD-DEM, ``coupling``).
 
         Args:
@@ -480,6 +480,9 @@ class Scene:
             two_way: the fluid feels the particles (False: a one-way test of the particle side).
             advection: include the fluid's inertia term rho u.grad u.
             tolerance: relative residual of the pressure solve (default 1e-10 in float64, 1e-5 in float32).
+            devices: split the grid over this many JAX devices of the process (GPUs, or CPU devices
+                with XLA_FLAGS=--xla_force_host_platform_device_count=K), in slabs along the axis
+                with the most cells that the count divides (:mod:`coupling.sharding`).
         """
         from .fluid_spec import make_fluid_spec
 
@@ -491,7 +494,7 @@ class Scene:
         if cells is None:
             raise ValueError("add_fluid cells = None: give the cells per axis (3 integers; cells of 3-5 diameters)")
         self.fluid = make_fluid_spec(density, viscosity, lo, hi, cells, boundaries, drag_law, coupling_interval,
-                                     precision, two_way, advection, tolerance)
+                                     precision, two_way, advection, tolerance, devices)
 
     # ------------------------------------------------------------------ checks
     def validate(self) -> None:

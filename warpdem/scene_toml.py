@@ -42,7 +42,7 @@ DOMAIN_KEYS = ("lo", "hi", "periodic", "deformable")
 RUN_KEYS = ("duration", "steps", "dt", "dt_factor", "skin", "allow_overlap", "device", "block_steps")
 OUTPUT_KEYS = ("interval", "contacts", "file", "checkpoint", "checkpoint_interval", "vtu")
 FLUID_KEYS = ("density", "viscosity", "lo", "hi", "cells", "boundaries", "drag_law", "coupling_interval", "precision",
-              "two_way", "advection", "tolerance")
+              "two_way", "advection", "tolerance", "devices")
 
 
 def _check_keys(where: str, table: dict, allowed) -> None:
