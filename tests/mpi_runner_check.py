@@ -15,6 +15,7 @@ import warpdem as wd
 from warpdem.parallel.decomposition import slabs
 from warpdem.parallel.runner import DistributedSimulation
 
+DEVICE = os.environ.get("WARPDEM_MPI_DEVICE", "cpu")  # every rank's and the reference's (cuda:0 on one GPU)
 sys.path.insert(0, __file__.rsplit("/", 1)[0])
 from helpers import RIGID, periodic_gas, seepage_column  # noqa: E402
 from test_ghosts import R, _pile_arrays, _scene  # noqa: E402
@@ -26,8 +27,8 @@ def compare(comm, make_scene, steps: int, grid, length: float, migrates: bool = 
     runner's choice) against one Simulation: to round-off, or with ``bitwise`` (rows sorted by
     particle id in both) to the last bit. ``prepare(run)``: called on both before stepping."""
     os.environ["WARPDEM_STEP_TUNING"] = "rows_by_id=1" if bitwise else ""
-    single = wd.Simulation(make_scene(), device="cpu", safety_warnings=False)
-    spread = DistributedSimulation(comm, make_scene(), grid=grid, dt=single.dt, skin=single.skin)
+    single = wd.Simulation(make_scene(), device=DEVICE, safety_warnings=False)
+    spread = DistributedSimulation(comm, make_scene(), grid=grid, device=DEVICE, dt=single.dt, skin=single.skin)
     if prepare is not None:
         prepare(single)
         prepare(spread)
@@ -195,17 +196,17 @@ def specimen_resume(comm, steps: int) -> tuple:
     from warpdem.parallel.parts import write_checkpoint
 
     os.environ["WARPDEM_STEP_TUNING"] = "rows_by_id=1"
-    single = wd.Simulation(specimen_box(), device="cpu", safety_warnings=False)
+    single = wd.Simulation(specimen_box(), device=DEVICE, safety_warnings=False)
     compress(single)
     single.step(steps)
-    first = DistributedSimulation(comm, specimen_box(), grid=slabs(comm.Get_size(), 0), dt=single.dt,
+    first = DistributedSimulation(comm, specimen_box(), grid=slabs(comm.Get_size(), 0), device=DEVICE, dt=single.dt,
                                   skin=single.skin)
     compress(first)
     first.step(steps // 2)
     folder = Path(comm.bcast(tempfile.mkdtemp() if comm.Get_rank() == 0 else None))
     write_checkpoint(first, folder / "checkpoint.h5", "")
     second = DistributedSimulation.from_checkpoint(comm, specimen_box(), folder / "checkpoint.h5",
-                                                   grid=slabs(comm.Get_size(), 1))
+                                                   grid=slabs(comm.Get_size(), 1), device=DEVICE)
     second.step(steps - steps // 2)
     problems = []
     error = float(np.abs(second.gather("position") - single.positions()).max())

@@ -70,6 +70,7 @@ axial_strain = 0.004
 records = 4
 """
 NAMES = ("grow", "consolidate", "hold", "shear")
+DEVICE = os.environ.get("WARPDEM_MPI_DEVICE", "cpu")  # every rank's and the reference's (cuda:0 on one GPU)
 
 
 def stage_contents(path: Path) -> dict:
@@ -116,9 +117,9 @@ def main() -> int:
         scene_file.write_text(SCENE)
     comm.Barrier()
     t0 = time.perf_counter()
-    stages.run_stages(scene_from_text(SCENE), "cpu", own, progress=False)
+    stages.run_stages(scene_from_text(SCENE), DEVICE, own, progress=False)
     t1 = time.perf_counter()
-    cli.main(["run", str(scene_file), "--out", str(shared / "ranks"), "--no-progress", "--device", "cpu"])
+    cli.main(["run", str(scene_file), "--out", str(shared / "ranks"), "--no-progress", "--device", DEVICE])
     problems = []
     if rank == 0:
         for k, name in enumerate(NAMES):
@@ -132,7 +133,7 @@ def main() -> int:
     t2 = time.perf_counter()
     # the shear stage again, from the ranks' checkpoint of the hold stage, on slabs along y
     grid = f"1x{size}x1"
-    cli.main(["run", str(scene_file), "--out", str(shared / "ranks"), "--no-progress", "--device", "cpu",
+    cli.main(["run", str(scene_file), "--out", str(shared / "ranks"), "--no-progress", "--device", DEVICE,
               "--from-stage", "shear", "--grid", grid])
     if rank == 0:
         again = stage_contents(stages.stage_file(shared / "ranks", 3, "shear"))
