@@ -96,6 +96,12 @@ def run_distributed_stages(scene, device, out_dir: Path, from_stage=None, progre
 
     comm = MPI.COMM_WORLD
     _refuse_unsupported(scene)
+    if comm.Get_rank() != 0:  # every rank reaches the same measures and warnings: rank 0 speaks for all
+        import warnings
+
+        from ..errors import NumericalSafetyWarning
+
+        warnings.filterwarnings("ignore", category=NumericalSafetyWarning)
     device = _rank_device(comm, device or scene.run_settings.get("device") or "cpu")
     run_stages(scene, device, out_dir, from_stage=from_stage, progress=progress, comm=comm,
                grid=parse_grid(grid, comm.Get_size()))
