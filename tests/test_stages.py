@@ -47,7 +47,7 @@ records = 4
 """
 
 
-def test_stages_run_in_order_and_a_later_stage_reruns_from_its_predecessor(tmp_path):
+def test_stages_run_in_order_and_a_later_stage_reruns_from_its_predecessor(tmp_path, capsys):
     scene = scene_from_text(SCENE)
     assert [s["name"] for s in scene.stages] == ["consolidate", "hold", "shear"]
     stages.run_stages(scene, "cpu", tmp_path, progress=False)
@@ -68,9 +68,14 @@ def test_stages_run_in_order_and_a_later_stage_reruns_from_its_predecessor(tmp_p
         rerun = f["record/axial_strain"][()], f["record/q"][()]
     np.testing.assert_array_equal(rerun[0], first_run[0])
     np.testing.assert_array_equal(rerun[1], first_run[1])
-    # without it, from the stage file's scene: fresh contacts, the same test but not the same bits
-    stages.stage_checkpoint(tmp_path, 1, "hold").unlink()
+    # without it (here: the checkpoint is another kind's, a run over MPI ranks'), from the stage
+    # file's scene: fresh contacts, the same test but not the same bits
+    checkpoint = stages.stage_checkpoint(tmp_path, 1, "hold")
+    checkpoint.unlink()
+    with h5py.File(checkpoint, "w") as f:
+        f.attrs["format"] = "warpdem-distributed-checkpoint"
     stages.run_stages(scene, "cpu", tmp_path, from_stage="shear", progress=False)
+    assert "its checkpoint is a distributed run's: fresh contacts" in capsys.readouterr().out
     with h5py.File(files[2]) as f:
         rerun = f["record/axial_strain"][()], f["record/q"][()]
         assert f["record/q"][0] > 0.0  # the start state carries the consolidation stress
