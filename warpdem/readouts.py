@@ -17,11 +17,21 @@ from .model import kinetic_energy, rotation_matrices
 
 
 def sort_contacts(c: dict) -> dict:
-    """``c`` ordered by (i, j, wall, mesh, point): an order that does not depend on the neighbour
-    list's layout, the device or how the particles are spread over ranks (the point separates
-    several contacts of one particle with one mesh)."""
-    point = c["point"].reshape(-1, 3)
-    order = np.lexsort((point[:, 2], point[:, 1], point[:, 0], c["mesh"], c["wall"], c["j"], c["i"]))
+    """``c`` ordered by (i, j, wall, mesh, point) (within one i: its mesh contacts, then its walls,
+    then its partners): an order that does not depend on the neighbour list's layout, the device
+    or how the particles are spread over ranks (the point separates several contacts of one
+    particle with one mesh)."""
+    i, j, wall, mesh = c["i"], c["j"], c["wall"], c["mesh"]
+    if len(i) == 0:
+        return c
+    meshes, walls = int(mesh.max()) + 1, int(wall.max()) + 1
+    partner = np.where(mesh >= 0, mesh, np.where(wall >= 0, meshes + wall, meshes + walls + j))
+    key = i.astype(np.int64) * (meshes + walls + int(max(i.max(), j.max())) + 1) + partner
+    order = np.argsort(key)  # one integer key (ties, if any, are resolved below)
+    ordered = key[order]
+    if (ordered[1:] == ordered[:-1]).any():  # several contacts of one particle with one mesh
+        point = c["point"].reshape(-1, 3)
+        order = np.lexsort((point[:, 2], point[:, 1], point[:, 0], key))
     return {name: value[order] for name, value in c.items()}
 
 
