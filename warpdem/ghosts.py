@@ -68,23 +68,48 @@ def set_ghost_states(sim, positions, velocities, angular_velocities, orientation
     if m.config.superquadrics and orientations is None:
         raise ValueError("set_ghost_states: superquadric ghosts need their orientations")
     count = m.particle_count - m.ghost_start
-    ft, dev, precision = m.config.float_type, m.device, np.dtype(sim.scene.precision)
+    precision = np.dtype(sim.scene.precision)
     xvw = np.concatenate([np.asarray(a, dtype=np.float64).reshape(count, 3)
                           for a in (positions, velocities, angular_velocities)]).astype(precision)
     buffers = _upload_buffers(sim, count)  # allocated once per Simulation, refilled each call
-    buffers[0].assign(xvw)
-    state = solver.state
-    wp.launch(make_set_ghosts_kernel(ft, tuple(m.periodic)), m.particle_count,
-              inputs=[state.particle_id, m.ghost_start, count, buffers[0], solver.neighbors.reference_position,
-                      m.vec3(*m.box_length), ft(solver._trigger)],
-              outputs=[state.position, state.velocity, state.angular_velocity, solver.rebuild_flag], device=dev)
+    _fill(buffers[0], xvw)
     if m.config.superquadrics:
         # (w, x, y, z) rows as Warp's (x, y, z, w)
         q = np.asarray(orientations, dtype=np.float64).reshape(count, 4)[:, [1, 2, 3, 0]]
-        buffers[1].assign(q.astype(precision))
-        wp.launch(make_set_ghost_orientations_kernel(ft), m.particle_count,
-                  inputs=[state.particle_id, m.ghost_start, buffers[1]], outputs=[state.orientation], device=dev)
+        _fill(buffers[1], q.astype(precision))
+    for launch in _ghost_launches(sim, buffers):
+        launch.launch()
     solver.refresh_packed()
+
+
+def _fill(buffer, values: np.ndarray) -> None:
+    """Copy host ``values`` into a device ``buffer`` (on a CPU straight into its memory)."""
+    if buffer.device.is_cpu:
+        buffer.numpy()[...] = values.reshape(buffer.numpy().shape)
+    else:
+        buffer.assign(values)
+
+
+def _ghost_launches(sim, buffers) -> list:
+    """The recorded launches that write the uploaded ghost states into the current state (one set
+    per state buffer of the solver's double buffering: the arguments never change otherwise)."""
+    m, solver = sim.model, sim.solver
+    state = solver.state
+    cache = sim.__dict__.setdefault("_ghost_launch_cache", {})
+    key = (id(state.position), id(solver.neighbors.reference_position))
+    if key not in cache:
+        ft, dev, count = m.config.float_type, m.device, m.particle_count - m.ghost_start
+        launches = [wp.launch(make_set_ghosts_kernel(ft, tuple(m.periodic)), m.particle_count,
+                              inputs=[state.particle_id, m.ghost_start, count, buffers[0],
+                                      solver.neighbors.reference_position, m.vec3(*m.box_length), ft(solver._trigger)],
+                              outputs=[state.position, state.velocity, state.angular_velocity, solver.rebuild_flag],
+                              device=dev, record_cmd=True)]
+        if m.config.superquadrics:
+            launches.append(wp.launch(make_set_ghost_orientations_kernel(ft), m.particle_count,
+                                      inputs=[state.particle_id, m.ghost_start, buffers[1]],
+                                      outputs=[state.orientation], device=dev, record_cmd=True))
+        cache[key] = launches
+    return cache[key]
 
 
 def _upload_buffers(sim, count: int):
@@ -146,15 +171,27 @@ class RowPacker:
         self.out = wp.zeros((len(rows), self.width), dtype=wp.float64, device=dev)
 
     def __call__(self) -> np.ndarray:
-        sim, (scene_slots, pack) = self.sim, self.kernels
-        state, dev = sim.solver.state, sim.model.device
         if self.out.shape[0] == 0:
             return np.zeros((0, self.width))
-        wp.launch(scene_slots, sim.model.particle_count, inputs=[state.particle_id], outputs=[self.slot], device=dev)
-        wp.launch(pack, self.out.shape[0], inputs=[self.rows, self.slot, state.position, state.velocity,
-                                                   state.angular_velocity, state.orientation],
-                  outputs=[self.out], device=dev)
+        for launch in self._launches():
+            launch.launch()
         return self.out.numpy()
+
+    def _launches(self) -> list:
+        """The two launches, recorded once per state buffer of the solver's double buffering."""
+        sim, (scene_slots, pack) = self.sim, self.kernels
+        state, dev = sim.solver.state, sim.model.device
+        cache = self.__dict__.setdefault("_cache", {})
+        key = id(state.position)
+        if key not in cache:
+            cache[key] = [
+                wp.launch(scene_slots, sim.model.particle_count, inputs=[state.particle_id], outputs=[self.slot],
+                          device=dev, record_cmd=True),
+                wp.launch(pack, self.out.shape[0], inputs=[self.rows, self.slot, state.position, state.velocity,
+                                                           state.angular_velocity, state.orientation],
+                          outputs=[self.out], device=dev, record_cmd=True),
+            ]
+        return cache[key]
 
 
 __all__ = ["RowPacker", "set_ghost_states"]

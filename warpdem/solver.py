@@ -92,6 +92,8 @@ class Solver:
         self._graphs = {}  # (parity, length) -> captured graph
         self.regrowths = 0  # neighbour-list (or mesh-candidate) reallocations so far
         self._launches = None
+        self._wall_control_now = None
+        self._refresh_launches = [None, None]
         # layout of the superquadric pair pass: None: the entries to solve compacted into a work
         # list on a GPU (every lane of a warp then has a solve), one thread per row on a CPU;
         # 0: compacted anywhere; k > 0: k threads per row. Set it before the first step, or call
@@ -120,14 +122,21 @@ class Solver:
         """Rewrite the packed copies of the current state - (x, y, z, r) and (v, w) where the
         tuning uses them - after a rebuild or the host changed the state (a launch, so it may be
         captured)."""
-        current, ft = self._views[self.parity][0], self.model.config.float_type
-        n, dev = self.model.particle_count, self.model.device
-        if self.tuning.packed_gather:
-            wp.launch(make_pack_kernel(ft), n, inputs=[current.position, current.radius],
-                      outputs=[self._packed[self.parity]], device=dev)
-        if self.tuning.packed_motion:
-            wp.launch(make_pack_motion_kernel(ft), n, inputs=[current.velocity, current.angular_velocity],
-                      outputs=[self._motion[self.parity]], device=dev)
+        launches = self._refresh_launches[self.parity]
+        if launches is None:  # recorded once per parity: the arguments never change
+            current, ft = self._views[self.parity][0], self.model.config.float_type
+            n, dev = self.model.particle_count, self.model.device
+            launches = []
+            if self.tuning.packed_gather:
+                launches.append(wp.launch(make_pack_kernel(ft), n, inputs=[current.position, current.radius],
+                                          outputs=[self._packed[self.parity]], device=dev, record_cmd=True))
+            if self.tuning.packed_motion:
+                launches.append(wp.launch(make_pack_motion_kernel(ft), n,
+                                          inputs=[current.velocity, current.angular_velocity],
+                                          outputs=[self._motion[self.parity]], device=dev, record_cmd=True))
+            self._refresh_launches[self.parity] = launches
+        for launch in launches:
+            launch.launch()
 
     def _record_step_launches(self):
         m, nl = self.model, self.neighbors
@@ -256,7 +265,9 @@ class Solver:
         """The specimen walls' update for the step just taken, outside the step's launches (with
         ``walls_controlled_outside``: over MPI ranks the caller first sums each rank's wall loads,
         ``wall_control.wall_load``); the same launch as inside them."""
-        self._launch_wall_control()
+        if self._wall_control_now is None:  # recorded once: its arguments never change
+            self._wall_control_now = self._launch_wall_control(record_cmd=True)
+        self._wall_control_now.launch()
 
     def _launch_steps(self, count: int) -> None:
         """Launch ``count`` steps from the current parity (no host synchronisation)."""
@@ -301,6 +312,8 @@ class Solver:
     def _invalidate(self) -> None:
         self._graphs = {}
         self._launches = None
+        self._wall_control_now = None  # recorded launches outside the step's (control_walls_now,
+        self._refresh_launches = [None, None]  # refresh_packed per parity)
 
     # ------------------------------------------------------------------ public
     def rebuild_now(self, step: int = 0) -> None:
