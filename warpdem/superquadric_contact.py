@@ -350,10 +350,8 @@ def make_superquadric_geometry(ft, ellipsoids: bool = False):
                     tries += 1
                     continue
                 lam_t = wp.max(lam + dlam, ft(1.0e-3) * lam)
-                # trial points without Hessians: the merit needs none, and few live values keep
-                # the registers down; the accepted point gets them below if it needs another step
-                ga_t, dga_t, unused_ha = gauge(x_t, xa, qa, shape_a, axes_a, ea1, ea2, ra, False)
-                gb_t, dgb_t, unused_hb = gauge(x_t, xb, qb, shape_b, axes_b, eb1, eb2, rb, False)
+                ga_t, dga_t, hga_t = gauge(x_t, xa, qa, shape_a, axes_a, ea1, ea2, ra, True)
+                gb_t, dgb_t, hgb_t = gauge(x_t, xb, qb, shape_b, axes_b, eb1, eb2, rb, True)
                 r1_t = dga_t + lam_t * dgb_t
                 r2_t = ga_t - gb_t
                 merit_t = wp.dot(r1_t, r1_t) * ra * ra + r2_t * r2_t
@@ -367,6 +365,8 @@ def make_superquadric_geometry(ft, ellipsoids: bool = False):
                     gb = gb_t
                     dga = dga_t
                     dgb = dgb_t
+                    hga = hga_t
+                    hgb = hgb_t
                     r1 = r1_t
                     r2 = r2_t
                     merit = merit_t
@@ -375,9 +375,6 @@ def make_superquadric_geometry(ft, ellipsoids: bool = False):
                     dlam = ft(0.5) * dlam
             if accepted == 0:
                 break
-            if merit > tol:  # another Newton step: the Hessians at the accepted point
-                unused_ga, unused_dga, hga = gauge(x, xa, qa, shape_a, axes_a, ea1, ea2, ra, True)
-                unused_gb, unused_dgb, hgb = gauge(x, xb, qb, shape_b, axes_b, eb1, eb2, rb, True)
         return x, wp.normalize(dga), ga, iterations, converged != 0
 
     @wp.func
