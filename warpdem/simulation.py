@@ -513,7 +513,9 @@ class Simulation:
         """
         return self._contacts(self._evaluate_contacts())
 
-    def _contacts(self, evaluated) -> dict:
+    def _contacts(self, evaluated, ordered: bool = True) -> dict:
+        # ordered=False: the neighbour list's order (for counts and maxima, without the reorder,
+        # ~1.5 s at 2e6 contacts)
         ov, nrm, fn, ftan, lever, evals, w_ov, w_fn, w_ft, w_lever, m_ov, m_nrm, m_fn, m_ft, m_lever, unused = evaluated
         s, nl = self.solver.state, self.solver.neighbors
         ids = s.particle_id.numpy()
@@ -530,7 +532,7 @@ class Simulation:
         mk_idx, mi_idx = self._mesh_contact_entries(m_ov)
         mesh = self.model.triangle_mesh.numpy()[nl.mesh_candidate.numpy()[mk_idx, mi_idx]] if len(mk_idx) else mk_idx
         pairs, walls, meshes = len(i_idx), len(w_idx), len(mk_idx)
-        return readouts.sort_contacts({
+        contacts = {
             "i": np.concatenate([ids[i_idx], ids[wi_idx], ids[mi_idx]]).astype(np.int64),
             "j": np.concatenate([ids[j_idx], np.full(walls + meshes, -1)]).astype(np.int64),
             "wall": np.concatenate([np.full(pairs, -1), w_idx, np.full(meshes, -1)]).astype(np.int64),
@@ -544,7 +546,8 @@ class Simulation:
                                      x[mi_idx] + m_lever[mk_idx, mi_idx]]).reshape(-1, 3),
             "solver_evaluations": np.abs(np.concatenate([evals[k_idx, i_idx], np.zeros(walls + meshes)])).astype(np.int64),
             "solver_converged": np.concatenate([evals[k_idx, i_idx] >= 0, np.ones(walls + meshes, dtype=bool)]),
-        })
+        }
+        return readouts.sort_contacts(contacts) if ordered else contacts
 
     def _mesh_contact_entries(self, mesh_overlap: np.ndarray):
         """(k, i) of the candidate entries that touch (sorted slots)."""
@@ -607,7 +610,7 @@ class Simulation:
     def monitor(self, warn: bool = True) -> Monitor:
         """Compute the health figures; warns (NumericalSafetyWarning) on large overlaps."""
         evaluated = self._evaluate_contacts()
-        c = self._contacts(evaluated)
+        c = self._contacts(evaluated, ordered=False)  # monitors count and sum: no reorder
         mesh_forces, mesh_torques = self._mesh_loads(evaluated)
         n = self.particle_count
         pair = c["j"] >= 0
