@@ -24,6 +24,8 @@ from pathlib import Path
 import numpy as np
 import warp as wp
 
+from .wall_control import host_state, host_state_from_json, host_state_to_json
+
 FORMAT = "warpdem-checkpoint"
 FORMAT_VERSION = 2  # 2: mesh walls (candidate lists, mesh rebuild time)
 
@@ -68,8 +70,7 @@ def _host_settings(sim) -> dict:
     }
     box = sim.specimen
     if box is not None:
-        settings["specimen"] = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in vars(box).items()
-                                if k in box.HOST_STATE}
+        settings["specimen"] = host_state_to_json(host_state(box))
     return settings
 
 
@@ -183,9 +184,8 @@ def load_checkpoint(path, device=None):
         sim.fluid.restore_state_arrays(datasets)
     sim.step_count = settings["step_count"]
     if sim.specimen is not None and "specimen" in settings:
-        for key, value in settings["specimen"].items():
-            setattr(sim.specimen, key, np.array(value) if key == "reference_spans" else value)
-        sim.specimen._modes = {k: tuple(v) for k, v in sim.specimen._modes.items()}
+        for key, value in host_state_from_json(settings["specimen"]).items():
+            setattr(sim.specimen, key, value)
     sim._refresh_particle_constants()
     from .safety import EnergyWatch
 

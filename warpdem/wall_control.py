@@ -29,6 +29,7 @@ mode between run() calls costs no recompilation or capture.
 
 from __future__ import annotations
 
+import copy
 import functools
 
 import numpy as np
@@ -145,6 +146,27 @@ class WallControl:
         self.position = wp.array(origin[self.walls] + velocity[self.walls] * time, dtype=wp.vec3d, device=dev)
         self.measured = wp.zeros((6, 4), dtype=wp.float64, device=dev)
         self.kernel = wall_control_kernel(model.config.float_type)
+
+
+def host_state(box) -> dict:
+    """A copy of what a specimen (:class:`SpecimenBox` or a deformable ``PeriodicCell``) keeps on
+    the host, its ``HOST_STATE``: what a checkpoint or an MPI rank's next local Simulation carries."""
+    return {k: copy.deepcopy(getattr(box, k)) for k in box.HOST_STATE}
+
+
+def host_state_to_json(state: dict) -> dict:
+    """:func:`host_state` as JSON values (arrays as lists)."""
+    return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in state.items()}
+
+
+def host_state_from_json(data: dict) -> dict:
+    """:func:`host_state_to_json` undone: the reference spans an array, each axis mode a tuple."""
+    state = dict(data)
+    if "reference_spans" in state:
+        state["reference_spans"] = np.array(state["reference_spans"])
+    if "_modes" in state:
+        state["_modes"] = {axis: tuple(mode) for axis, mode in state["_modes"].items()}
+    return state
 
 
 def default_max_speed(radius_min: float, dt_critical: float) -> float:

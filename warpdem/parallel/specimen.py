@@ -16,6 +16,8 @@ import json
 
 import numpy as np
 
+from ..wall_control import host_state, host_state_from_json, host_state_to_json
+
 
 def box_state(sim) -> dict:
     """The specimen walls' state in ``sim``: host copies of the wall-control arrays, the wall
@@ -23,7 +25,7 @@ def box_state(sim) -> dict:
     wc, m, box = sim.solver.wall_control, sim.model, sim.specimen
     device = {name: value.numpy().copy() for name, value in vars(wc).items() if hasattr(value, "numpy")}
     device["wall_origin"], device["wall_velocity"] = m.wall_origin.numpy().copy(), m.wall_velocity.numpy().copy()
-    return {"device": device, "host": {k: copy.deepcopy(getattr(box, k)) for k in box.HOST_STATE}}
+    return {"device": device, "host": host_state(box)}
 
 
 def set_box_state(sim, state: dict) -> None:
@@ -40,16 +42,13 @@ def write_box_state(group, state: dict) -> None:
     """Store a :func:`box_state` in an HDF5 group (a checkpoint's index)."""
     for name, value in state["device"].items():
         group[name] = value
-    host = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in state["host"].items()}
-    group.attrs["host"] = json.dumps(host)
+    group.attrs["host"] = json.dumps(host_state_to_json(state["host"]))
 
 
 def read_box_state(group) -> dict:
     """A :func:`box_state` from :func:`write_box_state`'s group."""
-    host = json.loads(group.attrs["host"])
-    host["reference_spans"] = np.array(host["reference_spans"])
-    host["_modes"] = {axis: tuple(mode) for axis, mode in host["_modes"].items()}
-    return {"device": {name: value[()] for name, value in group.items()}, "host": host}
+    return {"device": {name: value[()] for name, value in group.items()},
+            "host": host_state_from_json(json.loads(group.attrs["host"]))}
 
 
 class DistributedSpecimen:
