@@ -1,5 +1,5 @@
-"""The ghosts' state on the device: writing what arrives (``Simulation.set_ghost_states``) and
-packing what a rank sends (:class:`RowPacker`).
+"""The ghosts' state on the device: writing what arrives (``Simulation.set_ghost_states``,
+:class:`GhostWriter`) and packing what a rank sends (:class:`RowPacker`).
 
 A ghost is a read-only copy of a particle another MPI rank integrates (``Simulation(ghosts=G)``:
 the scene's last G particles). After each step its owner's new state (and a superquadric's
@@ -62,24 +62,62 @@ def make_set_ghost_orientations_kernel(ft):
 
 def set_ghost_states(sim, positions, velocities, angular_velocities, orientations=None) -> None:
     """See :meth:`warpdem.Simulation.set_ghost_states`."""
-    m, solver = sim.model, sim.solver
+    m = sim.model
     if not m.config.ghosts:
         raise ValueError("set_ghost_states: this Simulation has no ghosts (Simulation(..., ghosts=G))")
     if m.config.superquadrics and orientations is None:
         raise ValueError("set_ghost_states: superquadric ghosts need their orientations")
-    count = m.particle_count - m.ghost_start
-    precision = np.dtype(sim.scene.precision)
-    xvw = np.concatenate([np.asarray(a, dtype=np.float64).reshape(count, 3)
-                          for a in (positions, velocities, angular_velocities)]).astype(precision)
-    buffers = _upload_buffers(sim, count)  # allocated once per Simulation, refilled each call
-    _fill(buffers[0], xvw)
-    if m.config.superquadrics:
-        # (w, x, y, z) rows as Warp's (x, y, z, w)
-        q = np.asarray(orientations, dtype=np.float64).reshape(count, 4)[:, [1, 2, 3, 0]]
-        _fill(buffers[1], q.astype(precision))
-    for launch in _ghost_launches(sim, buffers):
-        launch.launch()
-    solver.refresh_packed()
+    writer = getattr(sim, "_ghost_writer", None)
+    if writer is None:  # made once per Simulation
+        writer = sim._ghost_writer = GhostWriter(sim)
+    writer(positions, velocities, angular_velocities, orientations)
+
+
+class GhostWriter:
+    """Writes the ghosts' states into a Simulation: upload buffers allocated once and refilled,
+    and the write-in launches recorded once per state buffer of the solver's double buffering
+    (their arguments never change otherwise)."""
+
+    def __init__(self, sim):
+        m = sim.model
+        self.sim = sim
+        self.count = m.particle_count - m.ghost_start
+        self.precision = np.dtype(sim.scene.precision)
+        self.motion = wp.zeros(3 * self.count, dtype=m.vec3, device=m.device)  # x, v, w rows
+        self.orientation = wp.zeros(self.count if m.config.superquadrics else 0,
+                                    dtype=wp.types.quaternion(m.config.float_type), device=m.device)
+        self._launches = {}
+
+    def __call__(self, positions, velocities, angular_velocities, orientations=None) -> None:
+        count, sim = self.count, self.sim
+        _fill(self.motion, np.concatenate([np.asarray(a, dtype=np.float64).reshape(count, 3)
+                                           for a in (positions, velocities, angular_velocities)]).astype(self.precision))
+        if sim.model.config.superquadrics:
+            # (w, x, y, z) rows as Warp's (x, y, z, w)
+            q = np.asarray(orientations, dtype=np.float64).reshape(count, 4)[:, [1, 2, 3, 0]]
+            _fill(self.orientation, q.astype(self.precision))
+        for launch in self._recorded():
+            launch.launch()
+        sim.solver.refresh_packed()
+
+    def _recorded(self) -> list:
+        m, solver = self.sim.model, self.sim.solver
+        state = solver.state
+        key = (id(state.position), id(solver.neighbors.reference_position))
+        if key not in self._launches:
+            ft, dev = m.config.float_type, m.device
+            launches = [wp.launch(make_set_ghosts_kernel(ft, tuple(m.periodic)), m.particle_count,
+                                  inputs=[state.particle_id, m.ghost_start, self.count, self.motion,
+                                          solver.neighbors.reference_position, m.vec3(*m.box_length),
+                                          ft(solver._trigger)],
+                                  outputs=[state.position, state.velocity, state.angular_velocity, solver.rebuild_flag],
+                                  device=dev, record_cmd=True)]
+            if m.config.superquadrics:
+                launches.append(wp.launch(make_set_ghost_orientations_kernel(ft), m.particle_count,
+                                          inputs=[state.particle_id, m.ghost_start, self.orientation],
+                                          outputs=[state.orientation], device=dev, record_cmd=True))
+            self._launches[key] = launches
+        return self._launches[key]
 
 
 def _fill(buffer, values: np.ndarray) -> None:
@@ -88,40 +126,6 @@ def _fill(buffer, values: np.ndarray) -> None:
         buffer.numpy()[...] = values.reshape(buffer.numpy().shape)
     else:
         buffer.assign(values)
-
-
-def _ghost_launches(sim, buffers) -> list:
-    """The recorded launches that write the uploaded ghost states into the current state (one set
-    per state buffer of the solver's double buffering: the arguments never change otherwise)."""
-    m, solver = sim.model, sim.solver
-    state = solver.state
-    cache = sim.__dict__.setdefault("_ghost_launch_cache", {})
-    key = (id(state.position), id(solver.neighbors.reference_position))
-    if key not in cache:
-        ft, dev, count = m.config.float_type, m.device, m.particle_count - m.ghost_start
-        launches = [wp.launch(make_set_ghosts_kernel(ft, tuple(m.periodic)), m.particle_count,
-                              inputs=[state.particle_id, m.ghost_start, count, buffers[0],
-                                      solver.neighbors.reference_position, m.vec3(*m.box_length), ft(solver._trigger)],
-                              outputs=[state.position, state.velocity, state.angular_velocity, solver.rebuild_flag],
-                              device=dev, record_cmd=True)]
-        if m.config.superquadrics:
-            launches.append(wp.launch(make_set_ghost_orientations_kernel(ft), m.particle_count,
-                                      inputs=[state.particle_id, m.ghost_start, buffers[1]],
-                                      outputs=[state.orientation], device=dev, record_cmd=True))
-        cache[key] = launches
-    return cache[key]
-
-
-def _upload_buffers(sim, count: int):
-    """The device arrays the ghosts' states are uploaded into: (3 G vec3, G quaternions)."""
-    buffers = getattr(sim, "_ghost_upload", None)
-    if buffers is None:
-        m = sim.model
-        buffers = (wp.zeros(3 * count, dtype=m.vec3, device=m.device),
-                   wp.zeros(count if m.config.superquadrics else 0, dtype=wp.types.quaternion(m.config.float_type),
-                            device=m.device))
-        sim._ghost_upload = buffers
-    return buffers
 
 
 @functools.cache
@@ -169,6 +173,7 @@ class RowPacker:
         self.rows = wp.array(np.asarray(rows, dtype=np.int32), dtype=wp.int32, device=dev)
         self.slot = wp.zeros(m.particle_count, dtype=wp.int32, device=dev)
         self.out = wp.zeros((len(rows), self.width), dtype=wp.float64, device=dev)
+        self._cache = {}  # the recorded launches, per state buffer
 
     def __call__(self) -> np.ndarray:
         if self.out.shape[0] == 0:
@@ -181,8 +186,7 @@ class RowPacker:
         """The two launches, recorded once per state buffer of the solver's double buffering."""
         sim, (scene_slots, pack) = self.sim, self.kernels
         state, dev = sim.solver.state, sim.model.device
-        cache = self.__dict__.setdefault("_cache", {})
-        key = id(state.position)
+        cache, key = self._cache, id(state.position)
         if key not in cache:
             cache[key] = [
                 wp.launch(scene_slots, sim.model.particle_count, inputs=[state.particle_id], outputs=[self.slot],
@@ -194,4 +198,4 @@ class RowPacker:
         return cache[key]
 
 
-__all__ = ["RowPacker", "set_ghost_states"]
+__all__ = ["GhostWriter", "RowPacker", "set_ghost_states"]
