@@ -160,11 +160,10 @@ def _open(scene, device, comm, grid, allow_overlap: bool):
     if comm is None:
         return wd.Simulation(scene, device=device, allow_overlap=allow_overlap,
                              **{k: v for k, v in settings.items() if k != "allow_overlap"})
+    from .parallel.run import check_run_keys
     from .parallel.runner import DistributedSimulation
 
-    unknown = sorted(set(settings) - {"dt", "dt_factor", "skin", "allow_overlap"})
-    if unknown:
-        raise ValueError(f"mpirun: [run] {', '.join(unknown)} not supported on several ranks")
+    check_run_keys(settings, also=("allow_overlap",))  # (the local Simulations allow overlaps anyway)
     return DistributedSimulation(comm, scene, grid=grid, device=device or "cpu", dt=settings.get("dt"),
                                  dt_factor=settings.get("dt_factor", 0.2), skin=settings.get("skin"))
 

@@ -66,6 +66,14 @@ def rank_device(device: str, local_rank: int, cuda_count: int) -> str:
     return f"cuda:{local_rank % cuda_count}"
 
 
+def check_run_keys(run: dict, also=()) -> None:
+    """Refuse ``[run]`` keys the distributed run does not honour (``also``: more that it does)."""
+    unknown = sorted(set(run) - set(RUN_KEYS) - set(also))
+    if unknown:
+        raise ValueError(f"mpirun: [run] {', '.join(unknown)} not supported on several ranks (known: "
+                         f"{', '.join(RUN_KEYS + tuple(also))})")
+
+
 def _refuse_unsupported(scene) -> None:
     if scene.domain is not None and scene.domain.deformable:
         raise ValueError("mpirun: the scene has a deformable periodic cell, which the distributed runner does not "
@@ -122,9 +130,7 @@ def run_distributed(scene, device, out_dir: Path, progress: bool = True, duratio
     _refuse_unsupported(scene)
     boxes = parse_grid(grid, ranks)
     run = dict(scene.run_settings)
-    unknown = sorted(set(run) - set(RUN_KEYS))
-    if unknown:
-        raise ValueError(f"mpirun: [run] {', '.join(unknown)} not supported on several ranks (known: {', '.join(RUN_KEYS)})")
+    check_run_keys(run)
     device = _rank_device(comm, device or run.get("device") or "cpu")
     steps = run.get("steps")
     if duration is None:
