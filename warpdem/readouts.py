@@ -73,6 +73,12 @@ def overlap_ratios(c: dict, sizes: np.ndarray) -> np.ndarray:
     return c["overlap"] / np.minimum(sizes[c["i"]], partner)
 
 
+def max_overlap_ratio(c: dict, sizes: np.ndarray) -> float:
+    """The largest of :func:`overlap_ratios` (0 without contacts)."""
+    ratios = overlap_ratios(c, sizes)
+    return float(ratios.max()) if len(ratios) else 0.0
+
+
 def periodic_separation(xi: np.ndarray, xj: np.ndarray, periodic, box_length) -> np.ndarray:
     """x_j - x_i [m], the shortest image along the ``periodic`` axes of a box ``box_length`` (3,)."""
     d = xj - xi

@@ -667,8 +667,7 @@ class Simulation:
 
     def max_overlap_ratio(self, c: dict) -> float:
         """The largest overlap over the smaller size among the contacts ``c`` (0 without any)."""
-        ratios = self._overlap_ratios(c)
-        return float(ratios.max()) if len(ratios) else 0.0
+        return readouts.max_overlap_ratio(c, self._sizes)
 
     def _overlap_ratios(self, c: dict) -> np.ndarray:
         """Overlap of each contact over the smaller size (the particle's, for a wall): the radius

@@ -110,8 +110,7 @@ class WholeScene:
         return readouts.wall_force_sums(c, self.model.wall_count)
 
     def max_overlap_ratio(self, c: dict) -> float:
-        ratios = readouts.overlap_ratios(c, self._sizes)
-        return float(ratios.max()) if len(ratios) else 0.0
+        return readouts.max_overlap_ratio(c, self._sizes)
 
     def check_overlaps(self, max_overlap_ratio: float, stacklevel: int = 2) -> bool:
         return readouts.check_overlap_ratio(max_overlap_ratio, self.overlap_warning, self.overlap_action,
