@@ -32,17 +32,17 @@ def compare(comm, make_scene, steps: int, grid, length: float, migrates: bool = 
     if prepare is not None:
         prepare(single)
         prepare(spread)
-    walls_before = single.specimen.wall_positions() if single.specimen is not None else None
+    walls_before = specimen_extent(single) if single.specimen is not None else None
     single.step(steps)
     spread.step(steps)
     x, w = spread.gather("position"), spread.gather("angular_velocity")
     problems = []
-    if spread.specimen is not None:  # the walls moved on every rank's loads: as on one rank, bit for bit
-        walls, mine = spread.specimen.wall_positions(), single.specimen.wall_positions()
+    if spread.specimen is not None:  # the walls moved, the cell strained, on every rank's loads: as on one rank
+        walls, mine = specimen_extent(spread), specimen_extent(single)
         if not np.array_equal(walls, mine):
-            problems.append(f"specimen walls differ from one rank's by {np.abs(walls - mine).max():.3e} m")
+            problems.append(f"specimen walls / cell differ from one rank's by {np.abs(walls - mine).max():.3e} m")
         if not np.abs(mine - walls_before).max() > 1e-4:
-            problems.append("the specimen walls did not move: the run did not test their control")
+            problems.append("the specimen walls / cell did not move: the run did not test their control")
         stress, stress_single = spread.specimen.stress(), single.specimen.stress()
         if not np.array_equal(stress, stress_single):  # from the gathered contacts in one rank's order
             problems.append(f"specimen stress {stress} against one rank's {stress_single} Pa")
@@ -182,39 +182,58 @@ def specimen_box():
     return scene
 
 
+def periodic_cell():
+    """The specimen's spheres in a deformable periodic cell (no walls; ``prepare`` servoes its
+    lengths to an isotropic 20 kPa): the cell shrinks on the loads of every rank's particles,
+    the cuts follow it, particles cross the seams."""
+    scene = specimen_box()
+    scene.planes.clear()
+    scene.specimen_walls = None
+    scene.set_domain((0, 0, 0), (0.024, 0.012, 0.012), periodic=(True, True, True), deformable=True)
+    return scene
+
+
 def compress(run):
     run.specimen.control(stress={"x": 2e4, "y": 2e4, "z": 2e4})
 
 
-def specimen_resume(comm, steps: int) -> tuple:
-    """(problems, report): the servoed specimen box run half way on all ranks, checkpointed, and
-    continued from the checkpoint on a fresh decomposition (slabs along y instead of x), against
-    one Simulation's straight run: bitwise, walls included (the checkpoint carries their servo)."""
+def specimen_extent(run) -> np.ndarray:
+    """A specimen box's wall positions, or a periodic cell's lengths [m]."""
+    is_cell = run.scene.domain is not None and run.scene.domain.deformable
+    return run.specimen.spans() if is_cell else run.specimen.wall_positions()
+
+
+def specimen_resume(comm, make_scene, steps: int, grid=None) -> tuple:
+    """(problems, report): a servoed specimen (box or cell) run half way on all ranks,
+    checkpointed, and continued from the checkpoint on a fresh decomposition (``grid``, default
+    slabs along y instead of x), against one Simulation's straight run: bitwise, walls or cell
+    included (the checkpoint carries their servo)."""
     import tempfile
     from pathlib import Path
 
     from warpdem.parallel.parts import write_checkpoint
 
     os.environ["WARPDEM_STEP_TUNING"] = "rows_by_id=1"
-    single = wd.Simulation(specimen_box(), device=DEVICE, safety_warnings=False)
+    single = wd.Simulation(make_scene(), device=DEVICE, safety_warnings=False)
     compress(single)
     single.step(steps)
-    first = DistributedSimulation(comm, specimen_box(), grid=slabs(comm.Get_size(), 0), device=DEVICE, dt=single.dt,
+    first = DistributedSimulation(comm, make_scene(), grid=slabs(comm.Get_size(), 0), device=DEVICE, dt=single.dt,
                                   skin=single.skin)
     compress(first)
     first.step(steps // 2)
     folder = Path(comm.bcast(tempfile.mkdtemp() if comm.Get_rank() == 0 else None))
     write_checkpoint(first, folder / "checkpoint.h5", "")
-    second = DistributedSimulation.from_checkpoint(comm, specimen_box(), folder / "checkpoint.h5",
-                                                   grid=slabs(comm.Get_size(), 1), device=DEVICE)
+    grid = slabs(comm.Get_size(), 1) if grid is None else grid
+    second = DistributedSimulation.from_checkpoint(comm, make_scene(), folder / "checkpoint.h5", grid=grid,
+                                                   device=DEVICE)
     second.step(steps - steps // 2)
     problems = []
     error = float(np.abs(second.gather("position") - single.positions()).max())
     if error != 0.0:
-        problems.append(f"specimen resumed on slabs along y: positions differ from one rank's by {error:.3e} m")
-    walls = float(np.abs(second.specimen.wall_positions() - single.specimen.wall_positions()).max())
+        problems.append(f"specimen resumed on {grid}: positions differ from one rank's by {error:.3e} m")
+    walls = float(np.abs(specimen_extent(second) - specimen_extent(single)).max())
     if walls != 0.0:
-        problems.append(f"specimen resumed on slabs along y: walls differ from one rank's by {walls:.3e} m")
+        problems.append(f"specimen resumed on {grid}: walls / cell differ from one rank's by {walls:.3e} m")
     return problems, f"at step {steps // 2} onto {second.decomposition.describe()}, max |dx| {error:.3e} m"
 
 
@@ -242,8 +261,11 @@ def main() -> int:
                                   bitwise=True)
     seepage, report_seepage = compare(comm, seepage_column, 3000, along_x, length=0.012, bitwise=True)
     box, report_box = compare(comm, specimen_box, 4000, along_x, length=0.0, bitwise=True, prepare=compress)
-    box_resumed, report_box_resumed = specimen_resume(comm, 4000)
-    gas_grid += grains + bench + seepage + box + box_resumed
+    box_resumed, report_box_resumed = specimen_resume(comm, specimen_box, 4000)
+    cell, report_cell = compare(comm, periodic_cell, 4000, along_x, length=0.0, bitwise=True, prepare=compress)
+    # (the cell shrinks to ~10 mm along y: four slabs of a 2.6 mm halo no longer fit there)
+    cell_resumed, report_cell_resumed = specimen_resume(comm, periodic_cell, 4000, grid=boxes)
+    gas_grid += grains + bench + seepage + box + box_resumed + cell + cell_resumed
     pile_grid, report_pile_grid = compare(comm, pile, 600, (2, 1, 2) if size == 4 else boxes, length=0.0,
                                           bitwise=True)
     problems = [p for part in comm.gather(problems + more + impact + chung_ooi + gas_bits + mesh + gas_grid
@@ -259,6 +281,8 @@ def main() -> int:
               f"seepage column, fluid on every rank (rows by id): {report_seepage}\n"
               f"specimen box servoed to 20 kPa (rows by id): {report_box}\n"
               f"... checkpointed and resumed: {report_box_resumed}\n"
+              f"periodic cell servoed to 20 kPa (rows by id): {report_cell}\n"
+              f"... checkpointed and resumed: {report_cell_resumed}\n"
               f"walled pile on a grid (rows by id): {report_pile_grid}")
         print("\n".join(problems) if problems else f"ok on {comm.Get_size()} ranks")
         return 1 if problems else 0

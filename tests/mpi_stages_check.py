@@ -1,5 +1,6 @@
-"""Run under ``mpiexec -n K``: a scene's ``[[stages]]`` (radius expansion, isotropic compression,
-a hold, drained triaxial shear) by ``warpdem run`` on K ranks against the same stages on one
+"""Run under ``mpiexec -n K`` (argument ``box``, the default, or ``cell``): a scene's ``[[stages]]``
+(radius expansion, isotropic compression, a hold, drained triaxial shear) in a specimen box or a
+deformable periodic cell, by ``warpdem run`` on K ranks against the same stages on one
 Simulation, bit for bit (rows sorted by particle id in both): every stage file's report, specimen
 state, shear record and scene; then the shear stage again from the ranks' checkpoint of the stage
 before it, on other boxes (tests/test_mpi.py starts it)."""
@@ -69,6 +70,17 @@ axial_strain_rate = 2.0
 axial_strain = 0.004
 records = 4
 """
+# the same stages in a deformable periodic cell (no walls): the cell's lengths servoed over the
+# ranks, the cuts following the cell (float64; a cell long enough along x for 4 slabs)
+CELL_SCENE = SCENE.split("[[boxes]]")[0].replace(
+    "hi = [0.008, 0.006, 0.006], porosity = 0.75", "hi = [0.010, 0.006, 0.006], porosity = 0.75") + """
+[domain]
+lo = [0.0, 0.0, 0.0]
+hi = [0.010, 0.006, 0.006]
+periodic = [true, true, true]
+deformable = true
+""" + "[[stages]]" + SCENE.split("[[stages]]", 1)[1]
+SCENES = {"box": SCENE, "cell": CELL_SCENE}
 NAMES = ("grow", "consolidate", "hold", "shear")
 DEVICE = os.environ.get("WARPDEM_MPI_DEVICE", "cpu")  # every rank's and the reference's (cuda:0 on one GPU)
 
@@ -106,18 +118,20 @@ def differences(mine: dict, theirs: dict, where: str) -> list[str]:
     return problems
 
 
-def main() -> int:
+def main(kind: str) -> int:
+    """``kind``: "box" (a specimen box) or "cell" (a deformable periodic cell)."""
     warnings.simplefilter("ignore")
+    text = SCENES[kind]
     comm = MPI.COMM_WORLD
     rank, size = comm.Get_rank(), comm.Get_size()
     own = Path(tempfile.mkdtemp())  # every rank runs the one-rank reference in its own folder
     shared = Path(comm.bcast(tempfile.mkdtemp() if rank == 0 else None))
     scene_file = shared / "stages.toml"
     if rank == 0:
-        scene_file.write_text(SCENE)
+        scene_file.write_text(text)
     comm.Barrier()
     t0 = time.perf_counter()
-    stages.run_stages(scene_from_text(SCENE), DEVICE, own, progress=False)
+    stages.run_stages(scene_from_text(text), DEVICE, own, progress=False)
     t1 = time.perf_counter()
     cli.main(["run", str(scene_file), "--out", str(shared / "ranks"), "--no-progress", "--device", DEVICE])
     problems = []
@@ -126,7 +140,7 @@ def main() -> int:
             problems += differences(stage_contents(stages.stage_file(shared / "ranks", k, name)),
                                     stage_contents(stages.stage_file(own, k, name)), f"stage {name}")
         grown = stages.read_stage_scene(stages.stage_file(own, 0, "grow")).particles.radius
-        if not np.min(grown / scene_from_text(SCENE).particles.radius) > 1.01:
+        if not np.min(grown / scene_from_text(text).particles.radius) > 1.01:
             problems.append("the grow stage did not grow the radii: the run did not test scale_radii")
         first = stage_contents(stages.stage_file(shared / "ranks", 3, "shear"))
     comm.Barrier()
@@ -138,14 +152,15 @@ def main() -> int:
     if rank == 0:
         again = stage_contents(stages.stage_file(shared / "ranks", 3, "shear"))
         problems += differences(again, first, f"shear from the hold checkpoint on {grid}")
-        print(f"one rank {t1 - t0:.1f} s, {size} ranks {t2 - t1:.1f} s, the shear again {time.perf_counter() - t2:.1f} s")
+        print(f"{kind}: one rank {t1 - t0:.1f} s, {size} ranks {t2 - t1:.1f} s, the shear again "
+              f"{time.perf_counter() - t2:.1f} s")
         print("\n".join(problems) if problems else f"ok on {size} ranks")
     return 1 if problems else 0
 
 
 if __name__ == "__main__":
     try:
-        code = main()
+        code = main(sys.argv[1] if len(sys.argv) > 1 else "box")
     except BaseException:
         import traceback
 

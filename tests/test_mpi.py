@@ -15,12 +15,12 @@ def _mpiexec():
     return str(here) if here.exists() else shutil.which("mpiexec")
 
 
-def _run(script: str, ranks: int):
+def _run(script: str, ranks: int, *arguments: str):
     mpiexec = _mpiexec()
     if mpiexec is None:
         pytest.skip("no mpiexec")
     path = Path(__file__).with_name(script)
-    result = subprocess.run([mpiexec, "-n", str(ranks), sys.executable, str(path)], capture_output=True,
+    result = subprocess.run([mpiexec, "-n", str(ranks), sys.executable, str(path), *arguments], capture_output=True,
                             text=True, timeout=600)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     assert f"ok on {ranks} ranks" in result.stdout
@@ -44,12 +44,13 @@ def test_runs_on_several_ranks_are_the_single_rank_runs(ranks):
 
 
 @pytest.mark.parametrize("ranks", [2, 4])
-def test_stages_on_several_ranks_are_the_single_rank_stages(ranks):
+@pytest.mark.parametrize("specimen", ["box", "cell"])
+def test_stages_on_several_ranks_are_the_single_rank_stages(specimen, ranks):
     """`warpdem run` of a scene's [[stages]] (radius expansion with a friction change, isotropic
-    compression, a hold, drained shear) on K ranks: every stage file bitwise one rank's, and the
-    shear stage rerun from the ranks' checkpoint of the hold on other boxes bitwise the same
-    (tests/mpi_stages_check.py)."""
-    _run("mpi_stages_check.py", ranks)
+    compression, a hold, drained shear) in a specimen box or a deformable periodic cell on K
+    ranks: every stage file bitwise one rank's, and the shear stage rerun from the ranks'
+    checkpoint of the hold on other boxes bitwise the same (tests/mpi_stages_check.py)."""
+    _run("mpi_stages_check.py", ranks, specimen)
 
 
 PILE = """# 200 spheres falling into a box (the MPI command-line tests)
@@ -162,26 +163,14 @@ def test_without_id_sorted_rows_several_ranks_agree_to_round_off(tmp_path):
     assert 0 < difference < 1e-3 * 0.0008, difference
 
 
-def test_what_the_distributed_runner_refuses_and_how_it_cuts():
-    from warpdem.parallel.run import _refuse_unsupported, launched_on_several_ranks, parse_grid
-    from warpdem.scene_toml import scene_from_text
+def test_how_the_distributed_runner_cuts():
+    from warpdem.parallel.run import launched_on_several_ranks, parse_grid
 
-    scene = scene_from_text(PILE, name="pile.toml")
     assert parse_grid("2x1x2", 4) == (2, 1, 2) and parse_grid(None, 4) is None
     with pytest.raises(ValueError, match="3 boxes for 4 MPI ranks"):
         parse_grid("3x1x1", 4)
     with pytest.raises(ValueError, match="KXxKYxKZ"):
         parse_grid("2x2", 4)
-    scene.add_mesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], "glass", triangles=[[0, 1, 2]])
-    scene.add_superquadrics([[0.05, 0.005, 0.02]], (0.001, 0.0008, 0.0006), exponents=(1.0, 1.0), material="glass")
-    scene.add_box((-0.01, -0.01, -0.01), (0.02, 0.02, 0.05), "glass", specimen=True)
-    scene.stages = [{"name": "consolidate", "procedure": "isotropic_compression", "p0": 5e4}]
-    _refuse_unsupported(scene)  # planes, meshes, superquadrics, a specimen box and stages are covered
-    cell = scene_from_text(PILE, name="pile.toml")
-    cell.planes.clear()
-    cell.set_domain((0, 0, 0), (0.012, 0.012, 0.03), periodic=(True, True, True), deformable=True)
-    with pytest.raises(ValueError, match="deformable periodic cell"):
-        _refuse_unsupported(cell)
     assert launched_on_several_ranks() in (False, True)  # (depends on how pytest was started)
 
 

@@ -6,8 +6,9 @@ rate = dL/dt / L per axis; positions drift with the field as well as their own v
 contact sees its partner's image move with the field by rate * d (the Lees-Edwards-type offset of
 a deforming periodic box, here for normal strains). Each step writes every particle's share of
 sum_c d (x) f, of the affine stiffness sum_c k d^4 / |d|^2 and of the damping (diagonals); a
-reduction kernel sums them in fixed order and int64 fixed point (the same bits in any thread
-order), and a one-thread kernel sets the next step's rates. Per axis:
+reduction kernel sums them in int64 fixed point, each particle's share converted by itself (the
+same bits in any order, and over MPI ranks the ranks' sums add up to one rank's), and a
+one-thread kernel sets the next step's rates. Per axis:
 
 - **stress**: the compression strain rate is gain (sigma_target - sigma) / (E dt + C), with E and
   C the cell's affine stiffness modulus and damping for that axis: one step closes ``gain`` of the
@@ -29,36 +30,43 @@ import warp as wp
 
 from . import status as st
 from .errors import check_range
-from .wall_control import parse_axis_control
+from .wall_control import default_max_speed, parse_axis_control
 
 AXES = "xyz"
 FIXED, STRESS, STRAIN_RATE = 0, 1, 2
-CHUNK = 256  # particles summed in order by one thread of the reduction
+CHUNK = 256  # particles one thread of the reduction sums
 MAX_BLOCK_STRAIN = 0.01  # the host re-grids between blocks, so a block may strain the cell this much at most
 
 
 @functools.cache
 def cell_control_kernels(ft):
     vec3 = wp.types.vector(3, ft)
+    vec3_int64 = wp.types.vector(3, wp.int64)
 
     @wp.kernel(module="unique", enable_backward=False)
     def reduce_cell_load(
         cell_load: wp.array2d(dtype=vec3),  # (3, N): stress, stiffness, damping diagonals per particle
+        particle_id: wp.array(dtype=wp.int32),  # scene index of each (sorted) particle
+        ghost_start: int,  # the first ghost's scene index (particle_count: none)
         inverse_units: wp.vec3d,
         particle_count: int,
         status: wp.array(dtype=wp.int32),
         sums: wp.array2d(dtype=wp.int64),  # (3, 3): quantity, axis
     ):
+        # each particle's share goes into fixed point by itself, so the sums are the same bits
+        # however the particles are sorted or spread over MPI ranks (ghosts are another rank's)
         t = wp.tid()
         if status[st.FROZEN] != 0:
             return
         for q in range(3):
-            total = wp.vec3d()
+            total = vec3_int64()
             for i in range(t * CHUNK, wp.min((t + 1) * CHUNK, particle_count)):
-                v = cell_load[q, i]
-                total = total + wp.vec3d(wp.float64(v[0]), wp.float64(v[1]), wp.float64(v[2]))
+                if particle_id[i] < ghost_start:
+                    v = cell_load[q, i]
+                    for a in range(3):
+                        total[a] = total[a] + wp.int64(wp.float64(v[a]) * inverse_units[q])
             for a in range(3):
-                wp.atomic_add(sums, q, a, wp.int64(total[a] * inverse_units[q]))
+                wp.atomic_add(sums, q, a, total[a])
 
     @wp.kernel(module="unique", enable_backward=False)
     def control_cell(
@@ -114,8 +122,10 @@ class CellControl:
 
     def __init__(self, model):
         dev = model.device
-        r = model.radius_max
         force, stiffness, damping = model.load_units
+        # their length (the largest radius they were made for): over MPI ranks every rank's
+        # Simulation has the whole scene's load units, not its own particles' largest radius
+        r = force / stiffness
         self.units = (force * r, stiffness * r * r, damping * r * r)  # one count of sum d f, k d^2, c d^2
         n = model.particle_count
         self.cell_load = wp.zeros((3, n), dtype=model.vec3, device=dev)
@@ -142,9 +152,14 @@ class PeriodicCell:
         self._control = sim.solver.cell_control
         self._modes = {a: ("fixed", 0.0) for a in AXES}
         self.gain = 0.5
-        self.max_strain_rate = min(0.01 * sim.model.radius_min / sim.dt_critical / float(self.spans().min()),
-                                   self._rate_limit())
+        self.max_strain_rate = self.default_max_strain_rate(sim.model.radius_min, sim.dt_critical)
         self._write_settings()
+
+    def default_max_strain_rate(self, radius_min: float, dt_critical: float) -> float:
+        """The servo's default strain-rate limit [1/s] for a scene's smallest radius [m] and
+        critical time step [s]: the box servo's default speed over the shortest cell length,
+        within the between-block grid check's limit."""
+        return min(default_max_speed(radius_min, dt_critical) / float(self.spans().min()), self._rate_limit())
 
     def control(self, stress: dict | None = None, strain_rate: dict | None = None) -> None:
         """Per axis: stress {axis: Pa} or strain_rate {axis: 1/s, positive = shortening}; the

@@ -25,6 +25,7 @@ from .mesh_kernels import INITIAL_MESH_CAPACITY, MESH_SLOTS, mesh_candidate_kern
 from .model import Model, State
 
 MAX_CELLS_PER_PARTICLE = 4  # the grid is coarsened beyond this many cells per particle
+DEFORMING_CELL_ROOM = 1.1  # a deforming periodic cell's grid cells, in interaction ranges
 INITIAL_CAPACITY = 16
 GROWTH = 1.25
 
@@ -43,11 +44,13 @@ class CellGrid:
 
     @classmethod
     def build(cls, model: Model, skin: float, radius_max: float | None = None) -> "CellGrid":
-        """The grid for interaction range 2 radius_max + skin (default: the model's largest radius)."""
+        """The grid for interaction range 2 radius_max + skin (default: the model's largest radius);
+        a deforming cell's has cells 10 % longer than that, so that a few blocks of its strain need
+        no new grid (Solver._follow_cell)."""
         reach = 2.0 * (model.radius_max if radius_max is None else radius_max) + skin
         extent = np.maximum(model.domain_hi - model.domain_lo, reach)
         budget = max(4096, MAX_CELLS_PER_PARTICLE * model.particle_count)
-        cell = reach
+        cell = DEFORMING_CELL_ROOM * reach if model.config.deforming_cell else reach
         while True:
             dims = [
                 max(1, int(math.floor(extent[a] / cell))) if model.periodic[a] else max(1, int(math.ceil(extent[a] / cell)))

@@ -5,10 +5,11 @@ A ghost is a read-only copy of a particle another MPI rank integrates (``Simulat
 the scene's last G particles). After each step its owner's new state (and a superquadric's
 orientation) arrives on the host in scene order; one kernel over the particles writes it into
 the sorted state (a ghost's sorted slot is wherever the last rebuild put it) and raises the
-rebuild flag when a ghost moved more than skin / 2 from where the last rebuild saw it - the
-step's own trigger for the others. No array is read back to the host. The other way, one kernel
-gathers the rows a rank's neighbours hold as ghosts (by scene index) from the sorted state, so
-only those rows come back to the host for the exchange.
+rebuild flag when a ghost moved past the step's own trigger for the others (skin / 2 from where
+the last rebuild saw it; in a deforming cell, beyond the cell's homogeneous motion). No array is
+read back to the host. The other way, one kernel gathers the rows a rank's neighbours hold as
+ghosts (by scene index) from the sorted state, so only those rows come back to the host for the
+exchange.
 """
 
 import functools
@@ -16,18 +17,19 @@ import functools
 import numpy as np
 import warp as wp
 
-from .laws import make_minimum_image
+from .laws import make_moved_past_skin
 
 
 @functools.cache
-def make_set_ghosts_kernel(ft, periodic: tuple):
+def make_set_ghosts_kernel(ft, periodic: tuple, deforming: bool):
     vec3 = wp.types.vector(3, ft)
-    minimum_image = make_minimum_image(ft, periodic)
+    moved_past_skin = make_moved_past_skin(ft, periodic, deforming)
 
     @wp.kernel(module="unique", enable_backward=False)
     def set_ghosts(particle_id: wp.array(dtype=wp.int32), ghost_start: int, ghosts: int,
-                   xvw: wp.array(dtype=vec3), reference_position: wp.array(dtype=vec3),
-                   box_length: vec3, trigger: ft, position: wp.array(dtype=vec3), velocity: wp.array(dtype=vec3),
+                   xvw: wp.array(dtype=vec3), reference_position: wp.array(dtype=vec3), domain_lo: vec3,
+                   box_length: vec3, cell: wp.array(dtype=vec3), reach: ft, trigger: ft,
+                   position: wp.array(dtype=vec3), velocity: wp.array(dtype=vec3),
                    angular_velocity: wp.array(dtype=vec3), rebuild_flag: wp.array(dtype=wp.int32)):
         # xvw: the ghosts' positions, then velocities, then angular velocities (3 G rows)
         i = wp.tid()
@@ -38,8 +40,10 @@ def make_set_ghosts_kernel(ft, periodic: tuple):
         position[i] = x
         velocity[i] = xvw[ghosts + row]
         angular_velocity[i] = xvw[2 * ghosts + row]
-        moved = minimum_image(x - reference_position[i], box_length)
-        if wp.dot(moved, moved) > trigger:
+        box = box_length
+        if wp.static(deforming):  # the cell's lengths after the step just taken (and at the last rebuild)
+            box = cell[0]
+        if moved_past_skin(x, reference_position[i], domain_lo, box, cell[2], reach, trigger):
             rebuild_flag[0] = 1
 
     return set_ghosts
@@ -106,10 +110,12 @@ class GhostWriter:
         key = (id(state.position), id(solver.neighbors.reference_position))
         if key not in self._launches:
             ft, dev = m.config.float_type, m.device
-            launches = [wp.launch(make_set_ghosts_kernel(ft, tuple(m.periodic)), m.particle_count,
+            kernel = make_set_ghosts_kernel(ft, tuple(m.periodic), m.config.deforming_cell)
+            launches = [wp.launch(kernel, m.particle_count,
                                   inputs=[state.particle_id, m.ghost_start, self.count, self.motion,
-                                          solver.neighbors.reference_position, m.vec3(*m.box_length),
-                                          ft(solver._trigger)],
+                                          solver.neighbors.reference_position, m.vec3(*m.domain_lo),
+                                          m.vec3(*m.box_length), m.cell,
+                                          ft(2.0 * m.radius_max + solver.neighbors.skin), ft(solver._trigger)],
                                   outputs=[state.position, state.velocity, state.angular_velocity, solver.rebuild_flag],
                                   device=dev, record_cmd=True)]
             if m.config.superquadrics:

@@ -15,6 +15,7 @@ The normal law and the tangential and rolling sub-laws are separate functions co
 """
 
 
+import functools
 from dataclasses import dataclass
 
 import warp as wp
@@ -148,3 +149,29 @@ def make_minimum_image(ft, periodic):
         return r
 
     return minimum_image
+
+
+@functools.cache
+def make_moved_past_skin(ft, periodic, deforming: bool):
+    """Build ``moved_past_skin(x, reference, lo, box_now, reference_box, reach, half_skin_squared)``:
+    whether a particle at ``x`` [m] moved so far from where the last rebuild saw it
+    (``reference``) that the neighbour list must be rebuilt. In a fixed box: more than skin / 2.
+    In a deforming periodic cell (lengths ``box_now``, and ``reference_box`` at the last rebuild)
+    the list stays valid under the homogeneous part of the motion up to the strain's change of
+    the pair distances (<= strain * ``reach``, the interaction range); the rest is the particle's
+    own, so: own displacement + strain * reach > skin / 2."""
+    vec3 = wp.types.vector(3, ft)
+    minimum_image = make_minimum_image(ft, periodic)
+
+    @wp.func
+    def moved_past_skin(x: vec3, reference: vec3, lo: vec3, box_now: vec3, reference_box: vec3, reach: ft,
+                        half_skin_squared: ft):
+        if wp.static(not deforming):
+            moved = minimum_image(x - reference, box_now)
+            return wp.dot(moved, moved) > half_skin_squared
+        scale = wp.cw_div(box_now, reference_box)
+        own = minimum_image(x - lo - wp.cw_mul(reference - lo, scale), box_now)
+        strain = wp.max(wp.max(wp.abs(scale[0] - ft(1.0)), wp.abs(scale[1] - ft(1.0))), wp.abs(scale[2] - ft(1.0)))
+        return wp.length(own) + strain * reach > wp.sqrt(half_skin_squared)
+
+    return moved_past_skin

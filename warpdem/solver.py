@@ -91,17 +91,19 @@ class Solver:
                                        dtype=model.vec3, device=dev)
         self._graphs = {}  # (parity, length) -> captured graph
         self.regrowths = 0  # neighbour-list (or mesh-candidate) reallocations so far
+        self.regrids = 0  # new cell grids as a deforming periodic cell changed its lengths (_follow_cell)
         self._launches = None
-        self._wall_control_now = None
+        self._specimen_control_now = None
         self._refresh_launches = [None, None]
         # layout of the superquadric pair pass: None: the entries to solve compacted into a work
         # list on a GPU (every lane of a warp then has a solve), one thread per row on a CPU;
         # 0: compacted anywhere; k > 0: k threads per row. Set it before the first step, or call
         # _invalidate() after.
         self.pair_threads_per_row = None
-        # True: the specimen walls' control is not launched after each step; the caller launches
-        # it (control_walls_now) after each single step (warpdem.parallel sums the loads first)
-        self.walls_controlled_outside = False
+        # True: the specimen's control (a box's walls, a cell's rates) is not launched after each
+        # step; the caller launches it (control_specimen_now) after each single step
+        # (warpdem.parallel sums the loads first)
+        self.specimen_controlled_outside = False
         # squared displacement that triggers a rebuild; negative: every step
         self._trigger = -1.0 if rebuild_every_step else (0.5 * self.neighbors.skin) ** 2
         # the same for a mesh's travel [m] (its half: particle and mesh each move up to skin / 2)
@@ -181,33 +183,45 @@ class Solver:
 
     def _record_control_launches(self):
         """The specimen's update after each step, as (launch, takes block_step): the walls of a
-        specimen box, or the reduction and the rates of a deformable cell (empty without either)."""
+        specimen box, or the reduction and the rates of a deformable cell (empty without either).
+        With ``specimen_controlled_outside`` the control itself is left to control_specimen_now
+        (a cell's reduction stays: it is this Simulation's own part of the loads)."""
         wc, cc, m = self.wall_control, self.cell_control, self.model
-        if wc is not None and self.walls_controlled_outside:
-            return []  # control_walls_now, after the caller has summed the loads (warpdem.parallel)
         if cc is not None:
-            return [
-                (wp.launch(cc.reduce_kernel, cc.chunks,
-                           inputs=[cc.cell_load, wp.vec3d(*(1.0 / u for u in cc.units)), m.particle_count,
-                                   self.status],
-                           outputs=[cc.sums], device=m.device, record_cmd=True), False),
-                (wp.launch(cc.control_kernel, 1,
-                           inputs=[cc.sums, wp.vec3d(*cc.units), cc.mode, cc.target, cc.settings, cc.length,
-                                   cc.measured, m.cell, wp.float64(self.dt), self.status],
-                           device=m.device, record_cmd=True), False),
-            ]
-        if wc is not None:
-            return [(self._launch_wall_control(record_cmd=True), True)]
+            reduce = wp.launch(cc.reduce_kernel, cc.chunks,
+                               inputs=[cc.cell_load, self._views[0][0].particle_id, m.ghost_start,
+                                       wp.vec3d(*(1.0 / u for u in cc.units)), m.particle_count, self.status],
+                               outputs=[cc.sums], device=m.device, record_cmd=True)
+            if self.specimen_controlled_outside:
+                return [(reduce, False)]
+            return [(reduce, False), (self._launch_specimen_control(record_cmd=True), False)]
+        if wc is not None and not self.specimen_controlled_outside:
+            return [(self._launch_specimen_control(record_cmd=True), True)]
         return []
 
-    def _launch_wall_control(self, record_cmd: bool = False):
-        """The specimen walls' update for the step just taken (block_step 0: the clock's step)."""
-        wc, m = self.wall_control, self.model
+    def _launch_specimen_control(self, record_cmd: bool = False):
+        """The specimen's update for the step just taken from its summed loads: the walls of a
+        specimen box (block_step 0: the clock's step) or the rates of a deformable cell."""
+        wc, cc, m = self.wall_control, self.cell_control, self.model
+        if cc is not None:
+            return wp.launch(cc.control_kernel, 1,
+                             inputs=[cc.sums, wp.vec3d(*cc.units), cc.mode, cc.target, cc.settings, cc.length,
+                                     cc.measured, m.cell, wp.float64(self.dt), self.status],
+                             device=m.device, record_cmd=record_cmd)
         return wp.launch(wc.kernel, 1,
                          inputs=[wc.wall_load, wc.box_walls, wc.mode, wc.target, wc.settings, wc.drift, wc.position,
                                  wc.measured, m.wall_origin, m.wall_normal, m.wall_velocity, self.clock,
                                  wp.float64(self.dt), 0, self.status],
                          device=m.device, record_cmd=record_cmd)
+
+    @property
+    def specimen_load_sums(self):
+        """The int64 fixed-point sums of the specimen's loads the control reads (the walls'
+        ``wall_load``, a cell's ``sums``; None without a specimen): over MPI ranks each rank's
+        hold its own particles' part, which the caller sums before control_specimen_now."""
+        if self.cell_control is not None:
+            return self.cell_control.sums
+        return None if self.wall_control is None else self.wall_control.wall_load
 
     def _record_pair_launches(self):
         """The superquadric pair pass for each parity: a list of launches (empty without
@@ -261,13 +275,16 @@ class Solver:
                                            device=m.device, record_cmd=True)])
         return launches
 
-    def control_walls_now(self) -> None:
-        """The specimen walls' update for the step just taken, outside the step's launches (with
-        ``walls_controlled_outside``: over MPI ranks the caller first sums each rank's wall loads,
-        ``wall_control.wall_load``); the same launch as inside them."""
-        if self._wall_control_now is None:  # recorded once: its arguments never change
-            self._wall_control_now = self._launch_wall_control(record_cmd=True)
-        self._wall_control_now.launch()
+    def control_specimen_now(self, step: int) -> None:
+        """The specimen's update for the step just taken, outside the step's launches (with
+        ``specimen_controlled_outside``: over MPI ranks the caller first sums each rank's
+        ``specimen_load_sums``); the same launch as inside them. A deforming cell's host view and
+        grid then follow it, as after a block (``step``: the steps done)."""
+        if self._specimen_control_now is None:  # recorded once: its arguments never change
+            self._specimen_control_now = self._launch_specimen_control(record_cmd=True)
+        self._specimen_control_now.launch()
+        if self.cell_control is not None:
+            self._follow_cell(step)
 
     def _launch_steps(self, count: int) -> None:
         """Launch ``count`` steps from the current parity (no host synchronisation)."""
@@ -312,7 +329,7 @@ class Solver:
     def _invalidate(self) -> None:
         self._graphs = {}
         self._launches = None
-        self._wall_control_now = None  # recorded launches outside the step's (control_walls_now,
+        self._specimen_control_now = None  # recorded launches outside the step's (control_specimen_now,
         self._refresh_launches = [None, None]  # refresh_packed per parity)
 
     # ------------------------------------------------------------------ public
@@ -361,7 +378,7 @@ class Solver:
             if not s[st.FROZEN]:
                 done += block
                 self.steps_done = done
-                if self.cell_control is not None:
+                if self.cell_control is not None and not self.specimen_controlled_outside:
                     self._follow_cell(start_step + done)
                 continue
             completed = int(min(s[st.OVERFLOW_STEP], s[st.BAD_STEP]))
@@ -388,8 +405,8 @@ class Solver:
         reach = 2.0 * m.radius_max + nl.skin
         cell = lengths / np.array(nl.grid.dims)
         if cell.min() < 1.02 * reach or cell.max() > 2.5 * reach:  # a block strains < 1 % (cell_control)
-            # cells for 10 % more than the range: the next few blocks of strain need no new grid
-            nl.regrid(0.5 * (1.1 * reach - nl.skin))
+            nl.regrid(m.radius_max)  # (with room: detection.DEFORMING_CELL_ROOM)
+            self.regrids += 1
             self._invalidate()
             self.rebuild_now(step)
 

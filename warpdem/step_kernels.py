@@ -30,7 +30,7 @@ from . import status as st
 from .contact_funcs import make_contact_funcs
 from .contact_masks import mask_bit, spring_may_be_set
 from .contact_params import PAIR_PARAM_COUNT, SPHERE_INERTIA_FACTOR
-from .laws import KernelConfig, make_minimum_image
+from .laws import KernelConfig, make_minimum_image, make_moved_past_skin
 from .mesh_kernels import MESH_SLOTS, make_mesh_contacts
 from .step_tuning import StepTuning, make_packed_load, make_packed_store
 from .superquadric_forces import make_superquadric_forces
@@ -55,6 +55,7 @@ def step_kernels(cfg: KernelConfig, tuning: StepTuning = StepTuning()):
         step_options["module_options"] = {"fast_math": True}
     params_t = wp.types.vector(PAIR_PARAM_COUNT, ft)
     minimum_image = make_minimum_image(ft, cfg.periodic)
+    moved_past_skin = make_moved_past_skin(ft, cfg.periodic, cfg.deforming_cell)
     quat = wp.types.quaternion(ft)
     sq = cfg.superquadrics
     sq_rotate = make_superquadric_forces(cfg).rotate
@@ -371,18 +372,8 @@ def step_kernels(cfg: KernelConfig, tuning: StepTuning = StepTuning()):
         if wp.static(packed_motion):
             store_packed(motion_out, 2 * i, vec4(v_new[0], v_new[1], v_new[2], w_new[0]))
             store_packed(motion_out, 2 * i + 1, vec4(w_new[1], w_new[2], ft(0.0), ft(0.0)))
-        if wp.static(not cfg.deforming_cell):
-            moved = minimum_image(x_new - reference_position[i], box_length)
-            if wp.dot(moved, moved) > half_skin_squared:
-                rebuild_flag[0] = 1
-        else:
-            # the list stays valid under the homogeneous part of the motion up to the strain's
-            # change of the pair distances (<= strain * reach); the rest is this particle's own
-            scale = wp.cw_div(box_new, cell[2])
-            own = minimum_image(x_new - domain_lo - wp.cw_mul(reference_position[i] - domain_lo, scale), box_new)
-            strain = wp.max(wp.max(wp.abs(scale[0] - ft(1.0)), wp.abs(scale[1] - ft(1.0))), wp.abs(scale[2] - ft(1.0)))
-            if wp.length(own) + strain * cell_reach > wp.sqrt(half_skin_squared):
-                rebuild_flag[0] = 1
+        if moved_past_skin(x_new, reference_position[i], domain_lo, box_new, cell[2], cell_reach, half_skin_squared):
+            rebuild_flag[0] = 1
 
     @wp.kernel(module="unique", enable_backward=False)
     def evaluate_contacts(

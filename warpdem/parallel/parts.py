@@ -220,11 +220,11 @@ def write_checkpoint(run, path: Path, scene_text: str) -> None:
     (rank 0 also writes the index ``path``)."""
     comm, rank = run.comm, run.comm.Get_rank()
     state = run._owned_state()
-    box = None
-    if run.specimen is not None:  # the walls' state (the same on every rank)
-        from .specimen import box_state
+    specimen = None
+    if run.specimen is not None:  # the specimen's state (the same on every rank)
+        from .specimen import specimen_state
 
-        box = box_state(run.sim)
+        specimen = specimen_state(run.sim)
     history = run.owned_history(state["id"])
     with h5py.File(part_path(path, rank), "w") as f:
         f.attrs.update(rank=rank, step=run.step_count)
@@ -243,10 +243,10 @@ def write_checkpoint(run, path: Path, scene_text: str) -> None:
             if run.fluid is not None:  # the whole fluid (every rank holds the same)
                 for name, value in run.fluid.state_arrays().items():
                     f[name] = value
-            if box is not None:
-                from .specimen import write_box_state
+            if specimen is not None:
+                from .specimen import write_specimen_state
 
-                write_box_state(f.create_group("specimen"), box)
+                write_specimen_state(f.create_group("specimen"), specimen)
         tmp.replace(path)
     comm.Barrier()
 
@@ -257,7 +257,7 @@ def read_checkpoint(path: Path) -> dict:
     (the wall loads' fixed point the run kept since its start), ``scene`` (text),
     ``state`` (fields by particle id), ``history`` (every part's rows) and ``fluid`` (the fluid's
     state arrays, :meth:`coupling.coupled.FluidCoupling.state_arrays`; None without one) and
-    ``specimen`` (the specimen walls' state, :func:`.specimen.box_state`; None without)."""
+    ``specimen`` (the specimen box's or cell's state, :func:`.specimen.specimen_state`; None without)."""
     with h5py.File(path, "r") as f:
         if f.attrs.get("format") != CHECKPOINT_FORMAT:
             raise ValueError(f"{path}: not a distributed warpdem checkpoint (format {f.attrs.get('format')!r}); "
@@ -267,11 +267,11 @@ def read_checkpoint(path: Path) -> dict:
         load_units = tuple(json.loads(f.attrs["load_units"])) if "load_units" in f.attrs else None
         parts = json.loads(f.attrs["parts"])
         fluid = {f"fluid/{name}": value[()] for name, value in f["fluid"].items()} if "fluid" in f else None
-        box = None
+        specimen = None
         if "specimen" in f:
-            from .specimen import read_box_state
+            from .specimen import read_specimen_state
 
-            box = read_box_state(f["specimen"])
+            specimen = read_specimen_state(f["specimen"])
     pieces, histories = [], []
     for name in parts:
         with h5py.File(path.with_name(name), "r") as f:
@@ -292,7 +292,7 @@ def read_checkpoint(path: Path) -> dict:
     history = {k: np.concatenate([h[k] for h in histories]) for k in histories[0]}
     return {"step": int(meta["step"]), "dt": float(meta["dt"]), "skin": float(meta["skin"]), "grid": grid,
             "load_units": load_units,
-            "scene": str(meta["scene"]), "state": state, "history": history, "fluid": fluid, "specimen": box}
+            "scene": str(meta["scene"]), "state": state, "history": history, "fluid": fluid, "specimen": specimen}
 
 
 __all__ = ["ResultsPart", "merge_results", "read_checkpoint", "write_checkpoint", "write_results_index"]

@@ -8,9 +8,9 @@ rank plus an index, merged into the ordinary results file at the end (:mod:`.par
 checkpoint is one part per rank plus an index (at the end, every ``[output] checkpoint_interval``
 and on SIGINT / SIGTERM), and ``--resume`` restarts from it on any number of ranks. A pore fluid
 is held whole by every rank (:mod:`.fluid`); rank 0 writes its fields; a specimen box's walls are
-moved on the loads of every rank's particles (:mod:`.specimen`). A scene's ``[[stages]]`` run
-through :func:`run_distributed_stages` (the element-test procedures on the whole scene,
-:mod:`.whole_scene`). A deformable periodic cell is not covered yet: refused with the reason.
+moved, and a deformable periodic cell strained, on the loads of every rank's particles
+(:mod:`.specimen`). A scene's ``[[stages]]`` run through :func:`run_distributed_stages` (the
+element-test procedures on the whole scene, :mod:`.whole_scene`).
 """
 
 from __future__ import annotations
@@ -74,13 +74,6 @@ def check_run_keys(run: dict, also=()) -> None:
                          f"{', '.join(RUN_KEYS + tuple(also))})")
 
 
-def _refuse_unsupported(scene) -> None:
-    if scene.domain is not None and scene.domain.deformable:
-        raise ValueError("mpirun: the scene has a deformable periodic cell, which the distributed runner does not "
-                         "cover yet (spheres and superquadrics with plane and mesh walls, periodic or not, a specimen "
-                         "box, a pore fluid, [[stages]]; docs/parallel.md); run it on one rank")
-
-
 def _rank_device(comm, device: str) -> str:
     """This rank's device: ``"cuda"`` spreads a host's ranks over its GPUs (:func:`rank_device`)."""
     if device != "cuda":
@@ -103,7 +96,6 @@ def run_distributed_stages(scene, device, out_dir: Path, from_stage=None, progre
     from ..stages import run_stages
 
     comm = MPI.COMM_WORLD
-    _refuse_unsupported(scene)
     if comm.Get_rank() != 0:  # every rank reaches the same measures and warnings: rank 0 speaks for all
         import warnings
 
@@ -127,7 +119,6 @@ def run_distributed(scene, device, out_dir: Path, progress: bool = True, duratio
     comm = MPI.COMM_WORLD
     rank, ranks = comm.Get_rank(), comm.Get_size()
     say = print if rank == 0 else (lambda *a, **k: None)
-    _refuse_unsupported(scene)
     boxes = parse_grid(grid, ranks)
     run = dict(scene.run_settings)
     check_run_keys(run)

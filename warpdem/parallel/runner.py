@@ -25,6 +25,7 @@ in another order), and bitwise with rows sorted by particle id (``rows_by_id`` i
 """
 
 import copy
+import dataclasses
 import time
 
 import numpy as np
@@ -51,13 +52,14 @@ class DistributedSimulation(WholeScene):
     ``dt`` / ``dt_factor`` / ``skin`` as for :class:`warpdem.Simulation` (the same on every
     rank); spheres and superquadrics, plane walls and mesh walls, a specimen box (``specimen``:
     its walls controlled over the ranks), a pore fluid (``fluid``: the whole fluid, on every
-    rank); no deformable periodic cell yet. A restart passes the contact
+    rank), a deformable periodic cell (its control over the ranks as the box's; the cuts follow
+    the cell at each re-decomposition). A restart passes the contact
     ``history`` (:mod:`warpdem.parallel.history`, by particle id: each rank keeps the rows of its
     particles), the ``step_count`` the scene's state is at, with superquadrics their
     ``angular_momenta`` (N, 3) (recomputed from the angular velocities they would lose bits) and
     with a fluid the ``external_force`` (N, 3) it held on each particle [N] (then restore the
-    fluid's state: ``fluid.restore_state_arrays``), with a specimen box its walls' ``box_state``
-    (:func:`warpdem.parallel.specimen.box_state`) and its ``load_units``.
+    fluid's state: ``fluid.restore_state_arrays``), with a specimen box or cell its
+    ``specimen_state`` (:func:`warpdem.parallel.specimen.specimen_state`) and the ``load_units``.
 
     The whole scene reads and is controlled as one Simulation (:class:`.whole_scene.WholeScene`:
     contacts, positions, kinetic energy, ``scale_radii``, ``set_friction``, ``current_scene``,
@@ -65,12 +67,9 @@ class DistributedSimulation(WholeScene):
     run on it as on a Simulation."""
 
     def __init__(self, comm, scene, grid=None, axis=None, device="cpu", dt=None, dt_factor: float = 0.2, skin=None,
-                 history=None, step_count: int = 0, angular_momenta=None, external_force=None, box_state=None,
-                 load_units=None):
+                 history=None, step_count: int = 0, angular_momenta=None, external_force=None,
+                 specimen_state=None, load_units=None):
         p = scene.particles
-        if scene.domain is not None and scene.domain.deformable:
-            raise ValueError("DistributedSimulation: a deformable periodic cell is not covered yet (its images "
-                             "move with the cell); run it on one rank")
         self.superquadrics = bool(p.is_superquadric.any())
         self.motion = FIELDS + (ROTATION if self.superquadrics else ())
         self.comm, self.scene, self.device = comm, scene, device
@@ -83,7 +82,8 @@ class DistributedSimulation(WholeScene):
         self.periodic = tuple(bool(domain is not None and domain.periodic[a]) for a in range(3))
         lo = p.position.min(axis=0) - self.halo if domain is None else np.asarray(domain.lo, dtype=np.float64)
         hi = p.position.max(axis=0) + self.halo if domain is None else np.asarray(domain.hi, dtype=np.float64)
-        self.bounds = (lo.astype(np.float64), hi.astype(np.float64))
+        self.bounds = (lo.astype(np.float64), hi.astype(np.float64))  # a deforming cell's follow it
+        self.deforming = bool(domain is not None and domain.deformable)
         self._whole_scene_setup()
         size = comm.Get_size()
         if grid is None:
@@ -112,9 +112,14 @@ class DistributedSimulation(WholeScene):
         # after scale_radii passes them: the grown scene would give others)
         self.load_units = load_units_of(scene) if load_units is None else tuple(load_units)
         self.reducer = RankReducer(comm)  # sums of the fluid's and the walls' fixed-point deposits
-        self.specimen = None  # the specimen box's walls, controlled over the ranks (parallel/specimen.py)
-        self._box_state = box_state  # the walls' state for the next local Simulations (None: the scene's)
-        if scene.specimen_walls is not None:
+        self.specimen = None  # the specimen box or cell, controlled over the ranks (parallel/specimen.py)
+        # the specimen's state for the next local Simulations (None: the scene's)
+        self._specimen_state = specimen_state
+        if self._specimen_state is not None and self.deforming:
+            from .specimen import cell_lengths
+
+            self.bounds = (lo, lo + cell_lengths(self._specimen_state))
+        if scene.specimen_walls is not None or self.deforming:
             from .specimen import DistributedSpecimen
 
             self.specimen = DistributedSpecimen(self)
@@ -145,7 +150,7 @@ class DistributedSimulation(WholeScene):
         run = cls(comm, scene, grid=grid, device=device, dt=saved["dt"], skin=saved["skin"],
                   history=saved["history"], step_count=saved["step"],
                   angular_momenta=saved["state"].get("angular_momentum"),
-                  external_force=saved["state"].get("external_force"), box_state=saved["specimen"],
+                  external_force=saved["state"].get("external_force"), specimen_state=saved["specimen"],
                   load_units=saved["load_units"])
         if run.fluid is not None:
             run.fluid.restore_state_arrays(saved["fluid"])
@@ -191,34 +196,47 @@ class DistributedSimulation(WholeScene):
             if self._friction is not None:  # a friction change for the time being (set_friction)
                 self.sim.set_friction(*self._friction)
             if self.specimen is not None:
-                from .specimen import set_box_state
-
-                self.sim.solver.walls_controlled_outside = True  # after the loads are summed (step)
-                self.sim.solver._invalidate()
-                if self._box_state is not None:  # the walls as the last local Simulation left them
-                    set_box_state(self.sim, self._box_state)
-                else:  # the servo's speed limit of the whole scene (the local one's smallest particle differs)
-                    from ..wall_control import default_max_speed
-
-                    self.sim.specimen.set_servo(max_speed=default_max_speed(float(self.scene.particles.radius.min()),
-                                                                            self.dt_critical))
+                self._start_specimen()
         if self.specimen is not None and self.sim is None:
-            raise ValueError(f"specimen walls over MPI ranks: rank {rank} holds no particle (every rank must, "
-                             "since each moves the walls; use fewer ranks or slabs)")
+            raise ValueError(f"a specimen {'cell' if self.deforming else 'box'} over MPI ranks: rank {rank} holds no "
+                             "particle (every rank must, since each controls the specimen; use fewer ranks or slabs)")
         if self.fluid is not None:
             self.fluid.attach(self.sim)
 
     def _local_scene(self, local: dict):
-        """The scene with ``local``'s particles (owned, then ghosts), their values as they are."""
+        """The scene with ``local``'s particles (owned, then ghosts), their values as they are (and
+        a deforming cell as the bounds have it now)."""
         from ..scene import Particles
 
         scene = copy.deepcopy(self.scene)
+        if self.deforming:
+            scene.domain = dataclasses.replace(scene.domain, hi=tuple(float(h) for h in self.bounds[1]))
         n = len(local["id"])
         orientation = local.get("orientation", np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)))
         scene.particles = Particles()
         scene.particles.append(local["position"], local["velocity"], local["angular_velocity"], local["radius"],
                                local["material"], local["shape"], orientation)
         return scene
+
+    def _start_specimen(self) -> None:
+        """The local Simulation's specimen, controlled over the ranks (``step`` sums the loads
+        first): as the last local Simulation left it, or at the start with the whole scene's servo
+        limit (the local scene's smallest particle and critical time step differ)."""
+        from .specimen import set_specimen_state
+
+        self.sim.solver.specimen_controlled_outside = True
+        self.sim.solver._invalidate()
+        if self._specimen_state is not None:
+            set_specimen_state(self.sim, self._specimen_state)
+            return
+        radius_min = float(self.scene.particles.radius.min())
+        if self.deforming:
+            self.sim.specimen.set_servo(max_strain_rate=self.sim.specimen.default_max_strain_rate(radius_min,
+                                                                                                self.dt_critical))
+        else:
+            from ..wall_control import default_max_speed
+
+            self.sim.specimen.set_servo(max_speed=default_max_speed(radius_min, self.dt_critical))
 
     # ------------------------------------------------------------------ stepping
     def step(self, count: int) -> None:
@@ -228,17 +246,22 @@ class DistributedSimulation(WholeScene):
             if self.fluid is not None and self.step_count % self.fluid.interval == 0:
                 self.fluid.exchange(self.time)  # collective (as Simulation.step does it on one rank)
             t1 = clock()
+            regrids = 0
             if self.sim is not None:
+                solver = self.sim.solver
+                regrids = solver.regrids
                 self.sim.step(1)
-                if self.specimen is not None:  # the walls move on the loads of every rank's particles
-                    self.reducer.sum_int64([self.sim.solver.wall_control.wall_load])
-                    self.sim.solver.control_walls_now()
-                self.sim.solver.rebuild_flag.numpy()  # (the step done: its time is the step's)
+                if self.specimen is not None:  # the walls move, the cell strains, on every rank's particles' loads
+                    self.reducer.sum_int64([solver.specimen_load_sums])
+                    solver.control_specimen_now(self.sim.step_count)
+                solver.rebuild_flag.numpy()  # (the step done: its time is the step's)
             self.step_count += 1
             t2 = clock()
             self._refresh_ghosts()
             t3 = clock()
-            rebuild = self.sim is not None and bool(self.sim.solver.rebuild_flag.numpy()[0])
+            # a new grid (a deforming cell's) rebuilt the local list: every rank re-decomposes, as
+            # the ghosts' halo holds from one decomposition to the next rebuild only
+            rebuild = self.sim is not None and (bool(solver.rebuild_flag.numpy()[0]) or solver.regrids != regrids)
             rebuild = self.comm.allreduce(rebuild, op=_lor())
             t4 = clock()
             if rebuild:
@@ -314,9 +337,11 @@ class DistributedSimulation(WholeScene):
 
     def _redecompose(self) -> None:
         if self.specimen is not None:
-            from .specimen import box_state
+            from .specimen import cell_lengths, specimen_state
 
-            self._box_state = box_state(self.sim)
+            self._specimen_state = specimen_state(self.sim)
+            if self.deforming:  # the cuts span the cell as it is now
+                self.bounds = (self.bounds[0], self.bounds[0] + cell_lengths(self._specimen_state))
         state = self._owned_state()
         history = self.owned_history(state["id"])
         decomposition = self._balanced(state["position"])

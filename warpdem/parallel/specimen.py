@@ -1,75 +1,113 @@
-"""The specimen box of an element test on several MPI ranks.
+"""The specimen of an element test on several MPI ranks: a specimen box or a deformable periodic
+cell.
 
-Each rank's local Simulation sums the loads of its own particles on the six walls (int64 fixed
-point, as one rank does; ghosts add none). After every step the ranks sum these loads
-(:class:`.exchange.RankReducer`: integers, exact in any order) and each launches the same wall-control kernel on
-the same sums (``Solver.control_walls_now``; the step's own launch of it is off), so every rank
-moves the walls as one rank would, bit for bit. At a re-decomposition the walls' whole state
-(:func:`box_state`: the planes' anchors and velocities, the servo's positions, learned drift, last
-loads, modes, targets and settings, and the box's host settings) passes from each rank's old
-local Simulation to its new one. :class:`DistributedSpecimen` is ``DistributedSimulation.specimen``:
-the methods of :class:`warpdem.wall_control.SpecimenBox`, called on every rank alike.
+Each rank's local Simulation sums its own particles' loads in int64 fixed point, as one rank
+does (ghosts add none): a box's loads on its six walls, a cell's stress, stiffness and damping
+sums (``Solver.specimen_load_sums``). After every step the ranks sum these integers
+(:class:`.exchange.RankReducer`: exact in any order) and each launches the same control kernel on
+the same sums (``Solver.control_specimen_now``; the step's own launch of it is off), so every
+rank moves the walls, or strains the cell, as one rank would, bit for bit. At a
+re-decomposition the specimen's whole state (:func:`specimen_state`: the control's device
+arrays, the wall planes or the cell's lengths and rates, and the host settings) passes from each
+rank's old local Simulation to its new one. :class:`DistributedSpecimen` is
+``DistributedSimulation.specimen``: the methods of :class:`warpdem.wall_control.SpecimenBox` or
+:class:`warpdem.cell_control.PeriodicCell`, called on every rank alike.
 """
 
 import copy
 import json
 
 import numpy as np
+import warp as wp
 
 from ..wall_control import host_state, host_state_from_json, host_state_to_json
 
-
-def box_state(sim) -> dict:
-    """The specimen walls' state in ``sim``: host copies of the wall-control arrays, the wall
-    planes (anchors, velocities) and the box's host settings."""
-    wc, m, box = sim.solver.wall_control, sim.model, sim.specimen
-    device = {name: value.numpy().copy() for name, value in vars(wc).items() if hasattr(value, "numpy")}
-    device["wall_origin"], device["wall_velocity"] = m.wall_origin.numpy().copy(), m.wall_velocity.numpy().copy()
-    return {"device": device, "host": host_state(box)}
+# the model's arrays that are part of a specimen's state (names as a checkpoint's index has them)
+MODEL_ARRAYS = {"box": ("wall_origin", "wall_velocity"), "cell": ("cell",)}
+PER_PARTICLE = ("cell_load",)  # a control's arrays of the rank's own particles (rewritten every step)
 
 
-def set_box_state(sim, state: dict) -> None:
-    """Give ``sim``'s specimen walls the ``state`` of :func:`box_state`."""
-    wc, m, box = sim.solver.wall_control, sim.model, sim.specimen
+def _control(sim):
+    solver = sim.solver
+    return ("cell", solver.cell_control) if solver.cell_control is not None else ("box", solver.wall_control)
+
+
+def specimen_state(sim) -> dict:
+    """The specimen's state in ``sim``: host copies of its control's device arrays, of the model's
+    wall planes (anchors, velocities) or the cell's lengths and rates, and the host settings."""
+    kind, control = _control(sim)
+    device = {name: value.numpy().copy() for name, value in vars(control).items()
+              if isinstance(value, wp.array) and name not in PER_PARTICLE}
+    for name in MODEL_ARRAYS[kind]:
+        device[name] = getattr(sim.model, name).numpy().copy()
+    return {"device": device, "host": host_state(sim.specimen)}
+
+
+def set_specimen_state(sim, state: dict) -> None:
+    """Give ``sim``'s specimen the ``state`` of :func:`specimen_state`. A cell's lengths at the
+    last rebuild become its lengths now (``sim`` was built, and its list rebuilt, just now)."""
+    kind, control = _control(sim)
     for name, value in state["device"].items():
-        target = getattr(m, name) if name in ("wall_origin", "wall_velocity") else getattr(wc, name)
-        target.assign(value)
+        if name == "cell":
+            value = np.array(value)
+            value[2] = value[0]
+        (getattr(sim.model, name) if name in MODEL_ARRAYS[kind] else getattr(control, name)).assign(value)
     for key, value in state["host"].items():
-        setattr(box, key, copy.deepcopy(value))
+        setattr(sim.specimen, key, copy.deepcopy(value))
 
 
-def write_box_state(group, state: dict) -> None:
-    """Store a :func:`box_state` in an HDF5 group (a checkpoint's index)."""
+def cell_lengths(state: dict) -> np.ndarray:
+    """A deformable cell's lengths now [m], (3,), from its :func:`specimen_state` (float64)."""
+    return np.array(state["device"]["length"][0], dtype=np.float64)
+
+
+def write_specimen_state(group, state: dict) -> None:
+    """Store a :func:`specimen_state` in an HDF5 group (a checkpoint's index)."""
     for name, value in state["device"].items():
         group[name] = value
     group.attrs["host"] = json.dumps(host_state_to_json(state["host"]))
 
 
-def read_box_state(group) -> dict:
-    """A :func:`box_state` from :func:`write_box_state`'s group."""
+def read_specimen_state(group) -> dict:
+    """A :func:`specimen_state` from :func:`write_specimen_state`'s group."""
     return {"device": {name: value[()] for name, value in group.items()},
             "host": host_state_from_json(json.loads(group.attrs["host"]))}
 
 
 class DistributedSpecimen:
-    """``DistributedSimulation.specimen``: the specimen box over the ranks. Control calls
-    (``control``, ``set_servo``, ``reset_strain``) and read-outs of the walls (``spans``,
-    ``strain``, ``wall_loads``, ...) go to the rank's local box, the same on every rank (call
-    them on all ranks alike); :meth:`stress` takes the wall forces of every rank's contacts."""
+    """``DistributedSimulation.specimen``: the specimen box or periodic cell over the ranks.
+    Control calls (``control``, ``set_servo``, ``reset_strain``) and read-outs of the walls or
+    the cell (``spans``, ``strain``, ``wall_loads``, ``cell_loads``, ...) go to the rank's local
+    specimen, the same on every rank (call them on all ranks alike); the stresses take the whole
+    scene's contacts (gathered, in one rank's order: one rank's stress bit for bit). Collective
+    without ``contacts``."""
 
     def __init__(self, run):
         self._run = run
+        self.is_cell = run.scene.domain is not None and run.scene.domain.deformable
 
     def __getattr__(self, name):
         return getattr(self._run.sim.specimen, name)
 
     def stress(self, contacts: dict | None = None) -> np.ndarray:
-        """Boundary stress per axis (3,) [Pa], as ``SpecimenBox.stress``: from the whole scene's
-        contacts now (gathered, in one rank's order: one rank's stress bit for bit) or the
-        ``contacts`` given (``DistributedSimulation.contacts``). Collective without ``contacts``."""
+        """Normal stress per axis (3,) [Pa], as ``SpecimenBox.stress`` (from the wall forces) or
+        ``PeriodicCell.stress`` (the Love-Weber stress's diagonal)."""
+        if self.is_cell:
+            return np.diag(self.stress_tensor(contacts)).copy()
         run = self._run
         c = run.contacts() if contacts is None else contacts
         return run.sim.specimen.stress_from_wall_forces(run._wall_forces(c))
 
+    def stress_tensor(self, contacts: dict | None = None) -> np.ndarray:
+        """A periodic cell's Love-Weber stress (3, 3) [Pa], as ``PeriodicCell.stress_tensor``."""
+        from ..analysis import love_weber_stress
 
-__all__ = ["DistributedSpecimen", "box_state", "read_box_state", "set_box_state", "write_box_state"]
+        if not self.is_cell:
+            raise AttributeError("stress_tensor: the specimen box reads its stress from the walls (stress())")
+        run = self._run
+        c = run.contacts() if contacts is None else contacts
+        return love_weber_stress(c, run.positions(), self.volume(), separation=run._separation)
+
+
+__all__ = ["DistributedSpecimen", "cell_lengths", "read_specimen_state", "set_specimen_state", "specimen_state",
+           "write_specimen_state"]

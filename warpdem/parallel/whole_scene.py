@@ -104,7 +104,9 @@ class WholeScene:
         return readouts.contact_force_sums(c, self.positions(), self._separation)
 
     def _separation(self, xi: np.ndarray, xj: np.ndarray) -> np.ndarray:
-        return readouts.periodic_separation(xi, xj, self.model.periodic, self.model.box_length)
+        # a deforming cell's lengths now: as a rank's local Simulation has them (every rank's agree)
+        box = self.sim.model.box_length if self.deforming else self.model.box_length
+        return readouts.periodic_separation(xi, xj, self.model.periodic, box)
 
     def _wall_forces(self, c: dict) -> np.ndarray:
         return readouts.wall_force_sums(c, self.model.wall_count)
