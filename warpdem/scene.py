@@ -447,6 +447,17 @@ class Scene:
             self.specimen_walls = walls
         return walls
 
+    def scale_radii(self, factor: float) -> float:
+        """Multiply every sphere's radius by ``factor`` [-] (a specimen grown in place; spheres
+        only: a superquadric's shape is tabled). Returns the checked factor; a running
+        Simulation's ``scale_radii`` does this and then follows on the device."""
+        factor = check_positive("scale_radii factor", factor, "-")
+        if self.particles.is_superquadric.any():
+            raise ValueError("scale_radii: superquadric scenes cannot grow in place (their shapes are tabled); "
+                             "compress them with a specimen box instead")
+        self.particles.radius = self.particles.radius * factor
+        return factor
+
     def set_domain(self, lo, hi, periodic=(False, False, False), deformable: bool = False) -> None:
         """Set the simulation box [lo, hi] [m]; ``periodic`` axes wrap around.
 

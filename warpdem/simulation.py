@@ -102,8 +102,9 @@ class Simulation:
         couple_fluid: False: a scene with a fluid gets the held fluid force in its step but no
             fluid of its own (``fluid`` None); the caller couples one (warpdem.parallel, where
             every rank holds the whole fluid and attaches it to its local Simulation).
-        load_units: the fixed-point units of the specimen walls' load sums (default: from the
-            scene's particles; the ranks of one run pass the whole scene's, so their sums add up).
+        load_units: the fixed-point units of the specimen's load sums, a box's walls' or a
+            deformable cell's (default: from the scene's particles; the ranks of one run pass the
+            whole scene's, so their sums add up; a checkpoint passes those the run started with).
     """
 
     def __init__(
@@ -279,15 +280,11 @@ class Simulation:
         place to a porosity or a stress; see element_tests.radius_expansion). Masses follow (same
         density); the scene's radii are updated to match, the grid and list are rebuilt, and the
         overlaps this creates push the particles apart in the following steps. Spheres only."""
-        factor = check_positive("scale_radii factor", factor, "-")
-        if self.model.config.superquadrics:
-            raise ValueError("scale_radii: superquadric scenes cannot grow in place (their shapes are tabled); "
-                             "compress them with a specimen box instead")
+        factor = self.scene.scale_radii(factor)
         # the device radii are the scene's (float64) in the run's precision, as a new Simulation of
         # the grown scene would have them: a scene, a checkpoint or an MPI rank's part built from it
         # holds the same bits
         p = self.scene.particles
-        p.radius = p.radius * factor
         state = self.solver.state
         grown = p.radius[state.particle_id.numpy()].astype(np.dtype(self.scene.precision))
         state.radius.assign(grown)

@@ -122,12 +122,8 @@ class WholeScene:
     def scale_radii(self, factor: float) -> None:
         """Multiply every sphere's radius by ``factor`` (as ``Simulation.scale_radii``); the halo
         grows with the largest radius, so the ranks re-decompose at once."""
-        factor = check_positive("scale_radii factor", factor, "-")
-        if self.superquadrics:
-            raise ValueError("scale_radii: superquadric scenes cannot grow in place (their shapes are tabled); "
-                             "compress them with a specimen box instead")
+        factor = self.scene.scale_radii(factor)
         p = self.scene.particles
-        p.radius = p.radius * factor
         self._fixed["radius"] = self._fixed["radius"] * factor  # the same bits as the scene's
         self.halo = 2.0 * float(p.radius.max()) + self.skin
         self._refresh_constants()
