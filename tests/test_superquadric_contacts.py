@@ -163,20 +163,25 @@ def test_wall_contact_equals_support_function_for_random_orientations():
             assert np.linalg.norm(c["point"][k][:2] - point[:2]) < 0.02 * max(shape[:3])
 
 
-def _min_overlap(shape_a, shape_b, rot_a, rot_b, d, dirs):
-    """min_n [h_A(n) + h_B(-n) - n.d] over `dirs`, refined around the best (closed-form support)."""
+def _min_overlap(shape_a, shape_b, rot_a, rot_b, d, dirs, starts: int = 16):
+    """min_n [h_A(n) + h_B(-n) - n.d] over `dirs`, refined around each of the `starts` best
+    (closed-form support). Blocky shapes have narrow valleys of delta(n): refined from the best
+    sample alone, the reference once stopped at a local minimum (1.46e-6 m where 4e5 directions,
+    or these restarts, give 6.89e-7 m, the solver's value)."""
     def delta(n):  # noqa: E306
         return (sq.support_distance(n @ rot_a, *shape_a) + sq.support_distance(-n @ rot_b, *shape_b) - n @ d)
     values = delta(dirs)
-    n = dirs[np.argmin(values)]
-    best = values.min()
-    for scale in (0.02, 0.004):
-        trial = n + np.random.default_rng(1).normal(0, scale, (400, 3))
-        trial /= np.linalg.norm(trial, axis=1, keepdims=True)
-        values = delta(trial)
-        if values.min() < best:
-            best, n = values.min(), trial[np.argmin(values)]
-    return best
+    overall = values.min()
+    for n in dirs[np.argsort(values)[:starts]]:
+        best = delta(n[None])[0]
+        for scale in (0.05, 0.02, 0.004, 0.001):
+            trial = n + np.random.default_rng(1).normal(0, scale, (400, 3))
+            trial /= np.linalg.norm(trial, axis=1, keepdims=True)
+            values = delta(trial)
+            if values.min() < best:
+                best, n = values.min(), trial[np.argmin(values)]
+        overall = min(overall, best)
+    return overall
 
 
 def test_contacts_in_a_settling_pile_match_brute_force():

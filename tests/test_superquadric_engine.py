@@ -257,11 +257,16 @@ def test_superquadric_runs_are_bitwise_reproducible(monkeypatch):
     solve compacted into a work list (the GPU layout, here on the CPU; also with its register cap
     option, which only CUDA applies, and split into a midway and a finishing kernel; on CUDA the
     split agrees only to round-off, measured on an H100)."""
+    work_counts = []  # the split solve's (stage 1, stage 2) pair counts half way, in the collisions
+
     def run(pair_threads=None, **kw):  # noqa: E306
         sim = wd.Simulation(_cluster(precision="float32"), device="cpu", **kw)
         sim.solver.pair_threads_per_row = pair_threads
         sim.solver._invalidate()
-        sim.run(duration=0.1)
+        steps = int(round(0.1 / sim.dt))
+        sim.run(steps=steps // 2)  # (two runs: the same bits as one, see Solver.clock)
+        work_counts.append(sim.solver.neighbors.pair_work_count.numpy().copy())
+        sim.run(steps=steps - steps // 2)
         return sim
     a, b, small, threads = run(), run(), run(neighbor_capacity=1), run(pair_threads=3)
     compacted, compacted_small = run(pair_threads=0), run(neighbor_capacity=1, pair_threads=0)
@@ -273,7 +278,7 @@ def test_superquadric_runs_are_bitwise_reproducible(monkeypatch):
     split, split_small = run(pair_threads=0), run(neighbor_capacity=1, pair_threads=0)
     monkeypatch.delenv(ENVIRONMENT_VARIABLE)
     assert capped.solver.tuning.pair_max_registers == 96
-    work_count, finish_count = split.solver.neighbors.pair_work_count.numpy()
+    work_count, finish_count = work_counts[-2]  # the split run's
     assert 0 < finish_count < work_count  # stage 2 ran, on fewer pairs than stage 1
     assert a.solver.rebuild_count > 2
     assert a.solver.neighbors.count.numpy().max() > 3  # rows longer than the stride
