@@ -124,6 +124,27 @@ def test_cuda_specimen_servo_is_reproducible_and_matches_the_cpu(cuda):
     np.testing.assert_allclose(g.specimen.wall_positions(), c.specimen.wall_positions(), rtol=0, atol=1e-9)
 
 
+def test_cuda_periodic_cell_servo_is_reproducible_and_matches_the_cpu(cuda):
+    """A deformable cell's loads are converted particle by particle and summed with integer
+    atomics: two CUDA runs give the same bits, cell lengths included; in float64 the CUDA run
+    follows the CPU run."""
+    from test_periodic_cell import _cloud
+
+    def run(device, precision):
+        sim = wd.Simulation(_cloud(precision=precision), device=device)
+        sim.specimen.control(stress={"x": 5e4, "y": 5e4, "z": 5e4})
+        sim.run(steps=1500)
+        return sim
+
+    a, b = run(cuda, "float32"), run(cuda, "float32")
+    np.testing.assert_array_equal(a.positions(), b.positions())
+    np.testing.assert_array_equal(a.specimen.spans(), b.specimen.spans())
+    assert a.specimen.volumetric_strain() > 0.01  # the servo compressed the cell
+    _needs_cpu_compiler()
+    g, c = run(cuda, "float64"), run("cpu", "float64")
+    np.testing.assert_allclose(g.specimen.spans(), c.specimen.spans(), rtol=0, atol=1e-9)  # as the box walls
+
+
 def test_cuda_coupled_run_is_reproducible_and_matches_the_cpu(cuda):
     # the settling cloud of test_coupling_io on the GPU (Warp and JAX sharing device memory):
     # two CUDA runs are bitwise equal, and the CPU run agrees to round-off (float64 everywhere)
