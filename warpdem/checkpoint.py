@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import warp as wp
 
-from .wall_control import host_state, host_state_from_json, host_state_to_json
+from .wall_control import host_state, host_state_from_json, host_state_to_json, set_host_state
 
 FORMAT = "warpdem-checkpoint"
 FORMAT_VERSION = 2  # 2: mesh walls (candidate lists, mesh rebuild time)
@@ -184,8 +184,7 @@ def load_checkpoint(path, device=None):
         sim.fluid.restore_state_arrays(datasets)
     sim.step_count = settings["step_count"]
     if sim.specimen is not None and "specimen" in settings:
-        for key, value in host_state_from_json(settings["specimen"]).items():
-            setattr(sim.specimen, key, value)
+        set_host_state(sim.specimen, host_state_from_json(settings["specimen"]))
     sim._refresh_particle_constants()
     from .safety import EnergyWatch
 

@@ -154,6 +154,12 @@ def host_state(box) -> dict:
     return {k: copy.deepcopy(getattr(box, k)) for k in box.HOST_STATE}
 
 
+def set_host_state(box, state: dict) -> None:
+    """Give a specimen the host state of :func:`host_state` (copied: ``state`` stays the caller's)."""
+    for key, value in state.items():
+        setattr(box, key, copy.deepcopy(value))
+
+
 def host_state_to_json(state: dict) -> dict:
     """:func:`host_state` as JSON values (arrays as lists)."""
     return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in state.items()}

@@ -115,10 +115,7 @@ class DistributedSimulation(WholeScene):
         self.specimen = None  # the specimen box or cell, controlled over the ranks (parallel/specimen.py)
         # the specimen's state for the next local Simulations (None: the scene's)
         self._specimen_state = specimen_state
-        if self._specimen_state is not None and self.deforming:
-            from .specimen import cell_lengths
-
-            self.bounds = (lo, lo + cell_lengths(self._specimen_state))
+        self._bounds_follow_cell()
         if scene.specimen_walls is not None or self.deforming:
             from .specimen import DistributedSpecimen
 
@@ -217,6 +214,14 @@ class DistributedSimulation(WholeScene):
         scene.particles.append(local["position"], local["velocity"], local["angular_velocity"], local["radius"],
                                local["material"], local["shape"], orientation)
         return scene
+
+    def _bounds_follow_cell(self) -> None:
+        """A deforming cell's cuts span the cell as the specimen's state has it (none yet: as the
+        scene's domain)."""
+        if self.deforming and self._specimen_state is not None:
+            from .specimen import cell_lengths
+
+            self.bounds = (self.bounds[0], self.bounds[0] + cell_lengths(self._specimen_state))
 
     def _start_specimen(self) -> None:
         """The local Simulation's specimen, controlled over the ranks (``step`` sums the loads
@@ -337,11 +342,10 @@ class DistributedSimulation(WholeScene):
 
     def _redecompose(self) -> None:
         if self.specimen is not None:
-            from .specimen import cell_lengths, specimen_state
+            from .specimen import specimen_state
 
             self._specimen_state = specimen_state(self.sim)
-            if self.deforming:  # the cuts span the cell as it is now
-                self.bounds = (self.bounds[0], self.bounds[0] + cell_lengths(self._specimen_state))
+            self._bounds_follow_cell()
         state = self._owned_state()
         history = self.owned_history(state["id"])
         decomposition = self._balanced(state["position"])

@@ -14,13 +14,12 @@ rank's old local Simulation to its new one. :class:`DistributedSpecimen` is
 :class:`warpdem.cell_control.PeriodicCell`, called on every rank alike.
 """
 
-import copy
 import json
 
 import numpy as np
 import warp as wp
 
-from ..wall_control import host_state, host_state_from_json, host_state_to_json
+from ..wall_control import host_state, host_state_from_json, host_state_to_json, set_host_state
 
 # the model's arrays that are part of a specimen's state (names as a checkpoint's index has them)
 MODEL_ARRAYS = {"box": ("wall_origin", "wall_velocity"), "cell": ("cell",)}
@@ -52,8 +51,7 @@ def set_specimen_state(sim, state: dict) -> None:
             value = np.array(value)
             value[2] = value[0]
         (getattr(sim.model, name) if name in MODEL_ARRAYS[kind] else getattr(control, name)).assign(value)
-    for key, value in state["host"].items():
-        setattr(sim.specimen, key, copy.deepcopy(value))
+    set_host_state(sim.specimen, state["host"])
 
 
 def cell_lengths(state: dict) -> np.ndarray:
@@ -84,7 +82,6 @@ class DistributedSpecimen:
 
     def __init__(self, run):
         self._run = run
-        self.is_cell = run.scene.domain is not None and run.scene.domain.deformable
 
     def __getattr__(self, name):
         return getattr(self._run.sim.specimen, name)
@@ -92,7 +89,7 @@ class DistributedSpecimen:
     def stress(self, contacts: dict | None = None) -> np.ndarray:
         """Normal stress per axis (3,) [Pa], as ``SpecimenBox.stress`` (from the wall forces) or
         ``PeriodicCell.stress`` (the Love-Weber stress's diagonal)."""
-        if self.is_cell:
+        if self._run.deforming:
             return np.diag(self.stress_tensor(contacts)).copy()
         run = self._run
         c = run.contacts() if contacts is None else contacts
@@ -102,7 +99,7 @@ class DistributedSpecimen:
         """A periodic cell's Love-Weber stress (3, 3) [Pa], as ``PeriodicCell.stress_tensor``."""
         from ..analysis import love_weber_stress
 
-        if not self.is_cell:
+        if not self._run.deforming:
             raise AttributeError("stress_tensor: the specimen box reads its stress from the walls (stress())")
         run = self._run
         c = run.contacts() if contacts is None else contacts
