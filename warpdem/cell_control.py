@@ -39,7 +39,9 @@ MAX_BLOCK_STRAIN = 0.01  # the host re-grids between blocks, so a block may stra
 
 
 @functools.cache
-def cell_control_kernels(ft):
+def cell_control_kernels(ft, ghosts: bool = False):
+    """The load reduction and the rate kernel for one float type (``ghosts``: the Simulation is an
+    MPI rank's part, whose ghosts the reduction skips)."""
     vec3 = wp.types.vector(3, ft)
     vec3_int64 = wp.types.vector(3, wp.int64)
 
@@ -61,10 +63,12 @@ def cell_control_kernels(ft):
         for q in range(3):
             total = vec3_int64()
             for i in range(t * CHUNK, wp.min((t + 1) * CHUNK, particle_count)):
-                if particle_id[i] < ghost_start:
-                    v = cell_load[q, i]
-                    for a in range(3):
-                        total[a] = total[a] + wp.int64(wp.float64(v[a]) * inverse_units[q])
+                if wp.static(ghosts):
+                    if particle_id[i] >= ghost_start:
+                        continue
+                v = cell_load[q, i]
+                for a in range(3):
+                    total[a] = total[a] + wp.int64(wp.float64(v[a]) * inverse_units[q])
             for a in range(3):
                 wp.atomic_add(sums, q, a, total[a])
 
@@ -136,7 +140,7 @@ class CellControl:
         lengths = model.domain_hi - model.domain_lo
         self.length = wp.array(np.array([lengths, lengths], dtype=np.float64), dtype=wp.vec3d, device=dev)
         self.measured = wp.zeros((3, 3), dtype=wp.float64, device=dev)
-        self.reduce_kernel, self.control_kernel = cell_control_kernels(model.config.float_type)
+        self.reduce_kernel, self.control_kernel = cell_control_kernels(model.config.float_type, model.config.ghosts)
         self.chunks = -(-n // CHUNK)
 
 
