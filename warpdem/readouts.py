@@ -17,10 +17,10 @@ from .model import kinetic_energy, rotation_matrices
 
 
 def sort_contacts(c: dict) -> dict:
-    """``c`` ordered by (i, j, wall, mesh, point) (within one i: its mesh contacts, then its walls,
-    then its partners): an order that does not depend on the neighbour list's layout, the device
-    or how the particles are spread over ranks (the point separates several contacts of one
-    particle with one mesh)."""
+    """``c`` ordered by i, and within one i: its mesh contacts, then its walls, then its partners
+    by j (the contact point for ties: several contacts of one particle with one mesh): an order
+    that does not depend on the neighbour list's layout, the device or how the particles are
+    spread over ranks."""
     i, j, wall, mesh = c["i"], c["j"], c["wall"], c["mesh"]
     if len(i) == 0:
         return c

@@ -505,8 +505,9 @@ class Simulation:
         magnitude [N] (pushes i along -normal), ``tangential_force`` (N, 3) on i [N], ``point`` (N, 3)
         the contact point [m] (for a periodic pair, near i's image), ``solver_evaluations``
         (superquadric pairs: the contact solver's work, 0 otherwise) and ``solver_converged`` (False:
-        it hit a cap and kept its best point; see docs/physics.md). Ordered by (i, j, wall, mesh)
-        (:func:`warpdem.readouts.sort_contacts`), whatever the device or the neighbour list's layout.
+        it hit a cap and kept its best point; see docs/physics.md). Ordered by i, and for each i its
+        mesh contacts, then its walls, then its partners by j (:func:`warpdem.readouts.sort_contacts`),
+        whatever the device or the neighbour list's layout.
         """
         return self._contacts(self._evaluate_contacts())
 
