@@ -9,6 +9,49 @@ import warpdem as wd
 RIGID = 1e30  # Young's modulus / stiffness of a "rigid" wall [Pa or N/m]: E* = E/(1-nu^2) to 1e-19
 
 
+def legacy_dt(scene, fraction: float = 0.2) -> float:
+    """``fraction`` of the reference step that ``dt_factor`` scaled before the critical step became
+    the dense-packing limit [s]: the Rayleigh time (Hertz) or 1 / w of the stiffest single contact
+    (linear). For tests whose subject is not a dense packing at rest (a collision, an incline,
+    bitwise identities), so that they keep the step, and the steps per contact, they were derived
+    for; the default step is at most 0.2 of it (docs/physics.md, "Time step")."""
+    from warpdem.timestep import rayleigh_time_step
+
+    if scene.contact == "hertz_mindlin":
+        return fraction * rayleigh_time_step(scene)
+    return fraction * _linear_reference_step(scene)
+
+
+def _linear_reference_step(scene) -> float:
+    """The linear law's reference step of earlier versions [s]: sqrt(m*/k) over the pairs that can
+    touch (the lightest particles, and particle-wall), k = k_n for the normal mode (m*) and k_t
+    for the tangential one (m*/3.5 for spheres: 1 + m r^2 / I; superquadrics 1/(1/m + r^2/I_min)
+    for both), whether or not the pair has friction."""
+    from warpdem.contact_params import PAIR_STIFFNESS_NORMAL, PAIR_STIFFNESS_TANGENTIAL, pair_table
+    from warpdem.model import particle_masses, principal_inertia
+
+    p = scene.particles
+    table = pair_table(scene)
+    mass = particle_masses(scene)
+    rotational = 1.0 / (1.0 / mass + p.radius**2 / principal_inertia(scene).min(axis=1))
+    mode_n = np.where(p.is_superquadric, rotational, mass)
+    mode_t = np.where(p.is_superquadric, rotational, mass / 3.5)
+    used = sorted(set(p.material.tolist()))
+    lightest = {k: (float(mode_n[p.material == k].min()), float(mode_t[p.material == k].min())) for k in used}
+    counts = {k: int((p.material == k).sum()) for k in used}
+    names = list(scene.materials)
+    step = math.inf
+    for a in used:
+        partners = [(b, lightest[a][0] * lightest[b][0] / (lightest[a][0] + lightest[b][0]),
+                     lightest[a][1] * lightest[b][1] / (lightest[a][1] + lightest[b][1]))
+                    for b in used if b != a or counts[a] > 1]
+        partners += [(names.index(w.material), *lightest[a]) for w in scene.planes]
+        for b, m_n, m_t in partners:
+            step = min(step, math.sqrt(m_n / table[a, b, PAIR_STIFFNESS_NORMAL]),
+                       math.sqrt(m_t / table[a, b, PAIR_STIFFNESS_TANGENTIAL]))
+    return step
+
+
 def hertz_impact(e_star, r_star, m_star, v):
     """Chung & Ooi closed forms for an elastic Hertz impact at approach speed v:
     (max overlap [m], max force [N], contact time [s])."""

@@ -17,7 +17,7 @@ from warpdem.parallel.runner import DistributedSimulation
 
 DEVICE = os.environ.get("WARPDEM_MPI_DEVICE", "cpu")  # every rank's and the reference's (cuda:0 on one GPU)
 sys.path.insert(0, __file__.rsplit("/", 1)[0])
-from helpers import RIGID, periodic_gas, seepage_column  # noqa: E402
+from helpers import RIGID, legacy_dt, periodic_gas, seepage_column  # noqa: E402
 from test_ghosts import R, _pile_arrays, _scene  # noqa: E402
 
 
@@ -27,7 +27,8 @@ def compare(comm, make_scene, steps: int, grid, length: float, migrates: bool = 
     runner's choice) against one Simulation: to round-off, or with ``bitwise`` (rows sorted by
     particle id in both) to the last bit. ``prepare(run)``: called on both before stepping."""
     os.environ["WARPDEM_STEP_TUNING"] = "rows_by_id=1" if bitwise else ""
-    single = wd.Simulation(make_scene(), device=DEVICE, safety_warnings=False)
+    scene = make_scene()  # (the step the step counts below were chosen for)
+    single = wd.Simulation(scene, device=DEVICE, dt=legacy_dt(scene), safety_warnings=False)
     spread = DistributedSimulation(comm, make_scene(), grid=grid, device=DEVICE, dt=single.dt, skin=single.skin)
     if prepare is not None:
         prepare(single)
@@ -194,6 +195,16 @@ def periodic_cell():
 
 
 def compress(run):
+    """Servo to an isotropic 20 kPa at the top speed the step counts here were chosen for (the
+    servo's default of earlier versions, 1 % of the smallest radius per Rayleigh time: faster than
+    today's default from the overlap budget, so that particles cross the cuts within the run)."""
+    scene = run.scene
+    speed = 0.01 * float(scene.particles.radius.min()) / wd.timestep.rayleigh_time_step(scene)
+    if scene.domain is not None and scene.domain.deformable:
+        length = float(np.min(np.subtract(scene.domain.hi, scene.domain.lo)))
+        run.specimen.set_servo(max_strain_rate=min(speed / length, run.specimen._rate_limit()))
+    else:
+        run.specimen.set_servo(max_speed=speed)
     run.specimen.control(stress={"x": 2e4, "y": 2e4, "z": 2e4})
 
 
@@ -214,7 +225,8 @@ def specimen_resume(comm, make_scene, steps: int, grid=None) -> tuple:
     from warpdem.parallel.parts import write_checkpoint
 
     os.environ["WARPDEM_STEP_TUNING"] = "rows_by_id=1"
-    single = wd.Simulation(make_scene(), device=DEVICE, safety_warnings=False)
+    scene = make_scene()
+    single = wd.Simulation(scene, device=DEVICE, dt=legacy_dt(scene), safety_warnings=False)
     compress(single)
     single.step(steps)
     first = DistributedSimulation(comm, make_scene(), grid=slabs(comm.Get_size(), 0), device=DEVICE, dt=single.dt,
@@ -260,7 +272,9 @@ def main() -> int:
     bench, report_bench = compare(comm, deposition_benchmark, 2500, None, length=0.0, migrates=False,
                                   bitwise=True)
     seepage, report_seepage = compare(comm, seepage_column, 3000, along_x, length=0.012, bitwise=True)
-    box, report_box = compare(comm, specimen_box, 4000, along_x, length=0.0, bitwise=True, prepare=compress)
+    # (an isotropic compression moves no particle across the middle cut; the cell's particles cross its seams)
+    box, report_box = compare(comm, specimen_box, 4000, along_x, length=0.0, migrates=False, bitwise=True,
+                              prepare=compress)
     box_resumed, report_box_resumed = specimen_resume(comm, specimen_box, 4000)
     cell, report_cell = compare(comm, periodic_cell, 4000, along_x, length=0.0, bitwise=True, prepare=compress)
     # (the cell shrinks to ~10 mm along y: four slabs of a 2.6 mm halo no longer fit there)

@@ -95,11 +95,13 @@ def test_initial_overlaps_count_and_worst():
 
 
 def test_time_step_above_critical():
+    """Above one contact's stable step: refused, naming the limit; between the dense-packing
+    limit and it: a safety finding (tests/test_timestep.py)."""
     scene = _scene()
     scene.add_spheres([[0, 0, 0]], 0.001, "glass")
     sim = wd.Simulation(scene, device="cpu")
-    with pytest.raises(ValueError, match=r"dt = .* s: above the critical time step .* s of this scene"):
-        wd.Simulation(scene, device="cpu", dt=2 * sim.dt_critical)
+    with pytest.raises(ValueError, match=r"dt = .* s: above the stable step of a single contact of this scene, .* s"):
+        wd.Simulation(scene, device="cpu", dt=1.01 * sim.time_step_limits.single_contact)
     with pytest.raises(ValueError, match=r"dt_factor = 1.5: must lie in \(0.0, 1.0\]"):
         wd.Simulation(scene, device="cpu", dt_factor=1.5)
 

@@ -23,7 +23,9 @@ def _pile():
     scene.add_material("glass", density=2500.0, young=5e7, poisson=0.25, friction=0.5, restitution=0.4)
     scene.add_material("steel", young=2e11, poisson=0.3, friction=0.3, restitution=0.5)
     pos = lattice_positions((0, 0, 0), (0.02, 0.02, 0.01), 0.0022, jitter=0.0002, seed=1, count=150)
-    scene.add_spheres(pos, uniform_radii(len(pos), 0.0008, 0.001, seed=2), "glass")
+    # thrown down at 0.3 m/s: the lowest layer lands (1 mm) within the first ~1000 steps
+    scene.add_spheres(pos, uniform_radii(len(pos), 0.0008, 0.001, seed=2), "glass",
+                      velocities=np.tile([0.0, 0.0, -0.3], (len(pos), 1)))
     scene.add_box((-0.001, -0.001, -0.001), (0.021, 0.021, 0.02), "steel")
     return scene
 
@@ -57,19 +59,23 @@ def _control(sim):
 
 @pytest.mark.parametrize("build", [_pile, _servo_box, _superquadrics, _cell])
 def test_resume_continues_bitwise(build, tmp_path):
-    """A run of 2 x 2000 steps with a checkpoint and a restart in between is the uninterrupted
-    run to the last bit: particles, contact history, wall and cell control."""
+    """A run of 2 x 3000 steps with a checkpoint and a restart in between (not at a block's end)
+    is the uninterrupted run to the last bit: particles, contact history, wall and cell control."""
     straight = wd.Simulation(build(), device="cpu")
     _control(straight)
-    straight.step(4000)
+    straight.step(6000)
     first = wd.Simulation(build(), device="cpu")
     _control(first)
-    first.step(2000)
+    first.step(3000)
     first.save_checkpoint(tmp_path / "run.ckpt")
     resumed = wd.Simulation.from_checkpoint(tmp_path / "run.ckpt")
-    assert resumed.step_count == 2000 and resumed.time == first.time
-    resumed.step(2000)
-    assert straight.solver.rebuild_count > 2 and len(straight.contacts()["i"]) >= 5  # contacts live across the cut
+    assert resumed.step_count == 3000 and resumed.time == first.time
+    resumed.step(3000)
+    # each run rebuilds here if its next step would (contacts() does that rebuild now): both alike
+    contacts = straight.contacts(), resumed.contacts()
+    assert straight.solver.rebuild_count > 2 and len(contacts[0]["i"]) >= 5  # contacts live across the cut
+    for key in contacts[0]:
+        np.testing.assert_array_equal(contacts[1][key], contacts[0][key])
     for read in ("positions", "velocities", "angular_velocities", "orientations"):
         np.testing.assert_array_equal(getattr(resumed, read)(), getattr(straight, read)())
     np.testing.assert_array_equal(resumed.wall_forces(), straight.wall_forces())

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import warpdem as wd
-from helpers import periodic_gas
+from helpers import legacy_dt, periodic_gas
 
 
 def _pair_collision_energy_error(precision, dt_factor):
@@ -14,7 +14,7 @@ def _pair_collision_energy_error(precision, dt_factor):
     scene.add_material("g", density=2500.0, young=1e8, poisson=0.25, friction=0.0, restitution=1.0)
     scene.add_spheres([[0.0, 0.0, 0.0], [0.02, 0.003, 0.0]], [0.004, 0.006], "g",
                       velocities=[[0.5, 0.0, 0.0], [-0.5, 0.0, 0.0]])
-    sim = wd.Simulation(scene, device="cpu", dt_factor=dt_factor)
+    sim = wd.Simulation(scene, device="cpu", dt=legacy_dt(scene, dt_factor))
     ke0 = sim.kinetic_energy()
     sim.run(duration=0.03)  # the contact lasts ~ 0.1 ms and ends well before
     assert len(sim.contacts()["i"]) == 0
@@ -51,7 +51,8 @@ def _synchronised_energy(sim):
 def test_gas_energy_bounded_and_momentum_exact(precision):
     """343 spheres, ~5 collisions each over 4000 steps: total energy stays within 1e-4 (no drift),
     and total momentum stays zero to round-off (pair forces are exactly equal and opposite)."""
-    sim = wd.Simulation(periodic_gas(precision), device="cpu", dt_factor=0.05)
+    scene = periodic_gas(precision)
+    sim = wd.Simulation(scene, device="cpu", dt=legacy_dt(scene, 0.05))
     e0 = _synchronised_energy(sim)
     m = sim.masses()[:, None]
     scale = float((m * np.abs(sim.velocities())).sum())

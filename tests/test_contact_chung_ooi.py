@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import warpdem as wd
-from helpers import RIGID, e_star_pair, hertz_impact, single_sphere_on_plane, track_contact
+from helpers import legacy_dt, RIGID, e_star_pair, hertz_impact, single_sphere_on_plane, track_contact
 
 T1 = {  # material: (E, nu, rho, dmax [m], Fmax [N], tc [s]) from VALIDATION.md
     "glass": (48e9, 0.20, 2800.0, 274.11e-6, 10.697e3, 40.34e-6),
@@ -31,7 +31,7 @@ def test_t1_head_on_spheres(name, device):
     scene.add_material(name, density=rho, young=young, poisson=nu, friction=0.0, restitution=1.0)
     gap0 = 2e-5
     scene.add_spheres([[-r - gap0, 0, 0], [r + gap0, 0, 0]], r, name, velocities=[[v, 0, 0], [-v, 0, 0]])
-    sim = wd.Simulation(scene, device=device, dt_factor=0.01)
+    sim = wd.Simulation(scene, device=device, dt=legacy_dt(scene, 0.01))
 
     def gap(s):
         x = s.positions()
@@ -57,7 +57,7 @@ def test_t2_sphere_on_rigid_plane(name, device):
     scene = single_sphere_on_plane(
         {"density": rho, "young": young, "poisson": nu, "friction": 0.0, "restitution": 1.0}, r, r + 2e-6, -v
     )
-    sim = wd.Simulation(scene, device=device, dt_factor=0.01)
+    sim = wd.Simulation(scene, device=device, dt=legacy_dt(scene, 0.01))
     dmax, fmax, tc = track_contact(sim, 5000, lambda s: float(s.positions()[0, 2] - r))
     mass = rho * 4 / 3 * math.pi * r**3
     d_th, f_th, t_th = hertz_impact(young / (1 - nu**2), r, mass, v)
@@ -79,7 +79,7 @@ def _restitution(material, e_in, contact, clip, device):
     wall = {"young": RIGID, "poisson": 0.3, "normal_stiffness": RIGID, "friction": 0.0, "restitution": 1.0}
     scene = single_sphere_on_plane(mat, r, r + 1e-7, -v, contact=contact, wall=wall, clip_normal_force=clip,
                                    pair={"normal_stiffness": 1e7})
-    sim = wd.Simulation(scene, device=device, dt_factor=0.01)
+    sim = wd.Simulation(scene, device=device, dt=legacy_dt(scene, 0.01))
     track_contact(sim, 20000, lambda s: float(s.positions()[0, 2] - r))
     return sim.velocities()[0, 2] / v
 

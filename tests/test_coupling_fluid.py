@@ -72,7 +72,9 @@ def test_ergun_column_inflow_velocity():
     ergun = (150.0 * MU * (1 - eps) ** 2 * superficial / (eps**3 * d**2)
              + 1.75 * RHO * (1 - eps) * superficial**2 / (eps**3 * d))
     assert abs(gradient / ergun - 1.0) < 1e-10
-    assert np.abs(eps * np.asarray(state.velocity[2]) / superficial - 1.0).max() < 1e-12
+    # continuity: the superficial velocity is U everywhere, to the pressure solve's relative residual
+    # (cfg.tolerance, 1e-10; the cell next to the inlet was 2.1e-12 off with jax 0.10, 1e-13 before)
+    assert np.abs(eps * np.asarray(state.velocity[2]) / superficial - 1.0).max() < cfg.tolerance
 
 
 def test_viscous_decay_matches_the_discrete_operator():

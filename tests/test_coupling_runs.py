@@ -14,6 +14,7 @@ jax.config.update("jax_enable_x64", True)  # tests only: the library never sets 
 import warpdem as wd  # noqa: E402
 from warpdem.analysis.volume import porosity as box_porosity  # noqa: E402
 from warpdem.element_tests import run_to_equilibrium  # noqa: E402
+from helpers import legacy_dt  # noqa: E402
 from warpdem.generate import random_packing  # noqa: E402
 
 RHO_F, MU, G = 1000.0, 1.0e-3, 9.81
@@ -85,9 +86,12 @@ def deposited_bed():
     scene.set_domain((0, 0, 0), (length, length, 60e-3), periodic=(True, True, False))
     scene.add_plane((0, 0, 0), (0, 0, 1), "sand")
     scene.add_spheres(positions, radii, "sand")
-    sim = wd.Simulation(scene, device="cpu")
+    # the bed the coupled validations were derived on: the step and the force-only stop of earlier
+    # versions (a lightly loaded float32 bed stays agitated at ~1e-3 of its elastic energy, which
+    # the fluid does not feel; legacy_dt is stable at its tiny overlaps)
+    sim = wd.Simulation(scene, device="cpu", dt=legacy_dt(scene))
     sim.run(duration=0.12)
-    run_to_equilibrium(sim, unbalanced=0.01, max_time=0.3)
+    run_to_equilibrium(sim, unbalanced=0.01, max_time=0.3, kinetic_ratio=None)
     return sim.positions(), sim.radii(), length
 
 
@@ -102,7 +106,8 @@ def bed_scene(bed, bottom, precision="float64", interval=20):
     scene.add_fluid(density=RHO_F, viscosity=MU, lo=(0, 0, 0), hi=(length, length, 32e-3), cells=(3, 3, 8),
                     drag_law="ergun_wen_yu", coupling_interval=interval,
                     boundaries={**LATERAL, "z-": bottom, "z+": "pressure"})
-    return wd.Simulation(scene, device="cpu", allow_overlap=True)
+    # the step the seepage validations were derived at (the bed is lightly loaded: stable there)
+    return wd.Simulation(scene, device="cpu", allow_overlap=True, dt=legacy_dt(scene))
 
 
 def periodic_images(positions, radii, length):

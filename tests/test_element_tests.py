@@ -169,11 +169,14 @@ def test_drained_triaxial_extension(compressed):
 
 def test_gravity_deposition_of_a_generated_specimen_to_equilibrium():
     """Generate a loose cloud in a tall box, let it fall under gravity, stop on the equilibrium
-    criterion: reported reached, the bed at rest on the floor."""
+    criterion: reported reached, the bed at rest on the floor. float64: in float32 this lightly
+    loaded bed (resting overlaps of ~16 float32 spacings of its coordinates, which the safety
+    report warns about) stays agitated at an unbalanced force ratio of 0.01-0.04 and a kinetic
+    energy of 3e-3 of the elastic one, and run_to_equilibrium says so (the float32 test below)."""
     pos, r = generate.random_packing((0, 0, 0), (0.005, 0.005, 0.01),
                                      generate.sieve_curve_diameters([0.7e-3, 0.85e-3, 1.0e-3], [0, 50, 100], 4000,
                                                                     seed=4), porosity=0.75, seed=5)
-    scene = wd.Scene(gravity=(0, 0, -9.81))
+    scene = wd.Scene(gravity=(0, 0, -9.81), precision="float64")
     scene.add_material("sand", density=2650.0, young=3e8, poisson=0.25, friction=0.5, restitution=0.3)
     # frictionless walls: the floor carries all the weight (with wall friction the side walls
     # take a share, the Janssen effect: 1.4 % here with mu = 0.5)

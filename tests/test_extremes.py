@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import warpdem as wd
+from helpers import legacy_dt
 from warpdem.safety import _collision, effective_restitution
 
 
@@ -22,7 +23,7 @@ def _impact(radius, speed, young, restitution=0.5, precision="float64", dt_facto
     scene.set_domain((-10 * radius,) * 3, (10 * radius,) * 3)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", wd.NumericalSafetyWarning)
-        sim = wd.Simulation(scene, device="cpu", dt_factor=dt_factor)
+        sim = wd.Simulation(scene, device="cpu", dt=legacy_dt(scene, dt_factor))
     return sim, [str(w.message) for w in caught if issubclass(w.category, wd.NumericalSafetyWarning)]
 
 
@@ -128,7 +129,7 @@ def test_a_long_elastic_run_keeps_its_energy():
     pos = wd.packing.lattice_positions((0, 0, 0), (0.04, 0.04, 0.04), 0.02)
     scene.add_spheres(pos, 0.004, "m", velocities=rng.normal(0, 0.3, (len(pos), 3)))
     scene.add_box((-0.005,) * 3, (0.045,) * 3, "m")
-    sim = wd.Simulation(scene, device="cpu", dt_factor=0.1, block_steps=256, safety_warnings=False)
+    sim = wd.Simulation(scene, device="cpu", dt=legacy_dt(scene, 0.1), block_steps=256, safety_warnings=False)
     start = sim.kinetic_energy()
     energies = []
     for _ in range(40):
@@ -156,13 +157,17 @@ def test_a_particle_leaving_the_domain_is_reported():
 
 
 def test_a_particle_through_a_wall_is_reported():
-    """A sphere fast enough to cross a wall in one step (60 m/s at the critical dt: 5 mm against
-    its 1 mm radius) ends wholly behind it; the monitor says so (and was quiet before)."""
-    scene = wd.Scene(gravity=(0.0, 0.0, 0.0))
-    scene.add_material("m", density=2500.0, young=1e7, poisson=0.3, friction=0.0, restitution=0.5)
-    scene.add_spheres([[0.0, 0.0, 0.003]], 0.001, "m", velocities=[[0.0, 0.0, -60.0]])
-    scene.add_plane((0, 0, 0), (0, 0, 1), "m")
-    sim = wd.Simulation(scene, device="cpu", dt_factor=1.0, safety_warnings=False)
+    """A sphere fast enough to cross a wall in one step (5 mm a step at the largest allowed dt,
+    one contact's stable step, against its 1 mm radius) ends wholly behind it; the monitor says so
+    (and was quiet before)."""
+    def scene(speed):
+        s = wd.Scene(gravity=(0.0, 0.0, 0.0))
+        s.add_material("m", density=2500.0, young=1e7, poisson=0.3, friction=0.0, restitution=0.5)
+        s.add_spheres([[0.0, 0.0, 0.003]], 0.001, "m", velocities=[[0.0, 0.0, -speed]])
+        s.add_plane((0, 0, 0), (0, 0, 1), "m")
+        return s
+    dt = wd.timestep.time_step_limits(scene(1.0)).single_contact
+    sim = wd.Simulation(scene(0.005 / dt), device="cpu", dt=dt, safety_warnings=False)
     with warnings.catch_warnings():
         warnings.simplefilter("error", wd.NumericalSafetyWarning)
         sim.monitor()

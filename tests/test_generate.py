@@ -45,6 +45,23 @@ def test_random_packing_has_no_overlaps_and_the_porosity_asked_for():
     assert 0.8e-3 <= 2 * r.min() < 0.85e-3 and np.all(np.diff(r) <= 0)
 
 
+def test_a_porosity_target_keeps_the_grading_at_any_count():
+    """The grains a porosity target keeps are a stratified subsample of the sizes given: at the
+    triaxial example's scale (~600 grains) the specimen's sieve curve stays within 0.5 points of
+    the sample's for every one of 20 seeds (a prefix of the shuffled sample, as before, missed by
+    2.1 points in the median, 30 % of seeds by more than 3)."""
+    sizes = np.array([0.25, 0.3, 0.355, 0.425, 0.5]) * 3e-3
+    passing = [0.0, 15.0, 50.0, 85.0, 100.0]
+    volume = 2 * 0.0085**3
+    for seed in range(20):
+        d = generate.sieve_curve_diameters(sizes, passing, 8000, seed=seed)
+        kept = generate.subsample_to_porosity(d, volume, 0.72)
+        assert 500 < len(kept) < 700
+        solid = np.pi / 6 * (kept**3).sum() / volume
+        assert 0.28 <= solid < 0.28 + np.pi / 6 * kept.max() ** 3 / volume
+        np.testing.assert_allclose(generate.mass_passing(kept, sizes), generate.mass_passing(d, sizes), atol=0.5)
+
+
 def test_generation_errors():
     with pytest.raises(ValueError, match="rise from 0 to 100"):
         generate.sieve_curve_diameters(SIZES, [5, 10, 45, 85, 100], 10)

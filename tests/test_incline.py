@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import warpdem as wd
-from helpers import RIGID, single_sphere_on_plane
+from helpers import legacy_dt, RIGID, single_sphere_on_plane
 
 G = 9.81
 R = 0.005
@@ -24,7 +24,7 @@ def _on_plane(friction, gravity, v0=0.0, rolling_friction=0.0, rolling="none", p
     scene = single_sphere_on_plane({**BALL, "friction": friction, "rolling_friction": rolling_friction}, R, R, 0.0,
                                    gravity=gravity, wall=wall, precision=precision, rolling=rolling)
     scene.particles.velocity[0] = (v0, 0.0, 0.0)
-    return wd.Simulation(scene, device="cpu", dt_factor=0.1)
+    return wd.Simulation(scene, device="cpu", dt=legacy_dt(scene, 0.1))
 
 
 def _acceleration(sim, t1=0.05, t2=0.25):
@@ -84,7 +84,7 @@ def test_sphere_on_a_moving_belt_ends_rolling_at_two_sevenths():
     wall = {"young": RIGID, "poisson": 0.3, "friction": 0.3, "restitution": 0.3}
     scene = single_sphere_on_plane({**BALL, "friction": 0.3}, R, R, 0.0, gravity=(0, 0, -G), wall=wall,
                                    wall_velocity=(belt, 0.0, 0.0))
-    sim = wd.Simulation(scene, device="cpu", dt_factor=0.1)
+    sim = wd.Simulation(scene, device="cpu", dt=legacy_dt(scene, 0.1))
     sim.run(duration=3 * 2 * belt / (7 * 0.3 * G))
     v, w = sim.velocities()[0, 0], sim.angular_velocities()[0, 1]
     assert v == pytest.approx(2 / 7 * belt, rel=5e-3)
@@ -96,7 +96,7 @@ def test_rising_floor_lifts_a_resting_sphere():
     lift = 0.05
     scene = single_sphere_on_plane({**BALL, "friction": 0.3}, R, R, 0.0, gravity=(0, 0, -G),
                                    wall_velocity=(0.0, 0.0, lift))
-    sim = wd.Simulation(scene, device="cpu", dt_factor=0.1)
+    sim = wd.Simulation(scene, device="cpu", dt=legacy_dt(scene, 0.1))
     sim.run(duration=0.2)
     assert sim.velocities()[0, 2] == pytest.approx(lift, rel=1e-3)
     floor = lift * sim.time

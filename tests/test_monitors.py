@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import warpdem as wd
-from helpers import periodic_gas
+from helpers import legacy_dt, periodic_gas
 
 
 def test_non_finite_value_raises_with_step_particle_and_keeps_last_good_state(tmp_path):
@@ -35,7 +35,7 @@ def test_large_overlap_warns(tmp_path):
         scene = wd.Scene(gravity=(0, 0, 0))
         scene.add_material("soft", density=2500.0, young=1e6, poisson=0.25, friction=0.0, restitution=0.9)
         scene.add_spheres([[0, 0, 0], [0.0021, 0, 0]], 0.001, "soft", velocities=[[1, 0, 0], [-1, 0, 0]])
-        return wd.Simulation(scene, device="cpu", dt_factor=0.1, **kw)
+        return wd.Simulation(scene, device="cpu", dt=legacy_dt(scene, 0.1), **kw)
 
     sim = colliding_pair()  # the Hertz estimate of the peak overlap is 0.3 of the radius
     with pytest.warns(wd.NumericalSafetyWarning, match=r"max overlap .* of the radius exceeds 0.05; stiffen"):

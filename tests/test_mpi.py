@@ -77,6 +77,7 @@ material = "glass"
 
 [run]
 steps = 8000
+dt = 6.0e-6          # s: ~0.2 of the Rayleigh time, the step the step counts here were chosen for
 
 [output]
 interval = 0.002
@@ -147,14 +148,14 @@ def test_mpirun_warpdem_run_equals_one_rank_bitwise_and_restarts_on_other_ranks(
 
 def test_without_id_sorted_rows_several_ranks_agree_to_round_off(tmp_path):
     """With the default list order (touching pairs first: memory order decides the force sums'
-    order) 2 ranks and one differ by round-off, which the pile's collisions amplify (from 1e-18 m
-    at step ~4500 by ~100x per 300 steps): not bitwise - what rows_by_id is for - and still far
-    below a physical difference at step 5500 (a missing contact history: 1e-4 m in 600 steps)."""
+    order) 2 ranks and one differ by round-off, which the pile's collisions amplify (~100x per 300
+    steps once they start): not bitwise - what rows_by_id is for - and still far below a physical
+    difference at step 7000 (4e-8 m; a missing contact history: 1e-4 m in 600 steps)."""
     import numpy as np
 
     import warpdem as wd
 
-    (tmp_path / "pile.toml").write_text(PILE.replace("steps = 8000", "steps = 5500"))
+    (tmp_path / "pile.toml").write_text(PILE.replace("steps = 8000", "steps = 7000"))
     _warpdem(tmp_path, 1, "--out", "one", tuning="")
     _warpdem(tmp_path, 2, "--out", "two", tuning="")
     one, two = wd.read_results(tmp_path / "one/results.h5"), wd.read_results(tmp_path / "two/results.h5")
@@ -334,6 +335,7 @@ material = "sand"
 
 [run]
 steps = 8000
+dt = 6.0e-6          # s: ~0.2 of the Rayleigh time, the step the step counts here were chosen for
 
 [output]
 interval = 0.01
@@ -411,6 +413,7 @@ coupling_interval = 10
 
 [run]
 steps = 4000
+dt = 5.0e-6          # s: ~0.2 of the Rayleigh time, the step the step counts here were chosen for
 
 [output]
 interval = 0.004

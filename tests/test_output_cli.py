@@ -45,7 +45,7 @@ SCENE_TOML = textwrap.dedent(
 
     [run]
     duration = 0.02
-    dt_factor = 0.3
+    dt = 1.0e-5                   # s: 500 steps an output interval (a dt_factor would not divide it)
 
     [output]
     interval = 0.005

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import warpdem as wd
+from helpers import legacy_dt
 
 L = 0.05
 R = 0.004
@@ -50,7 +51,7 @@ def test_particle_wraps_and_meets_its_image_neighbour():
     scene.add_material("s", density=2500.0, young=1e7, poisson=0.25, friction=0.0, restitution=1.0)
     scene.add_spheres([[L - 1.5 * R, 0.02, 0.02], [1.5 * R, 0.02, 0.02]], R, "s", velocities=[[0.5, 0, 0], [0, 0, 0]])
     scene.set_domain((0, 0, 0), (L, L, L), (True, False, False))
-    sim = wd.Simulation(scene, device="cpu", dt_factor=0.05)  # ~56 steps per contact
+    sim = wd.Simulation(scene, device="cpu", dt=legacy_dt(scene, 0.05))  # ~56 steps per contact
     sim.run(duration=0.05)
     v = sim.velocities()
     # equal masses, head-on, elastic: the velocities are exchanged (to 2e-6 of v at this dt; the

@@ -1,6 +1,8 @@
 """The deformable periodic cell: prescribed strain, affine image velocities, stress servo,
 element tests without walls."""
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -59,14 +61,23 @@ def test_a_contact_across_the_boundary_sees_the_image_velocity():
     assert p[0, 2] > 0 > p[1, 2]  # pushed apart across the seam: up from the bottom, down from the top
 
 
-@pytest.fixture
-def compressed_cell():
+@pytest.fixture(scope="module")
+def compressed_checkpoint(tmp_path_factory):
+    """The cloud compressed to 50 kPa once per module, as a checkpoint each test resumes from."""
     sim = wd.Simulation(_cloud(), device="cpu")
     sim.set_friction(0.1)
     report = et.isotropic_compression(sim, 5e4, max_time=0.2)
     sim.set_friction(None)
     assert et.run_to_equilibrium(sim, max_time=0.05).reached
-    return sim, report
+    path = tmp_path_factory.mktemp("cell") / "compressed.ckpt"
+    sim.save_checkpoint(path)
+    return path, report
+
+
+@pytest.fixture
+def compressed_cell(compressed_checkpoint):
+    path, report = compressed_checkpoint
+    return wd.Simulation.from_checkpoint(path, device="cpu"), report
 
 
 def test_cell_servo_reaches_the_target_and_device_stress_equals_love_weber(compressed_cell):
@@ -82,13 +93,20 @@ def test_cell_servo_reaches_the_target_and_device_stress_equals_love_weber(compr
     np.testing.assert_allclose(state["fabric"], np.eye(3) / 3, atol=0.04)
 
 
-def test_drained_triaxial_in_the_periodic_cell(compressed_cell):
+@pytest.mark.parametrize("rate", [1.0, 5.0])
+def test_drained_triaxial_in_the_periodic_cell(compressed_cell, rate):
+    """sigma_3 held within 0.2 % at 1 /s and at 5 /s: the servo's integral term learns the lateral
+    rate of the dilating specimen (measured 0.01 / 0.02 % at most). Proportional control alone
+    lags in proportion to the rate: 0.11 / 0.55 % here (0.8 / 4 % at the earlier, larger default
+    step)."""
     sim, _ = compressed_cell
-    rec = et.shear(sim, 5e4, axial_strain_rate=1.0, axial_strain=0.03, records=6)
-    np.testing.assert_allclose(rec["stress"][1:, :2], 5e4, rtol=0.01)  # no walls to lag: within 1 %
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", wd.NumericalSafetyWarning)  # 5 /s: inertial number ~1e-3
+        rec = et.shear(sim, 5e4, axial_strain_rate=rate, axial_strain=0.03, records=6)
+    np.testing.assert_allclose(rec["stress"][1:, :2], 5e4, rtol=2e-3)
     eta = rec["q"] / rec["p"]
     assert eta[0] < 0.01 and 0.4 < eta.max() < 1.2
-    assert 0.03 <= rec["axial_strain"][-1] <= 0.03 + 1.0 * sim.dt * (1 + 1e-9)
+    assert 0.03 <= rec["axial_strain"][-1] <= 0.03 + rate * sim.dt * (1 + 1e-9)
 
 
 def test_periodic_cell_runs_are_bitwise_reproducible():

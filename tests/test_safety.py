@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import warpdem as wd
+from helpers import legacy_dt
 from warpdem.safety import OVERLAP_LIMIT
 
 
@@ -27,7 +28,8 @@ def test_collision_estimates_match_a_simulated_impact():
     fastest collision equal those of an elastic impact simulated with 100+ steps per contact."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", wd.NumericalSafetyWarning)
-        sim = wd.Simulation(_impact(1.0), device="cpu", dt_factor=0.02, block_steps=1)
+        scene = _impact(1.0)
+        sim = wd.Simulation(scene, device="cpu", dt=legacy_dt(scene, 0.02), block_steps=1)
     report = sim.safety_report()
     assert report.impact_speed == pytest.approx(2.0)  # twice the fastest particle (a pair could meet head-on)
     # the wall contact at 1 m/s: rescale the report's pair-or-wall worst case to the wall at v = 1
@@ -286,3 +288,28 @@ def test_more_mesh_contacts_than_history_slots_are_reported(faces):
             sim.monitor()
         slots = [w for w in caught if "history" in str(w.message)]
         assert len(slots) == (faces > MESH_SLOTS and friction > 0), [str(w.message) for w in caught]
+
+
+def test_the_restitution_advice_says_what_step_it_needs():
+    """Asking e = 0.3 (clipped: 0.397) is answered with the value to request, 0.1653, whose
+    stronger damping lowers the dense-packing limit: at a dt stable for 0.3 but not for 0.1653 the
+    advice names the step it needs (below the present one), so it never advises a setting that is
+    unstable at the run's dt (and says that the default step follows a changed e by itself)."""
+    from warpdem.timestep import time_step_limits
+
+    def scene(e):
+        s = wd.Scene(gravity=(0.0, 0.0, 0.0))
+        s.add_material("sand", density=2650.0, young=7e10, poisson=0.3, friction=0.5, restitution=e)
+        s.add_spheres([[0.0, 0.0, 0.0], [0.01, 0.0, 0.0]], 0.002, "sand")
+        return s
+
+    asked, needed = time_step_limits(scene(0.3)).critical, time_step_limits(scene(0.1653)).critical
+    assert needed < 0.9 * asked
+    with pytest.warns(wd.NumericalSafetyWarning, match="request restitution = 0.1653 for 0.3 with dt <= "):
+        sim = wd.Simulation(scene(0.3), device="cpu", dt=0.99 * asked)
+    advice = next(f for f in sim.safety_report().findings if "request restitution" in f)
+    assert float(advice.split("with dt <= ")[1].split(" s")[0]) == pytest.approx(needed, rel=1e-3)
+    assert "the default step follows by itself" in advice
+    with pytest.warns(wd.NumericalSafetyWarning, match="request restitution") as caught:
+        wd.Simulation(scene(0.3), device="cpu", dt=0.99 * needed)  # stable for both: nothing to add
+    assert all("with dt <=" not in str(w.message) for w in caught if "request restitution" in str(w.message))

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import warpdem as wd
-from helpers import single_sphere_on_plane
+from helpers import legacy_dt, single_sphere_on_plane
 
 G = 9.81
 
@@ -21,7 +21,7 @@ def _drop(clip, e=0.9, k=1e4, mass=1e-3, h0=0.1, duration=3.0):
     scene = single_sphere_on_plane({"density": rho, "normal_stiffness": k, "friction": 0.0, "restitution": e}, r,
                                    r + h0, 0.0, contact="linear", gravity=(0, 0, -G), clip_normal_force=clip,
                                    pair={"normal_stiffness": k})
-    sim = wd.Simulation(scene, device="cpu", dt_factor=0.05)  # ~130 steps per contact
+    sim = wd.Simulation(scene, device="cpu", dt=legacy_dt(scene, 0.05))  # ~130 steps per contact
     chunk = int(round(1e-4 / sim.dt))
     gaps, times = [], []
     while sim.time < duration:

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import warpdem as wd
-from helpers import periodic_gas
+from helpers import legacy_dt, periodic_gas
 from warpdem.packing import lattice_positions
 from warpdem.step_tuning import ENVIRONMENT_VARIABLE, StepTuning
 
@@ -31,7 +31,7 @@ def _walled_pile(materials: int):
 
 def _run(scene, steps, tuning, monkeypatch):
     monkeypatch.setenv(ENVIRONMENT_VARIABLE, tuning)
-    sim = wd.Simulation(scene, device="cpu", safety_warnings=False)
+    sim = wd.Simulation(scene, device="cpu", dt=legacy_dt(scene), safety_warnings=False)
     sim.step(steps)
     return sim
 
@@ -116,10 +116,11 @@ def test_rows_by_id_make_the_force_sums_independent_of_the_particle_order(monkey
     results = {}
     for tuning in ("rows_by_id=1", ""):
         monkeypatch.setenv(ENVIRONMENT_VARIABLE, tuning)
-        original = wd.Simulation(_mixed_pile(), device="cpu", safety_warnings=False)
+        pile = _mixed_pile()
+        original = wd.Simulation(pile, device="cpu", dt=legacy_dt(pile), safety_warnings=False)
         moved = _mixed_pile(order)
         moved.set_domain((-0.0173, -0.0091, -0.0127), (0.031, 0.029, 0.05))  # another cell grid
-        shuffled = wd.Simulation(moved, device="cpu", safety_warnings=False, global_ids=order)
+        shuffled = wd.Simulation(moved, device="cpu", dt=legacy_dt(pile), safety_warnings=False, global_ids=order)
         original.step(4000)
         shuffled.step(4000)
         assert original.solver.rebuild_count > 3 and len(original.contacts()["i"]) > 50

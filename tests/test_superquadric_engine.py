@@ -15,7 +15,7 @@ import warpdem as wd
 from warpdem import superquadric as sq
 from warpdem.model import rotation_matrices
 from warpdem.packing import random_orientations
-from helpers import RIGID, e_star_pair, hertz_impact, track_contact
+from helpers import RIGID, e_star_pair, hertz_impact, legacy_dt, track_contact
 
 G = 9.81
 
@@ -34,7 +34,7 @@ def test_sphere_limit_t1_head_on():
     scene = wd.Scene(gravity=(0, 0, 0), precision="float64")
     scene.add_material("glass", density=rho, young=young, poisson=nu, friction=0.0, restitution=1.0)
     _ball(scene, [[-r - 2e-5, 0, 0], [r + 2e-5, 0, 0]], r, "glass", velocities=[[v, 0, 0], [-v, 0, 0]])
-    sim = wd.Simulation(scene, device="cpu", dt_factor=0.01)
+    sim = wd.Simulation(scene, device="cpu", dt=legacy_dt(scene, 0.01))
     dmax, fmax, tc = track_contact(sim, 2000, lambda s: float(np.linalg.norm(np.diff(s.positions(), axis=0)) - 2 * r))
     d_th, f_th, t_th = hertz_impact(e_star_pair(young, nu, young, nu), r / 2, rho * 4 / 3 * math.pi * r**3 / 2, 2 * v)
     assert dmax == pytest.approx(d_th, rel=5e-3)
@@ -59,7 +59,7 @@ def test_sphere_limit_t2_on_rigid_plane():
     young, nu, rho, r, v = 70e9, 0.30, 2699.0, 0.1, 0.2
     scene = _ball_on_plane({"density": rho, "young": young, "poisson": nu, "friction": 0.0, "restitution": 1.0},
                            r, r + 2e-6, -v)
-    sim = wd.Simulation(scene, device="cpu", dt_factor=0.01)
+    sim = wd.Simulation(scene, device="cpu", dt=legacy_dt(scene, 0.01))
     dmax, fmax, tc = track_contact(sim, 5000, lambda s: float(s.positions()[0, 2] - r))
     d_th, f_th, t_th = hertz_impact(young / (1 - nu**2), r, rho * 4 / 3 * math.pi * r**3, v)
     assert dmax == pytest.approx(d_th, rel=5e-3)
@@ -73,13 +73,13 @@ def test_sphere_limit_t3_restitution(e_in):
     r, v = 2.5e-3, 3.9
     scene = _ball_on_plane({"density": 4000.0, "young": 380e9, "poisson": 0.23, "friction": 0.0, "restitution": e_in},
                            r, r + 1e-7, -v, clip_normal_force=False)
-    sim = wd.Simulation(scene, device="cpu", dt_factor=0.01)
+    sim = wd.Simulation(scene, device="cpu", dt=legacy_dt(scene, 0.01))
     track_contact(sim, 20000, lambda s: float(s.positions()[0, 2] - r))
     assert sim.velocities()[0, 2] / v == pytest.approx(e_in, abs=5e-3)
 
 
 def _incline_acceleration(scene, t1=0.05, t2=0.25):
-    sim = wd.Simulation(scene, device="cpu", dt_factor=0.1)
+    sim = wd.Simulation(scene, device="cpu", dt=legacy_dt(scene, 0.1))
     sim.run(duration=t1)
     v1, s1 = sim.velocities()[0, 0], sim.time
     sim.run(duration=t2 - t1)
@@ -147,7 +147,7 @@ def test_ellipsoids_settle_on_their_shortest_axis():
     kn = 5e3
     scene = _settling_scene([shape] * 4, random_orientations(4, seed=5), kn=kn, rolling_friction=0.02,
                             spacing=0.15, z0=0.025)
-    sim = wd.Simulation(scene, device="cpu", dt_factor=0.3)
+    sim = wd.Simulation(scene, device="cpu", dt=legacy_dt(scene, 0.3))
     sim.run(duration=3.0)
     rot = rotation_matrices(sim.orientations())
     assert np.all(np.abs(rot[:, 2, 2]) > math.cos(math.radians(1.5))), rot[:, 2, 2]
@@ -166,7 +166,7 @@ def test_near_cube_rests_stably_on_a_plane():
     a = 0.01
     tilt = [math.cos(0.05), math.sin(0.05) * 0.6, math.sin(0.05) * 0.8, 0.0]
     scene = _settling_scene([(a, a, a, 0.2, 0.2)], [tilt], kn=1e4, z0=0.02)
-    sim = wd.Simulation(scene, device="cpu", dt_factor=0.3)
+    sim = wd.Simulation(scene, device="cpu", dt=legacy_dt(scene, 0.3))
     sim.run(duration=0.5)
     x_mid, ke_mid = sim.positions()[0], sim.kinetic_energy()
     for _ in range(4):
@@ -237,7 +237,7 @@ def test_collisions_conserve_momentum_and_angular_momentum():
     last bit; with torques from the common contact point, total linear and angular momentum
     (orbital x_{n+1} x m v_{n+1/2} plus spin) are conserved to round-off."""
     scene = _cluster()
-    sim = wd.Simulation(scene, device="cpu")
+    sim = wd.Simulation(scene, device="cpu", dt=legacy_dt(scene))
     p0, l0 = (sim.masses()[:, None] * sim.velocities()).sum(axis=0), _total_angular_momentum(sim)
     scale_p = (sim.masses()[:, None] * np.abs(sim.velocities())).sum()
     e0 = sim.kinetic_energy()
@@ -260,7 +260,8 @@ def test_superquadric_runs_are_bitwise_reproducible(monkeypatch):
     work_counts = []  # the split solve's (stage 1, stage 2) pair counts half way, in the collisions
 
     def run(pair_threads=None, **kw):  # noqa: E306
-        sim = wd.Simulation(_cluster(precision="float32"), device="cpu", **kw)
+        scene = _cluster(precision="float32")
+        sim = wd.Simulation(scene, device="cpu", dt=legacy_dt(scene), **kw)
         sim.solver.pair_threads_per_row = pair_threads
         sim.solver._invalidate()
         steps = int(round(0.1 / sim.dt))
@@ -338,8 +339,8 @@ def test_a_cluster_in_another_particle_order_follows_the_original_bitwise(monkey
     moved.particles = Particles()
     moved.particles.append(p.position[order], p.velocity[order], p.angular_velocity[order], p.radius[order],
                            p.material[order], p.shape[order], p.orientation[order])
-    original = wd.Simulation(scene, device="cpu", safety_warnings=False)
-    shuffled = wd.Simulation(moved, device="cpu", safety_warnings=False, global_ids=order)
+    original = wd.Simulation(scene, device="cpu", dt=legacy_dt(scene), safety_warnings=False)
+    shuffled = wd.Simulation(moved, device="cpu", dt=legacy_dt(scene), safety_warnings=False, global_ids=order)
     original.run(duration=0.1)
     shuffled.run(duration=0.1)
     assert original.solver.rebuild_count > 2 and original.kinetic_energy() < 0.9 * _cluster_energy()

@@ -8,7 +8,7 @@
     sim.run(duration=0.1, progress=True)
 """
 
-from . import analysis, packing
+from . import analysis, packing, timestep
 from .errors import NumericalSafetyWarning, SimulationError
 from .output import HDF5Writer, read_results
 from .scene import Scene

@@ -91,7 +91,12 @@ def measure(n: int, device, steps: int, settle_time=None, precision: str = "floa
 
     scene, auto_settle = bench_scene(n, precision, law, friction, rolling, radius_ratio, shape)
     t_build = time.perf_counter()
-    sim = wd.Simulation(scene, device=device, dt_factor=0.2)
+    # the step the recorded figures were measured at (0.2 x the Rayleigh time; linear: of 1 / w of
+    # the stiffest contact): the same settled bed as before the dense-packing critical step, whose
+    # default would be smaller here (the bed's light gravity overlaps are stable at it; the report
+    # would warn about a dense packing at 5 % overlap); the rate per step does not depend on dt
+    sim = wd.Simulation(scene, device=device, dt=wd.timestep.time_step_limits(scene).resolution,
+                        safety_warnings=False)
     settle = auto_settle if settle_time is None else settle_time
     sim.step(max(int(settle / sim.dt), 2 * sim.solver.block_steps))  # also compiles and captures the graph
     if fluid_interval:

@@ -10,10 +10,14 @@ reduction kernel sums them in int64 fixed point, each particle's share converted
 same bits in any order, and over MPI ranks the ranks' sums add up to one rank's), and a
 one-thread kernel sets the next step's rates. Per axis:
 
-- **stress**: the compression strain rate is gain (sigma_target - sigma) / (E dt + C), with E and
-  C the cell's affine stiffness modulus and damping for that axis: one step closes ``gain`` of the
-  error if the packing deformed affinely (it is softer, so the closure is slower); limited to
-  ``max_strain_rate``.
+- **stress**: the compression strain rate is gain (sigma_target - sigma) / (E dt + C) + rate_drift,
+  with E and C the cell's affine stiffness modulus and damping for that axis: one step closes
+  ``gain`` of the error if the packing deformed affinely (it is softer, so the closure is slower);
+  limited to ``max_strain_rate``. rate_drift, the integral term, learns the rate an axis must keep
+  (a dilating specimen in drained shear) as the wall servo's does (``wall_control``): each step it
+  adds ``drift_gain`` of the proportional rate while the servo is below its limit, and a control
+  change resets it. Without it the lateral stress of a drained test lags in proportion to the
+  shearing rate.
 - **strain_rate**: dL/dt = -eps_dot L_ref (engineering, compression positive; L_ref the strain
   reference length).
 - **fixed**: the length stays.
@@ -30,7 +34,7 @@ import warp as wp
 
 from . import status as st
 from .errors import check_range
-from .wall_control import default_max_speed, parse_axis_control
+from .wall_control import DRIFT_GAIN, default_max_speed, parse_axis_control
 
 AXES = "xyz"
 FIXED, STRESS, STRAIN_RATE = 0, 1, 2
@@ -78,7 +82,8 @@ def cell_control_kernels(ft, ghosts: bool = False):
         units: wp.vec3d,
         mode: wp.array(dtype=wp.int32),  # (3,)
         target: wp.array(dtype=wp.float64),  # (3,) stress [Pa] or engineering strain rate [1/s]
-        settings: wp.array(dtype=wp.float64),  # (gain, max strain rate [1/s])
+        settings: wp.array(dtype=wp.float64),  # (gain, max strain rate [1/s], drift gain)
+        drift: wp.array(dtype=wp.float64),  # (3,) each stress axis' learned steady compression rate [1/s]
         length: wp.array(dtype=wp.vec3d),  # (2,): L now (float64 master), L_ref of the strain [m]
         measured: wp.array2d(dtype=wp.float64),  # (3, 3): stress [Pa], modulus E [Pa], damping C [Pa s] per axis
         cell: wp.array(dtype=vec3),
@@ -110,7 +115,10 @@ def cell_control_kernels(ft, ghosts: bool = False):
                 response = modulus * dt + damping
                 compression = settings[1]
                 if response > wp.float64(0.0):
-                    compression = wp.clamp(settings[0] * (target[a] - sigma) / response, -settings[1], settings[1])
+                    proportional = settings[0] * (target[a] - sigma) / response
+                    if wp.abs(proportional + drift[a]) < settings[1]:  # no wind-up at the rate limit
+                        drift[a] = drift[a] + settings[2] * proportional
+                    compression = wp.clamp(proportional + drift[a], -settings[1], settings[1])
                 new_rate[a] = -compression
             elif mode[a] == STRAIN_RATE:
                 new_rate[a] = -target[a] * ref[a] / now[a]
@@ -136,7 +144,8 @@ class CellControl:
         self.sums = wp.zeros((3, 3), dtype=wp.int64, device=dev)
         self.mode = wp.zeros(3, dtype=wp.int32, device=dev)
         self.target = wp.zeros(3, dtype=wp.float64, device=dev)
-        self.settings = wp.array(np.array([0.5, 0.0]), dtype=wp.float64, device=dev)
+        self.settings = wp.array(np.array([0.5, 0.0, DRIFT_GAIN]), dtype=wp.float64, device=dev)
+        self.drift = wp.zeros(3, dtype=wp.float64, device=dev)
         lengths = model.domain_hi - model.domain_lo
         self.length = wp.array(np.array([lengths, lengths], dtype=np.float64), dtype=wp.vec3d, device=dev)
         self.measured = wp.zeros((3, 3), dtype=wp.float64, device=dev)
@@ -149,21 +158,23 @@ class PeriodicCell:
     interface as the specimen box (compression positive; axes "x", "y", "z")."""
 
     # what the cell keeps on the host (the rest is in its CellControl's device arrays): what a checkpoint carries
-    HOST_STATE = ("_modes", "gain", "max_strain_rate")
+    HOST_STATE = ("_modes", "gain", "max_strain_rate", "drift_gain")
 
     def __init__(self, sim):
         self._sim = sim
         self._control = sim.solver.cell_control
         self._modes = {a: ("fixed", 0.0) for a in AXES}
         self.gain = 0.5
-        self.max_strain_rate = self.default_max_strain_rate(sim.model.radius_min, sim.dt_critical)
+        self.drift_gain = DRIFT_GAIN
+        self.max_strain_rate = self.default_max_strain_rate(sim.scene, sim.overlap_warning)
         self._write_settings()
 
-    def default_max_strain_rate(self, radius_min: float, dt_critical: float) -> float:
-        """The servo's default strain-rate limit [1/s] for a scene's smallest radius [m] and
-        critical time step [s]: the box servo's default speed over the shortest cell length,
-        within the between-block grid check's limit."""
-        return min(default_max_speed(radius_min, dt_critical) / float(self.spans().min()), self._rate_limit())
+    def default_max_strain_rate(self, scene, overlap_warning: float) -> float:
+        """The servo's default strain-rate limit [1/s] for a (whole) scene: two grains closing at
+        it across the whole cell overlap by a fifth of ``overlap_warning`` at most
+        (:func:`warpdem.wall_control.default_max_speed` over the shortest cell length), within the
+        between-block grid check's limit."""
+        return min(default_max_speed(scene, overlap_warning) / float(self.spans().min()), self._rate_limit())
 
     def control(self, stress: dict | None = None, strain_rate: dict | None = None) -> None:
         """Per axis: stress {axis: Pa} or strain_rate {axis: 1/s, positive = shortening}; the
@@ -186,15 +197,20 @@ class PeriodicCell:
                 self._modes[axis] = ("fixed", 0.0)
         self._control.mode.assign(mode)
         self._control.target.assign(target)
+        self._control.drift.zero_()
         # the rates of the next step: strain-rate axes now, stress axes from the next loads
         lengths, ref = self._lengths()
         cell = self._sim.model.cell.numpy()
         cell[1] = np.where(mode == STRAIN_RATE, -target * ref / lengths, np.where(mode == STRESS, cell[1], 0.0))
         self._sim.model.cell.assign(cell)
 
-    def set_servo(self, gain: float | None = None, max_strain_rate: float | None = None) -> None:
-        """Servo gain ((0, 1], default 0.5) and the largest strain rate [1/s] of a stress axis
-        (default: 1 % of the smallest particle size per critical time step, over the cell)."""
+    def set_servo(self, gain: float | None = None, max_strain_rate: float | None = None,
+                  drift_gain: float | None = None) -> None:
+        """Servo gain ((0, 1], default 0.5), the largest strain rate [1/s] of a stress axis
+        (default: :meth:`default_max_strain_rate`) and the integral gain ([0, 0.5]; default 0.02;
+        0: proportional only)."""
+        if drift_gain is not None:
+            self.drift_gain = check_range("servo drift_gain", drift_gain, 0.0, 0.5, "-")
         if gain is not None:
             self.gain = check_range("servo gain", gain, 0.0, 1.0, "-", lo_open=True)
         if max_strain_rate is not None:
@@ -227,7 +243,7 @@ class PeriodicCell:
         from .analysis import love_weber_stress
 
         c = self._sim.contacts() if contacts is None else contacts
-        return love_weber_stress(c, self._sim.positions(), self.volume(), separation=self._sim._separation)
+        return love_weber_stress(c, self._sim.positions(), self.volume(), separation=self._sim.separation)
 
     def stress(self, contacts: dict | None = None) -> np.ndarray:
         """Normal stresses (3,) [Pa] (the diagonal of :meth:`stress_tensor`)."""
@@ -262,4 +278,4 @@ class PeriodicCell:
         return lengths[0].copy(), lengths[1].copy()
 
     def _write_settings(self) -> None:
-        self._control.settings.assign(np.array([self.gain, self.max_strain_rate]))
+        self._control.settings.assign(np.array([self.gain, self.max_strain_rate, self.drift_gain]))

@@ -27,7 +27,7 @@ import warp as wp
 from .wall_control import host_state, host_state_from_json, host_state_to_json, set_host_state
 
 FORMAT = "warpdem-checkpoint"
-FORMAT_VERSION = 2  # 2: mesh walls (candidate lists, mesh rebuild time)
+FORMAT_VERSION = 3  # 2: mesh walls (candidate lists, mesh rebuild time); 3: the cell servo's integral term
 
 
 class CheckpointError(ValueError):

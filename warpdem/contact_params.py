@@ -1,4 +1,5 @@
-"""Material-pair contact parameters and the critical time step (host, float64).
+"""Material-pair contact parameters (host, float64); the time step they allow is in
+:mod:`warpdem.timestep`.
 
 Mixing rules between materials a and b, unless ``Scene.set_pair`` overrides them:
 
@@ -32,8 +33,6 @@ PAIR_FRICTION = 3  # Coulomb mu [-]
 PAIR_ROLLING_FRICTION = 4  # mu_r [-]
 PAIR_RESTITUTION = 5  # e [-] (kept for reports)
 PAIR_PARAM_COUNT = 6
-
-RAYLEIGH_COEFFS = (0.1631, 0.8766)  # dt_R = pi R sqrt(rho/G) / (0.1631 nu + 0.8766)
 
 
 def damping_ratio(restitution: float) -> float:
@@ -96,51 +95,3 @@ SPHERE_INERTIA_FACTOR = 0.4  # I = 2/5 m r^2
 def sphere_mass(radius, density):
     """Mass of spheres [kg] from radius [m] and density [kg/m^3]."""
     return density * SPHERE_VOLUME_FACTOR * np.asarray(radius) ** 3
-
-
-def critical_time_step(scene: Scene) -> float:
-    """Critical time step [s] of the scene's contact law over all particles and materials.
-
-    Hertz-Mindlin: the Rayleigh time pi R sqrt(rho/G) / (0.1631 nu + 0.8766) of the smallest
-    particle of each material (R: radius, or a superquadric's smallest half-axis). Linear:
-    sqrt(m*/k) over every pair of materials in contact (and particle-wall) with the lightest
-    particles, for the normal (k = kn) and the tangential (k = kt) modes. A sphere's normal mode
-    has its mass m; its tangential mode couples with rotation and has m / 3.5 (3.5 = 1 + m r^2 / I).
-    A superquadric's normal force has a lever arm too, so both of its modes use
-    1 / (1/m + r_b^2 / I_min) (r_b: bounding radius, I_min: smallest principal moment).
-    """
-    from .model import particle_masses, particle_sizes, principal_inertia
-
-    p = scene.particles
-    mats = list(scene.materials.values())
-    used = sorted(set(p.material.tolist()))
-    size = particle_sizes(scene)
-    if scene.contact == "hertz_mindlin":
-        dt = math.inf
-        for k in used:
-            m = mats[k]
-            r_min = float(size[p.material == k].min())
-            shear = m.young / (2.0 * (1.0 + m.poisson))
-            dt = min(dt, math.pi * r_min * math.sqrt(m.density / shear) / (RAYLEIGH_COEFFS[0] * m.poisson + RAYLEIGH_COEFFS[1]))
-        return dt
-    table = pair_table(scene)
-    mass = particle_masses(scene)
-    rotational = 1.0 / (1.0 / mass + p.radius**2 / principal_inertia(scene).min(axis=1))
-    mode_n = np.where(p.is_superquadric, rotational, mass)
-    mode_t = np.where(p.is_superquadric, rotational, mass / 3.5)
-    lightest = {k: (float(mode_n[p.material == k].min()), float(mode_t[p.material == k].min())) for k in used}
-    counts = {k: int((p.material == k).sum()) for k in used}
-
-    def series(x, y):
-        return x * y / (x + y)
-
-    dt = math.inf
-    for a in used:
-        # particle pairs that can exist (a material with itself needs two particles of it)
-        partners = [(b, series(lightest[a][0], lightest[b][0]), series(lightest[a][1], lightest[b][1]))
-                    for b in used if b != a or counts[a] > 1]
-        partners += [(list(scene.materials).index(w.material), *lightest[a]) for w in scene.planes]
-        for b, m_n, m_t in partners:
-            dt = min(dt, math.sqrt(m_n / table[a, b, PAIR_STIFFNESS_NORMAL]),
-                     math.sqrt(m_t / table[a, b, PAIR_STIFFNESS_TANGENTIAL]))
-    return dt

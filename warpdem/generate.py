@@ -124,13 +124,41 @@ def mass_passing(diameters, sizes) -> np.ndarray:
     return np.array([100.0 * m[d < s].sum() / m.sum() for s in np.asarray(sizes, np.float64)])
 
 
+def subsample_to_porosity(diameters, volume: float, porosity: float) -> np.ndarray:
+    """The fewest of ``diameters`` [m] whose spheres fill ``volume`` [m^3] to 1 - ``porosity``,
+    picked evenly across the sorted sizes (the k-th of K at the quantile (k + 1/2) / K of the
+    sample): a stratified subsample, which keeps the sample's grading at any count (a prefix of a
+    shuffled sample does not: at ~600 grains its sieve curve missed the sample's by 2 points
+    in the median). Returned sorted, smallest first."""
+    d = np.sort(np.asarray(diameters, np.float64))
+    porosity = float(porosity)
+    if not 0.0 < porosity < 1.0:
+        raise ValueError(f"random_packing porosity = {porosity!r}: must lie in (0, 1) [-]")
+    target = (1.0 - porosity) * float(volume)
+    sphere = np.pi / 6.0 * d**3
+    if sphere.sum() < target:
+        raise ValueError(f"random_packing porosity = {porosity:g}: the given diameters fill only "
+                         f"{sphere.sum() / volume:.3f} of the box; pass more (or larger) diameters")
+
+    def pick(count):
+        return np.minimum(((np.arange(count) + 0.5) * len(d) / count).astype(np.int64), len(d) - 1)
+
+    count = min(len(d), max(1, int(np.ceil(target / sphere.mean()))))
+    while count > 1 and sphere[pick(count - 1)].sum() >= target:  # the fewest that reach the target
+        count -= 1
+    while count < len(d) and sphere[pick(count)].sum() < target:
+        count += 1
+    return d[pick(count)]
+
+
 def random_packing(lo, hi, diameters, porosity: float | None = None, seed: int = 0,
                    attempts_per_particle: int = 1000) -> tuple[np.ndarray, np.ndarray]:
     """Place spheres without overlaps in the box [lo, hi] [m], largest first.
 
     diameters: the diameters [m] (e.g. from a size distribution), all placed, in decreasing order;
-    with ``porosity``, only as many of them, taken in the given order, as fill the box to that
-    porosity (spheres whole inside the box). Each sphere gets up to ``attempts_per_particle`` uniform random tries;
+    with ``porosity``, only as many of them as fill the box to that porosity (spheres whole inside
+    the box), taken evenly across their sorted sizes (:func:`subsample_to_porosity`), so that the
+    specimen keeps the sample's grading whatever its count. Each sphere gets up to ``attempts_per_particle`` uniform random tries;
     raises ValueError if the box is too full (random addition jams near porosity 0.62).
     Returns (positions (N, 3), radii (N,)) [m].
     """
@@ -140,13 +168,7 @@ def random_packing(lo, hi, diameters, porosity: float | None = None, seed: int =
     radii = np.asarray(diameters, np.float64) / 2.0
     volume = float(np.prod(hi - lo))
     if porosity is not None:
-        # the first diameters, in the given (random) order, that fill the box to 1 - porosity:
-        # a sample of the same distribution, not its largest members
-        solid = np.cumsum(4.0 / 3.0 * np.pi * radii**3) / volume
-        if solid[-1] < 1.0 - porosity:
-            raise ValueError(f"random_packing porosity = {porosity:g}: the given diameters fill only "
-                             f"{solid[-1]:.3f} of the box; pass more (or larger) diameters")
-        radii = radii[: int(np.searchsorted(solid, 1.0 - porosity)) + 1]
+        radii = subsample_to_porosity(2.0 * radii, volume, porosity) / 2.0
     radii = np.sort(radii)[::-1]  # largest first
     if np.any(2 * radii[0] >= hi - lo):
         raise ValueError(f"random_packing: the largest diameter {2 * radii[0]:g} m does not fit in the box {hi - lo} m")

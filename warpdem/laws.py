@@ -29,6 +29,11 @@ from .contact_params import (
     PAIR_STIFFNESS_TANGENTIAL,
 )
 
+# the share of the one-step stopping torque a rolling contact may apply at low speed: 1 / the
+# densest coordination (12), so that all of a grain's contacts together cannot reverse its rotation
+# (with the full torque on each contact a dense packing chatters: docs/physics.md, rolling resistance)
+ROLLING_STOP_SHARE = 1.0 / 12.0
+
 
 @dataclass(frozen=True)
 class KernelConfig:
@@ -101,12 +106,14 @@ def make_contact_law(cfg: KernelConfig):
 
     @wp.func
     def rolling_torque(w_rel: vec3, fn: ft, r_eff: ft, i_eff: ft, mu_r: ft, dt: ft):
-        # Constant directional torque mu_r R* Fn against the relative rotation, limited so that it
-        # can at most stop the relative rotation within one step (no chatter at rest).
+        # Constant directional torque mu_r R* Fn against the relative rotation, limited to the
+        # ROLLING_STOP_SHARE of the torque that would stop the relative rotation within one step:
+        # DENSE_COORDINATION contacts together can at most stop a grain's rotation, never reverse
+        # it (no chatter at rest, also in a dense packing).
         w_len = wp.length(w_rel)
         if w_len <= ft(0.0):
             return vec3(ft(0.0))
-        magnitude = wp.min(mu_r * r_eff * fn, i_eff * w_len / dt)
+        magnitude = wp.min(mu_r * r_eff * fn, ft(ROLLING_STOP_SHARE) * i_eff * w_len / dt)
         return -(magnitude / w_len) * w_rel
 
     @wp.func

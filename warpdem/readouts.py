@@ -86,6 +86,25 @@ def periodic_separation(xi: np.ndarray, xj: np.ndarray, periodic, box_length) ->
     return np.where(np.asarray(periodic), d - box * np.round(d / box), d)
 
 
+def stress_tensor(sim, volume: float | None = None, particles=None, contacts: dict | None = None) -> np.ndarray:
+    """``Simulation.stress_tensor`` for a Simulation or the ranks' whole scene: the Love-Weber
+    stress over ``volume`` (default: the specimen's, or a fully periodic domain's)."""
+    from .analysis import love_weber_stress
+    from .errors import check_positive
+
+    if volume is None:
+        if sim.specimen is not None:
+            volume = sim.specimen.volume()
+        elif all(sim.model.periodic):
+            volume = float(np.prod(sim.model.box_length))
+        else:
+            raise ValueError("stress_tensor: give the volume [m^3] the particles fill (the scene has no specimen "
+                             "box or cell and is not periodic along every axis)")
+    c = sim.contacts() if contacts is None else contacts
+    return love_weber_stress(c, sim.positions(), check_positive("volume", volume, "m^3"), particles=particles,
+                             separation=sim.separation)
+
+
 def solid_volume(scene, masses: np.ndarray) -> float:
     """Total volume of the particles [m^3] from their ``masses`` (N,) [kg] and the materials'
     densities (overlaps not removed)."""
@@ -103,6 +122,46 @@ def state_kinetic_energy(masses, inertia, velocities, angular_velocities=None, o
         body = np.einsum("nji,nj->ni", rotation_matrices(orientations), angular_momenta)
         return kinetic_energy(masses, inertia, velocities, body_momenta=body)
     return kinetic_energy(masses, inertia, velocities, angular_velocities)
+
+
+def particle_kinetic_energies(masses, inertia, velocities, angular_velocities=None, orientations=None,
+                              angular_momenta=None) -> tuple[np.ndarray, np.ndarray]:
+    """Each particle's translational and rotational kinetic energy, (N,) each [J]: the terms of
+    :func:`state_kinetic_energy` (the same arguments) before the sum."""
+    translational = 0.5 * masses * (velocities * velocities).sum(axis=1)
+    if orientations is not None:
+        body = np.einsum("nji,nj->ni", rotation_matrices(orientations), angular_momenta)
+        return translational, 0.5 * (body * body / inertia).sum(axis=1)
+    return translational, 0.5 * (inertia * angular_velocities * angular_velocities).sum(axis=1)
+
+
+def elastic_energy(c: dict, law: str) -> float:
+    """The elastic energy of the contacts' normal springs [J]: Hertz 2/5 F delta, linear
+    1/2 F delta (F the normal force, whose dashpot part vanishes at rest; the tangential springs'
+    share, at most of the order of mu^2 of it, is left out)."""
+    share = 0.4 if law == "hertz_mindlin" else 0.5
+    return float(share * (np.maximum(c["normal_force"], 0.0) * c["overlap"]).sum())
+
+
+def rotational_slip_energy(c: dict, positions: np.ndarray, angular_velocities: np.ndarray, masses: np.ndarray,
+                           separation) -> float:
+    """sum_c 1/2 m*_c |s_c|^2 [J] over the frictional contacts (those with a tangential force):
+    s_c the tangential part of w_i x l_i - w_j x l_j, the slip rate the two bodies' rotations give
+    at the contact point (l: centre to point; a wall does not turn), m*_c the pair's reduced mass
+    (a wall's: infinite). What the contacts resist of the particles' rotation: zero for a grain
+    spinning about its contact normals."""
+    frictional = np.linalg.norm(c["tangential_force"], axis=1) > 0.0
+    i, j, n, point = c["i"][frictional], c["j"][frictional], c["normal"][frictional], c["point"][frictional]
+    x, w, m = positions, angular_velocities, masses
+    lever_i = point - x[i]
+    rate = np.cross(w[i], lever_i)
+    m_eff = m[i].copy()
+    pair = j >= 0
+    lever_j = lever_i[pair] - separation(x[i[pair]], x[j[pair]])
+    rate[pair] -= np.cross(w[j[pair]], lever_j)
+    m_eff[pair] = m[i[pair]] * m[j[pair]] / (m[i[pair]] + m[j[pair]])
+    tangential = rate - (rate * n).sum(axis=1)[:, None] * n
+    return float(0.5 * (m_eff * (tangential * tangential).sum(axis=1)).sum())
 
 
 def check_overlap_ratio(max_overlap_ratio: float, limit: float, action: str, step: int, time: float,

@@ -3,8 +3,9 @@ before it runs (host, float64), and the checks repeated during a run.
 
 ``safety_report(sim)`` estimates, from the scene alone:
 
-- dt against the Rayleigh limit (the critical step ``sim.dt_critical``) and against the duration
-  of the fastest collision the scene can produce: Hertz t_c = 2.868 (m*^2 / (R* E*^2 v))^(1/5),
+- dt against the critical step ``sim.dt_critical``, the stable step of a dense packing of the
+  scene's particles (:mod:`warpdem.timestep`; above it a packing at rest spins itself up), and
+  against the duration of the fastest collision the scene can produce: Hertz t_c = 2.868 (m*^2 / (R* E*^2 v))^(1/5),
   linear t_c = pi sqrt(m*/k); fewer than ``MIN_STEPS_PER_CONTACT`` steps per contact resolve a
   collision badly (energy errors of several percent);
 - the largest overlap of such a collision: Hertz delta = (15 m* v^2 / (16 E* sqrt(R*)))^(2/5),
@@ -21,7 +22,8 @@ before it runs (host, float64), and the checks repeated during a run.
 - with the normal force clipped at zero (the default), the restitution each material pair really
   gives (:func:`effective_restitution`: the clipped dashpot cannot pull at the end of a contact,
   so strong damping restitutes more than requested, never less than ~0.137), and the value to
-  request instead.
+  request instead, with the time step that value needs (its stronger damping lowers the stable
+  step of a dense packing): the report never advises a setting that is unstable at its dt.
 
 Each finding beyond its limit becomes a line with the remedy, and :func:`warn_findings` issues
 them as :class:`NumericalSafetyWarning`. During a run :class:`EnergyWatch` warns when a closed scene
@@ -36,8 +38,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .contact_params import PAIR_RESTITUTION, PAIR_STIFFNESS_NORMAL, damping_ratio, pair_table
+from .contact_params import PAIR_DAMPING, PAIR_RESTITUTION, PAIR_STIFFNESS_NORMAL, damping_ratio, pair_table
 from .errors import NumericalSafetyWarning
+from .timestep import time_step_limits
 
 MIN_STEPS_PER_CONTACT = 10  # a collision resolved in fewer steps loses or gains energy by %
 OVERLAP_LIMIT = 0.05  # of the smaller radius: the usual DEM bound for a "small overlap"
@@ -104,6 +107,8 @@ class SafetyReport:
     neighbor_capacity: int
     neighbor_max: int
     precision: str
+    critical_mode: str = ""  # the mode that sets dt_critical (TimeStepLimits.describe)
+    dt_rayleigh: float | None = None  # Hertz-Mindlin: the Rayleigh time, for reference [s]
     findings: list = field(default_factory=list)
     restitution: list = field(default_factory=list)  # (material, material, requested, effective) with clipping
 
@@ -114,8 +119,9 @@ class SafetyReport:
     def __str__(self) -> str:
         lines = [
             "numerical safety",
-            f"  dt                  {self.dt:.4e} s = {self.dt / self.dt_critical:.3f} x Rayleigh "
-            f"({self.dt_critical:.4e} s)",
+            f"  dt                  {self.dt:.4e} s = {self.dt / self.dt_critical:.3f} x critical "
+            f"({self.dt_critical:.4e} s: the {self.critical_mode})"
+            + (f"; {self.dt / self.dt_rayleigh:.3f} x Rayleigh" if self.dt_rayleigh else ""),
             f"  fastest collision   {self.impact_speed:.3g} m/s: lasts {self.contact_duration:.3e} s = "
             f"{self.steps_per_contact:.1f} steps, overlap up to {self.expected_overlap_ratio:.3g} of the radius",
             f"  {self.precision} positions  resolved to {self.position_resolution:.3e} m"
@@ -221,8 +227,14 @@ def safety_report(sim) -> SafetyReport:
         dt=sim.dt, dt_critical=sim.dt_critical, impact_speed=v, contact_duration=duration,
         expected_overlap_ratio=ratio, resting_overlap=resting, position_resolution=resolution,
         neighbor_capacity=nl.capacity, neighbor_max=int(nl.count.numpy().max(initial=0)),
-        precision=scene.precision,
+        precision=scene.precision, critical_mode=sim.time_step_limits.describe(), dt_rayleigh=sim.dt_rayleigh,
     )
+    if sim.dt > sim.dt_critical * (1.0 + 1e-12):
+        report.findings.append(
+            f"dt = {sim.dt:.4e} s is above the stable step of a dense packing, {sim.dt_critical:.4e} s (the "
+            f"{sim.time_step_limits.describe()}, overlaps up to {sim.overlap_warning:g} of the radius): grains at "
+            f"rest in a packing would spin themselves up; lower dt to {sim.time_step_limits.default:.4e} s "
+            "(the default), or keep it only for a dilute flow (one or two contacts a particle)")
     if duration / sim.dt < MIN_STEPS_PER_CONTACT:
         largest = duration / MIN_STEPS_PER_CONTACT
         report.findings.append(
@@ -268,13 +280,29 @@ def safety_report(sim) -> SafetyReport:
                 report.restitution.append((names[a], names[b], e, e_eff))
                 if e_eff - e > max(RESTITUTION_TOLERANCE[0], RESTITUTION_TOLERANCE[1] * e):
                     ask = restitution_to_request(law, e)
-                    remedy = (f"request restitution = {ask:.4g} for {e:g}" if ask is not None else
+                    remedy = (f"request restitution = {ask:.4g} for {e:g}{_step_for_restitution(sim, table, e, ask)}"
+                              if ask is not None else
                               f"the clipped law cannot restitute less than {effective_restitution(law, 1e-9):.3f}")
                     report.findings.append(
                         f"materials {names[a]!r}-{names[b]!r}: restitution {e:g} restitutes {e_eff:.3f} with the normal "
                         f"force clipped at zero (the dashpot cannot pull): {remedy}, or Scene(clip_normal_force=False) "
                         "(exact e, a slight attraction at the end of a contact)")
     return report
+
+
+def _step_for_restitution(sim, table: np.ndarray, restitution: float, ask: float) -> str:
+    """What the advice to request ``ask`` instead of ``restitution`` must add about the time step:
+    the stronger damping lowers the stable step of a dense packing (nothing if dt stays below it)."""
+    rows = np.isclose(table[..., PAIR_RESTITUTION], restitution, rtol=0.0, atol=1e-15)
+    changed = table.copy()
+    changed[rows, PAIR_DAMPING] *= damping_ratio(ask) / damping_ratio(restitution)
+    changed[rows, PAIR_RESTITUTION] = ask
+    limits = time_step_limits(sim.scene, sim.overlap_warning, table=changed)
+    if sim.dt <= limits.critical:
+        return ""
+    return (f" with dt <= {limits.critical:.4e} s (its stronger damping lowers the stable step of a dense packing "
+            f"from {sim.dt_critical:.4e} s: the present dt = {sim.dt:.4e} s would be unstable; the default step "
+            f"follows by itself: {limits.default:.4e} s)")
 
 
 def warn_findings(report: SafetyReport, stacklevel: int = 3) -> None:

@@ -10,7 +10,6 @@ import numpy as np
 import warp as wp
 
 from . import readouts
-from .contact_params import critical_time_step
 from .errors import NumericalSafetyWarning, SimulationError, check_choice, check_positive, check_range
 from .contact_table import ContactTableWatch
 from .safety import EnergyWatch, SafetyReport, safety_report, warn_findings
@@ -18,6 +17,7 @@ from .model import build_model, particle_masses, particle_sizes, principal_inert
 from .progress import ProgressBar
 from .scene import Scene
 from .solver import Solver
+from .timestep import time_step_limits
 from .cell_control import PeriodicCell
 from .wall_control import SpecimenBox
 
@@ -78,8 +78,13 @@ class Simulation:
     Args:
         scene: the Scene (validated here).
         device: Warp device, e.g. ``"cpu"`` or ``"cuda:0"`` (default: Warp's default device).
-        dt: time step [s]; default ``dt_factor * dt_critical``. Above ``dt_critical`` is an error.
-        dt_factor: fraction of the critical time step used when ``dt`` is None.
+        dt: time step [s]; default ``dt_factor * dt_critical``. ``dt_critical`` is the stable step
+            of a dense packing of the scene's particles (12 contacts each, at the overlap warning
+            limit; :mod:`warpdem.timestep`): above it the safety report warns, above the limit of
+            one isolated contact (``time_step_limits.single_contact``) is an error.
+        dt_factor: fraction of the critical time step used when ``dt`` is None; default (None):
+            0.8, but at most 0.2 x the Rayleigh time (linear law: 0.2 / w of the stiffest contact),
+            so that a collision is still resolved in ~10 or more steps.
         skin: Verlet skin [m]; default half the smallest radius.
         allow_overlap: accept particles that overlap at the start.
         overlap_warning: overlap / radius above which monitors act (default 0.05).
@@ -112,7 +117,7 @@ class Simulation:
         scene: Scene,
         device=None,
         dt: float | None = None,
-        dt_factor: float = 0.2,
+        dt_factor: float | None = None,
         skin: float | None = None,
         allow_overlap: bool = False,
         overlap_warning: float = 0.05,
@@ -130,18 +135,13 @@ class Simulation:
         self.scene = scene
         self.model, state = build_model(scene, device, ghosts, load_units)
         self.device = self.model.device
-        self.dt_critical = critical_time_step(scene)
-        if dt is None:
-            dt = check_range("dt_factor", dt_factor, 0.0, 1.0, "-", lo_open=True) * self.dt_critical
-        dt = check_positive("dt", dt, "s")
-        if dt > self.dt_critical:
-            raise ValueError(
-                f"dt = {dt:.6g} s: above the critical time step {self.dt_critical:.6g} s of this scene "
-                f"(allowed (0, {self.dt_critical:.6g}] s; codes use 0.1-0.4 of it)"
-            )
+        self.overlap_warning = check_positive("overlap_warning", overlap_warning, "-")
+        self.time_step_limits = time_step_limits(scene, overlap_ratio=self.overlap_warning)
+        self.dt_critical = self.time_step_limits.critical
+        self.dt_rayleigh = self.time_step_limits.rayleigh  # for reference (None for the linear law)
+        dt = self.time_step_limits.time_step(dt, dt_factor)
         self.dt = dt
         self.skin = 0.5 * self.model.radius_min if skin is None else check_positive("skin", skin, "m")
-        self.overlap_warning = check_positive("overlap_warning", overlap_warning, "-")
         self.overlap_action = check_choice("overlap_action", overlap_action, ("warn", "error"))
         self.step_count = 0
         self.monitors: list[Monitor] = []  # one per monitor interval of run(), oldest first
@@ -458,6 +458,15 @@ class Simulation:
                                                  angular_momenta=self.angular_momenta())
         return readouts.state_kinetic_energy(self._masses, self._inertia, v, self.angular_velocities())
 
+    def particle_kinetic_energies(self) -> tuple[np.ndarray, np.ndarray]:
+        """Each particle's translational and rotational kinetic energy, (N,) each [J], scene order
+        (their sums are :meth:`kinetic_energy`)."""
+        v = self.velocities()
+        if self.model.config.superquadrics:
+            return readouts.particle_kinetic_energies(self._masses, self._inertia, v, orientations=self.orientations(),
+                                                      angular_momenta=self.angular_momenta())
+        return readouts.particle_kinetic_energies(self._masses, self._inertia, v, self.angular_velocities())
+
     def _evaluate_contacts(self):
         """Launch the evaluate kernel; returns host arrays of per-entry, per-wall and per-mesh-candidate results."""
         if self.solver.rebuild_flag.numpy()[0]:
@@ -587,9 +596,19 @@ class Simulation:
         c = self.contacts() if contacts is None else contacts
         return readouts.contact_force_sums(c, self.positions(), self._separation)
 
-    def _separation(self, xi: np.ndarray, xj: np.ndarray) -> np.ndarray:
-        """x_j - x_i, shortest periodic image [m]."""
+    def separation(self, xi: np.ndarray, xj: np.ndarray) -> np.ndarray:
+        """x_j - x_i (N, 3) [m], the shortest periodic image (plain difference along non-periodic
+        axes): the branch vectors of ``analysis.love_weber_stress(..., separation=sim.separation)``."""
         return readouts.periodic_separation(xi, xj, self.model.periodic, self.model.box_length)
+
+    _separation = separation
+
+    def stress_tensor(self, volume: float | None = None, particles=None, contacts: dict | None = None) -> np.ndarray:
+        """The Love-Weber stress (3, 3) [Pa], compression positive, of the ``particles`` (a mask,
+        default all) over ``volume`` [m^3] (default: the specimen box's or cell's volume, or the
+        domain's when it is periodic along every axis), with periodic branch vectors; from the
+        contacts now or the ``contacts`` dict given (:func:`warpdem.readouts.stress_tensor`)."""
+        return readouts.stress_tensor(self, volume, particles, contacts)
 
     def wall_points(self) -> np.ndarray:
         """A point of each wall plane now, (W, 3) [m] (walls move at their velocity or under a

@@ -205,7 +205,7 @@ class Solver:
         wc, cc, m = self.wall_control, self.cell_control, self.model
         if cc is not None:
             return wp.launch(cc.control_kernel, 1,
-                             inputs=[cc.sums, wp.vec3d(*cc.units), cc.mode, cc.target, cc.settings, cc.length,
+                             inputs=[cc.sums, wp.vec3d(*cc.units), cc.mode, cc.target, cc.settings, cc.drift, cc.length,
                                      cc.measured, m.cell, wp.float64(self.dt), self.status],
                              device=m.device, record_cmd=record_cmd)
         return wp.launch(wc.kernel, 1,
@@ -370,7 +370,12 @@ class Solver:
         done = 0
         self.steps_done = 0
         while done < steps:
-            block = min(self.block_steps, steps - done)
+            # blocks end at multiples of block_steps of the run's step count, so that what the host
+            # does between blocks (a deforming cell's grid check) happens at the same steps however
+            # the run is cut into calls: a checkpoint taken mid-block resumes bitwise
+            block = min(self.block_steps - (start_step + done) % self.block_steps, steps - done)
+            if block < self.block_steps:  # a partial block goes in powers of two: few graph lengths to capture
+                block = 1 << (block.bit_length() - 1)
             start_parity = self.parity
             self.clock.assign(np.array([float(start_step + done)]))
             self._launch_block(block)
@@ -379,7 +384,7 @@ class Solver:
                 done += block
                 self.steps_done = done
                 if self.cell_control is not None and not self.specimen_controlled_outside:
-                    self._follow_cell(start_step + done)
+                    self._follow_cell(start_step + done, regrid=(start_step + done) % self.block_steps == 0)
                 continue
             completed = int(min(s[st.OVERFLOW_STEP], s[st.BAD_STEP]))
             self.parity = (start_parity + completed) % 2
@@ -394,9 +399,10 @@ class Solver:
                 )
             self._recover_overflow(s)
 
-    def _follow_cell(self, step: int) -> None:
-        """Between blocks of a deforming cell: the host's view of the lengths follows the device's,
-        and the grid is rebuilt when its cells (L / dims) come within 2 % of the interaction range
+    def _follow_cell(self, step: int, regrid: bool = True) -> None:
+        """After each block of a deforming cell: the host's view of the lengths follows the
+        device's; with ``regrid`` (after each whole block: every block_steps steps of the run)
+        the grid is rebuilt when its cells (L / dims) come within 2 % of the interaction range
         (the host checks once a block, so a block may strain the cell by less than that), or grew
         to 2.5 times it."""
         m, nl = self.model, self.neighbors
@@ -404,7 +410,7 @@ class Solver:
         m.domain_hi = np.asarray(m.domain_lo, np.float64) + lengths
         reach = 2.0 * m.radius_max + nl.skin
         cell = lengths / np.array(nl.grid.dims)
-        if cell.min() < 1.02 * reach or cell.max() > 2.5 * reach:  # a block strains < 1 % (cell_control)
+        if regrid and (cell.min() < 1.02 * reach or cell.max() > 2.5 * reach):  # a block strains < 1 % (cell_control)
             nl.regrid(m.radius_max)  # (with room: detection.DEFORMING_CELL_ROOM)
             self.regrids += 1
             self._invalidate()

@@ -165,7 +165,7 @@ def _open(scene, device, comm, grid, allow_overlap: bool):
 
     check_run_keys(settings, also=("allow_overlap",))  # (the local Simulations allow overlaps anyway)
     return DistributedSimulation(comm, scene, grid=grid, device=device or "cpu", dt=settings.get("dt"),
-                                 dt_factor=settings.get("dt_factor", 0.2), skin=settings.get("skin"))
+                                 dt_factor=settings.get("dt_factor"), skin=settings.get("skin"))
 
 
 def _checkpoint_kind(path: Path) -> str | None:

@@ -13,8 +13,10 @@ sums every wall's normal load (force, contact stiffness, contact count; fixed po
   drives a period-2 oscillation), so that one step closes ``gain`` of the force error if the
   specimen responded as stiffly as its wall contacts; gain <= 0.5 is stable (the specimen is
   softer than its wall contacts, so the closure is slower). v_drift, the integral term, adds
-  ``drift_gain`` of the proportional speed each step while the servo is below its limit: it
-  learns the speed a wall must keep (a bulging specimen), which proportional control would lag.
+  ``drift_gain`` of the mean of the two walls' proportional speeds each step, while both touch
+  and the servo is below its limit: it learns the compression speed an axis must keep (a bulging
+  specimen), which proportional control would lag, and never a common drift of the two walls
+  (a rigid translation of the specimen that no force error corrects).
   Limited to ``max_speed``; a wall without contacts approaches at ``max_speed``.
 - **strain_rate**: both walls approach each other at a constant speed, eps_dot L0 / 2 each, where
   L0 is the strain reference span (``reference_spans``): a constant platen speed, i.e. a constant
@@ -99,29 +101,40 @@ def wall_control_kernel(ft):
                 wall_load[slot, c] = wp.int64(0)
         span = wp.vec3d(position[1][0] - position[0][0], position[3][1] - position[2][1], position[5][2] - position[4][2])
         t_next = (clock[0] + wp.float64(block_step + 1)) * dt
-        for slot in range(6):
-            w = box_walls[slot]
-            axis = slot // 2
-            n = wall_normal[w]
-            v = wall_velocity[w]
+        for axis in range(3):
             if mode[axis] == STRESS:
                 area = span[(axis + 1) % 3] * span[(axis + 2) % 3]
-                error = target[axis] * area - measured[slot, 0]
-                speed = max_speed
-                response = measured[slot, 1] * dt + measured[slot, 2]  # force change per unit speed over a step
-                if response > wp.float64(0.0):
-                    proportional = gain * error / response
-                    # integral action: a wall that must keep moving (a bulging specimen) learns that
-                    # speed instead of lagging behind the target by speed * response / gain
-                    # (learned only while the servo is not at its speed limit: no wind-up)
-                    if wp.abs(proportional + drift[slot]) < max_speed:
-                        drift[slot] = drift[slot] + settings[5] * proportional
-                    speed = wp.clamp(proportional + drift[slot], -max_speed, max_speed)
-                elif error <= wp.float64(0.0):
-                    speed = wp.float64(0.0)
-                v = ft(speed) * n
-                wall_velocity[w] = v
+                proportional = wp.vec2d()
+                touching = int(0)
+                for side in range(2):
+                    slot = 2 * axis + side
+                    response = measured[slot, 1] * dt + measured[slot, 2]  # force change per unit speed over a step
+                    if response > wp.float64(0.0):
+                        proportional[side] = gain * (target[axis] * area - measured[slot, 0]) / response
+                        touching += 1
+                # integral action on the axis' compression, the mean of its two walls' inward speeds: a
+                # specimen that must keep deforming (bulging in shear) learns that speed instead of
+                # lagging the target by speed * response / gain. Learned only while both walls touch
+                # and the servo is below its speed limit (no wind-up); never on the walls' difference,
+                # a rigid drift of the specimen that no force error would ever correct.
+                if touching == 2:
+                    mean = wp.float64(0.5) * (proportional[0] + proportional[1])
+                    if wp.abs(mean + drift[2 * axis]) < max_speed:
+                        drift[2 * axis] = drift[2 * axis] + settings[5] * mean
+                        drift[2 * axis + 1] = drift[2 * axis]
+                for side in range(2):
+                    slot = 2 * axis + side
+                    w = box_walls[slot]
+                    speed = max_speed  # a wall without contacts approaches
+                    if measured[slot, 1] * dt + measured[slot, 2] > wp.float64(0.0):
+                        speed = wp.clamp(proportional[side] + drift[slot], -max_speed, max_speed)
+                    elif target[axis] * area <= measured[slot, 0]:
+                        speed = wp.float64(0.0)
+                    wall_velocity[w] = ft(speed) * wall_normal[w]
+        for slot in range(6):
+            w = box_walls[slot]
             p = position[slot]
+            v = wall_velocity[w]
             vd = wp.vec3d(wp.float64(v[0]), wp.float64(v[1]), wp.float64(v[2]))
             anchor = p - t_next * vd
             wall_origin[w] = vec3(ft(anchor[0]), ft(anchor[1]), ft(anchor[2]))
@@ -175,9 +188,12 @@ def host_state_from_json(data: dict) -> dict:
     return state
 
 
-def default_max_speed(radius_min: float, dt_critical: float) -> float:
-    """The servo's default speed limit [m/s]: 1 % of the smallest radius per critical time step."""
-    return 0.01 * radius_min / dt_critical
+def default_max_speed(scene, overlap_warning: float) -> float:
+    """The servo's default speed limit [m/s] for a (whole) scene: the speed whose impact on a
+    grain at rest overlaps it by a fifth of ``overlap_warning`` (:func:`warpdem.timestep.wall_speed_limit`)."""
+    from .timestep import wall_speed_limit
+
+    return wall_speed_limit(scene, overlap_warning)
 
 
 class SpecimenBox:
@@ -194,7 +210,7 @@ class SpecimenBox:
         self._control = sim.solver.wall_control
         self.reference_spans = self.spans()
         self._modes = {a: ("fixed", 0.0) for a in AXES}
-        self.max_speed = default_max_speed(sim.model.radius_min, sim.dt_critical)  # see set_servo
+        self.max_speed = default_max_speed(sim.scene, sim.overlap_warning)  # see set_servo
         self.gain = 0.5
         self.drift_gain = DRIFT_GAIN
         self._write_settings()
@@ -234,8 +250,8 @@ class SpecimenBox:
     def set_servo(self, gain: float | None = None, max_speed: float | None = None,
                   drift_gain: float | None = None) -> None:
         """Servo gain (fraction of the force error closed per step, (0, 1]; default 0.5), the
-        largest wall speed [m/s] (default: 1 % of the smallest particle size per critical time
-        step) and the integral gain ([0, 0.5]; default 0.02; 0: proportional only)."""
+        largest wall speed [m/s] (default: the speed whose impact on a grain at rest overlaps it
+        by a fifth of the overlap warning: :func:`default_max_speed`) and the integral gain ([0, 0.5]; default 0.02; 0: proportional only)."""
         if drift_gain is not None:
             self.drift_gain = check_range("servo drift_gain", drift_gain, 0.0, 0.5, "-")
         if gain is not None:
@@ -279,6 +295,16 @@ class SpecimenBox:
         servo's own per-step loads are in :meth:`wall_loads`), or the ``contacts`` dict given."""
         c = self._sim.contacts() if contacts is None else contacts
         return self.stress_from_wall_forces(self._sim._wall_forces(c))
+
+    def stress_tensor(self, contacts: dict | None = None) -> np.ndarray:
+        """The Love-Weber stress (3, 3) [Pa], compression positive, of the particles in the box
+        over its volume (contacts with the walls included, from the centres to the contact points):
+        its diagonal is the walls' :meth:`stress` at equilibrium, and it has the shear components
+        the walls cannot measure. From the contacts now, or the ``contacts`` dict given."""
+        from .analysis import love_weber_stress
+
+        c = self._sim.contacts() if contacts is None else contacts
+        return love_weber_stress(c, self._sim.positions(), self.volume(), separation=self._sim.separation)
 
     def stress_from_wall_forces(self, wall_forces) -> np.ndarray:
         """:meth:`stress` from the scene's wall forces (W, 3) [N] (each wall's contact force on the

@@ -137,7 +137,7 @@ def run_distributed(scene, device, out_dir: Path, progress: bool = True, duratio
     checkpoint = out_dir / out.get("checkpoint", "checkpoint.h5")
     if resume is None:
         dist = DistributedSimulation(comm, scene, grid=boxes, device=device, dt=run.get("dt"),
-                                     dt_factor=run.get("dt_factor", 0.2), skin=run.get("skin"))
+                                     dt_factor=run.get("dt_factor"), skin=run.get("skin"))
     else:
         dist = DistributedSimulation.from_checkpoint(comm, scene, Path(resume), grid=boxes, device=device)
         say(f"resumed from {resume} at step {dist.step_count} (t = {dist.time:.6g} s) on {ranks} ranks")

@@ -30,7 +30,7 @@ import time
 
 import numpy as np
 
-from ..contact_params import critical_time_step
+from ..timestep import time_step_limits
 from .decomposition import GridDecomposition, grid_shape, slabs
 from .exchange import GhostRefresh, RankReducer, exchange_ghosts, migrate, send_lists
 from .history import contact_history, empty_history, rows_of, set_contact_history
@@ -66,15 +66,16 @@ class DistributedSimulation(WholeScene):
     ``save_checkpoint``, ...), collectively, so the element-test procedures and ``[[stages]]``
     run on it as on a Simulation."""
 
-    def __init__(self, comm, scene, grid=None, axis=None, device="cpu", dt=None, dt_factor: float = 0.2, skin=None,
+    def __init__(self, comm, scene, grid=None, axis=None, device="cpu", dt=None, dt_factor: float | None = None, skin=None,
                  history=None, step_count: int = 0, angular_momenta=None, external_force=None,
                  specimen_state=None, load_units=None):
         p = scene.particles
         self.superquadrics = bool(p.is_superquadric.any())
         self.motion = FIELDS + (ROTATION if self.superquadrics else ())
         self.comm, self.scene, self.device = comm, scene, device
-        self.dt_critical = critical_time_step(scene)
-        self.dt = float(dt) if dt is not None else dt_factor * self.dt_critical
+        limits = time_step_limits(scene)
+        self.dt_critical = limits.critical
+        self.dt = limits.time_step(dt, dt_factor)
         self.particle_count = p.count
         self.skin = 0.5 * float(p.radius.min()) if skin is None else float(skin)
         self.halo = 2.0 * float(p.radius.max()) + self.skin
@@ -234,14 +235,13 @@ class DistributedSimulation(WholeScene):
         if self._specimen_state is not None:
             set_specimen_state(self.sim, self._specimen_state)
             return
-        radius_min = float(self.scene.particles.radius.min())
         if self.deforming:
-            self.sim.specimen.set_servo(max_strain_rate=self.sim.specimen.default_max_strain_rate(radius_min,
-                                                                                                self.dt_critical))
+            self.sim.specimen.set_servo(max_strain_rate=self.sim.specimen.default_max_strain_rate(
+                self.scene, self.sim.overlap_warning))
         else:
             from ..wall_control import default_max_speed
 
-            self.sim.specimen.set_servo(max_speed=default_max_speed(radius_min, self.dt_critical))
+            self.sim.specimen.set_servo(max_speed=default_max_speed(self.scene, self.sim.overlap_warning))
 
     # ------------------------------------------------------------------ stepping
     def step(self, count: int) -> None:

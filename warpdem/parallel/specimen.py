@@ -96,11 +96,10 @@ class DistributedSpecimen:
         return run.sim.specimen.stress_from_wall_forces(run._wall_forces(c))
 
     def stress_tensor(self, contacts: dict | None = None) -> np.ndarray:
-        """A periodic cell's Love-Weber stress (3, 3) [Pa], as ``PeriodicCell.stress_tensor``."""
+        """The Love-Weber stress (3, 3) [Pa] over the cell or the box, as the one-rank
+        ``stress_tensor``."""
         from ..analysis import love_weber_stress
 
-        if not self._run.deforming:
-            raise AttributeError("stress_tensor: the specimen box reads its stress from the walls (stress())")
         run = self._run
         c = run.contacts() if contacts is None else contacts
         return love_weber_stress(c, run.positions(), self.volume(), separation=run._separation)

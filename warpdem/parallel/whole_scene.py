@@ -92,6 +92,14 @@ class WholeScene:
         return readouts.state_kinetic_energy(self._masses, self._inertia, self.velocities(),
                                              self.angular_velocities())
 
+    def particle_kinetic_energies(self) -> tuple[np.ndarray, np.ndarray]:
+        if self.superquadrics:
+            return readouts.particle_kinetic_energies(self._masses, self._inertia, self.velocities(),
+                                                      orientations=self.orientations(),
+                                                      angular_momenta=self.angular_momenta())
+        return readouts.particle_kinetic_energies(self._masses, self._inertia, self.velocities(),
+                                                  self.angular_velocities())
+
     # ------------------------------------------------------------------ contacts
     def contacts(self) -> dict:
         """Every contact of the scene once (``Simulation.contacts`` fields and order)."""
@@ -103,10 +111,15 @@ class WholeScene:
         c = self.contacts() if contacts is None else contacts
         return readouts.contact_force_sums(c, self.positions(), self._separation)
 
-    def _separation(self, xi: np.ndarray, xj: np.ndarray) -> np.ndarray:
+    def stress_tensor(self, volume: float | None = None, particles=None, contacts: dict | None = None) -> np.ndarray:
+        return readouts.stress_tensor(self, volume, particles, contacts)
+
+    def separation(self, xi: np.ndarray, xj: np.ndarray) -> np.ndarray:
         # a deforming cell's lengths now: as a rank's local Simulation has them (every rank's agree)
         box = self.sim.model.box_length if self.deforming else self.model.box_length
         return readouts.periodic_separation(xi, xj, self.model.periodic, box)
+
+    _separation = separation
 
     def _wall_forces(self, c: dict) -> np.ndarray:
         return readouts.wall_force_sums(c, self.model.wall_count)
