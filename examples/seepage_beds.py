@@ -37,7 +37,9 @@ def deposit_bed(width: float = 12.0, depth: float = 15.0, device=None, seed: int
     scene.add_spheres(positions, radii, "sand")
     sim = wd.Simulation(scene, device=device)
     sim.run(duration=float(np.sqrt(2 * height / 9.81)))
-    report = run_to_equilibrium(sim, unbalanced=0.01, max_time=0.5)
+    # forces only: a lightly loaded float32 bed stays agitated at ~1e-3 of its elastic energy (its
+    # contacts span few float32 spacings), which the seepage does not feel
+    report = run_to_equilibrium(sim, unbalanced=0.01, max_time=0.5, kinetic_ratio=None)
     print(f"deposited {sim.particle_count} spheres: {report}")
     return sim.positions(), sim.radii(), side, height
 

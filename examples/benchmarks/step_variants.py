@@ -30,7 +30,7 @@ from warpdem.step_tuning import ENVIRONMENT_VARIABLE
 
 def settled_scene(n: int, device: str, save: str | None, shape: str = "sphere"):
     scene, settle = bench_scene(n, shape=shape)
-    sim = wd.Simulation(scene, device=device, dt_factor=0.2, safety_warnings=False)
+    sim = wd.Simulation(scene, device=device, dt=wd.timestep.time_step_limits(scene).resolution, safety_warnings=False)
     t0 = time.perf_counter()
     sim.step(int(settle / sim.dt))
     wp.synchronize_device(sim.device)

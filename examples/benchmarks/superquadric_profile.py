@@ -29,7 +29,7 @@ from warpdem.bench import bench_scene
 
 def main(n: int, shape: str, device: str = "cuda:0"):
     scene, settle = bench_scene(n, shape=shape)
-    sim = wd.Simulation(scene, device=device, dt_factor=0.2)
+    sim = wd.Simulation(scene, device=device, dt=wd.timestep.time_step_limits(scene).resolution)
     sim.step(int(settle / sim.dt))
     wp.synchronize()
     c = sim.contacts()

@@ -39,7 +39,7 @@ def deposited_bed():
     scene.add_spheres(positions, radii, "sand")
     sim = wd.Simulation(scene, device="cpu")
     sim.run(duration=0.12)
-    run_to_equilibrium(sim, unbalanced=0.01, max_time=0.3)
+    run_to_equilibrium(sim, unbalanced=0.01, max_time=0.3, kinetic_ratio=None)  # forces only, as the study was run
     return sim.positions(), sim.radii()
 
 

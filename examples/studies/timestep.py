@@ -1,5 +1,5 @@
 """Accuracy against cost of the time step (accuracy-versus-speed issue): dt as a fraction of the
-Rayleigh step, from 0.02 to 0.5.
+Rayleigh step, from 0.02 to 0.5, and what the default step is for other restitutions and friction.
 
     python examples/studies/timestep.py [--out DIR]
 
@@ -12,7 +12,10 @@ Reference cases with known answers (docs/accuracy.md):
   (3 m g / (4 E* sqrt r))^(2/3).
 Collision errors are means over 8 collisions whose first touch falls at different points of a
 step. Cost: steps per simulated second (1/dt); the wall time per step does not depend on dt. Writes a
-table to stdout and timestep.png (matplotlib) with the default (0.2) marked.
+table to stdout and timestep.png (matplotlib) with this material's default step marked, then a
+second table: the default step (0.8 x the dense-packing limit, at most 0.2 x the Rayleigh time;
+docs/physics.md "Time step") against the Rayleigh time for restitutions 0.05-0.9 with and
+without friction.
 """
 
 from __future__ import annotations
@@ -41,9 +44,9 @@ def head_on(restitution: float, fraction: float, phase: float, precision: str = 
     start."""
     scene = wd.Scene(gravity=(0.0, 0.0, 0.0), precision=precision, clip_normal_force=False)
     scene.add_material("m", density=RHO, young=E, poisson=NU, friction=0.0, restitution=restitution)
-    probe = wd.Simulation(_two(scene, 0.0), device=device, dt_factor=fraction, safety_warnings=False)
-    gap = (1.0 + phase) * V * probe.dt  # touching during the second step
-    sim = wd.Simulation(_two(scene, gap), device=device, dt_factor=fraction, safety_warnings=False)
+    dt = fraction * wd.timestep.rayleigh_time_step(_two(scene, 0.0))
+    gap = (1.0 + phase) * V * dt  # touching during the second step
+    sim = wd.Simulation(_two(scene, gap), device=device, dt=dt, safety_warnings=False)
     before = sim.kinetic_energy()
     touched = False
     while True:
@@ -54,6 +57,12 @@ def head_on(restitution: float, fraction: float, phase: float, precision: str = 
             break
     v = sim.velocities()
     return (v[1, 0] - v[0, 0]) / V, sim.kinetic_energy() / before, sim.dt
+
+
+def _material():
+    scene = wd.Scene(gravity=(0.0, 0.0, 0.0))
+    scene.add_material("m", density=RHO, young=E, poisson=NU, friction=0.0, restitution=0.5)
+    return scene
 
 
 def _two(scene, gap):
@@ -75,12 +84,22 @@ def resting_overlap_error(fraction: float = 0.2, precision: str = "float64", hei
     scene.add_spheres([[0, 0, height + R]], R, "m")
     scene.add_plane((0, 0, height), (0, 0, 1), "m")
     # allow_overlap: in float32 at 1 m the touching start may round into a tiny overlap
-    sim = wd.Simulation(scene, device=device, dt_factor=fraction, safety_warnings=False, allow_overlap=True)
+    sim = wd.Simulation(scene, device=device, dt=fraction * wd.timestep.rayleigh_time_step(scene),
+                        safety_warnings=False, allow_overlap=True)
     sim.run(duration=0.3)
     mass = RHO * 4 / 3 * math.pi * R**3
     e_star = E / (2 * (1 - NU**2))
     expected = (3 * mass * 9.81 / (4 * e_star * math.sqrt(R))) ** (2 / 3)
     return sim.contacts()["overlap"][0] / expected - 1.0
+
+
+def default_fraction(restitution: float, friction: float) -> float:
+    """This study's spheres' default dt / dt_R for a restitution and friction."""
+    scene = wd.Scene(gravity=(0.0, 0.0, 0.0))
+    scene.add_material("m", density=RHO, young=E, poisson=NU, friction=friction, restitution=restitution)
+    scene = _two(scene, 0.0)
+    limits = wd.timestep.time_step_limits(scene)
+    return limits.default / limits.rayleigh, limits.critical / limits.rayleigh
 
 
 def study():
@@ -104,15 +123,24 @@ def main():
     rows = study()
     print("| dt / dt_Rayleigh | steps per simulated s | elastic energy error | restitution error (e = 0.5) | resting overlap error |")
     print("|---|---|---|---|---|")
+    default, _ = default_fraction(0.5, 0.0)  # the collisions' material: e = 0.5, frictionless
     for f, cost, energy, restitution, resting in rows:
-        print(f"| {f:g}{' (default)' if f == 0.2 else ''} | {cost:.3g} | {energy:.2e} | {restitution:.2e} | {resting:.2e} |")
+        print(f"| {f:g}{' (default)' if np.isclose(f, default) else ''} | {cost:.3g} | {energy:.2e} | {restitution:.2e} | "
+              f"{resting:.2e} |")
+    print()
+    print("| restitution | default dt / dt_R, no friction | dt_critical / dt_R | default dt / dt_R, friction 0.5 | "
+          "dt_critical / dt_R | steps against the 0.2 dt_R of earlier versions |")
+    print("|---|---|---|---|---|---|")
+    for e in (0.05, 0.1, 0.3, 0.5, 0.7, 0.9):
+        (d0, c0), (d1, c1) = default_fraction(e, 0.0), default_fraction(e, 0.5)
+        print(f"| {e:g} | {d0:.3f} | {c0:.3f} | {d1:.3f} | {c1:.3f} | {0.2 / d1:.2f}x |")
     rows = np.array(rows)
     with figure(args.out / "timestep.png") as (fig, ax):
         for column, label in ((2, "elastic collision: energy error"), (3, "restitution error (e = 0.5)"),
                               (4, "resting overlap error")):
             ax.loglog(rows[:, 1], np.maximum(rows[:, column], 1e-16), "o-", label=label)
-        default = int(np.flatnonzero(rows[:, 0] == 0.2)[0])
-        mark_default(ax, rows[default, 1], "default dt = 0.2 dt_R")
+        mark_default(ax, 1.0 / (default * wd.timestep.rayleigh_time_step(_two(_material(), 0.0))),
+                     f"default dt = {default:.2g} dt_R (e = 0.5, no friction)")
         for f, cost in rows[:, :2]:
             ax.text(cost, 0.02, f"{f:g}", fontsize=7, ha="center", transform=ax.get_xaxis_transform())
         ax.set_xlabel("cost: steps per simulated second (dt / dt_R marked below)")
