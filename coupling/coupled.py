@@ -32,6 +32,15 @@ DEFAULT_TOLERANCE = {"float32": 1e-5, "float64": 1e-10}
 _WP_FLOAT = {"float32": wp.float32, "float64": wp.float64}
 
 
+def _face_mean(cells: np.ndarray, axis: int, periodic: bool) -> np.ndarray:
+    """numpy's fluid.face_average: the mean of the two cells beside each face (a boundary face: its cell)."""
+    if periodic:
+        return 0.5 * (cells + np.roll(cells, 1, axis))
+    n = cells.shape[axis]
+    inner = 0.5 * (np.take(cells, range(n - 1), axis) + np.take(cells, range(1, n), axis))
+    return np.concatenate([np.take(cells, [0], axis), inner, np.take(cells, [n - 1], axis)], axis=axis)
+
+
 def jax_device_for(warp_device):
     """The JAX device that shares memory with a Warp device."""
     dev = wp.get_device(warp_device)
@@ -91,10 +100,22 @@ class FluidCoupling:
         self._periodic = wp.vec3i(*(int(cfg.periodic(a)) for a in range(3)))
         self._solid = wp.zeros(cfg.dims, dtype=wp.int64, device=dev)
         self.porosity = wp.zeros(cfg.dims, dtype=fl, device=dev)
+        # the porosity the flow was solved with (one way: the clear fluid's ones); a particle's
+        # interstitial velocity is the flow's superficial velocity over it
+        self.flow_porosity = self.porosity if spec.two_way else wp.ones(cfg.dims, dtype=fl, device=dev)
         self._k_sum = [wp.zeros(cfg.face_shape(a), dtype=wp.int64, device=dev) for a in range(3)]
         self._kv_sum = [wp.zeros(cfg.face_shape(a), dtype=wp.int64, device=dev) for a in range(3)]
         self.face_drag = [wp.zeros(cfg.face_shape(a), dtype=fl, device=dev) for a in range(3)]
         self.face_drag_velocity = [wp.zeros(cfg.face_shape(a), dtype=fl, device=dev) for a in range(3)]
+        self._solid_sum = [wp.zeros(cfg.face_shape(a), dtype=wp.int64, device=dev) for a in range(3)]
+        self._plain_k_sum = [wp.zeros(cfg.face_shape(a), dtype=wp.int64, device=dev) for a in range(3)]
+        # per face, the porosity the fluid's pressure gradient acts through (exchange.finish_faces)
+        self.pressure_porosity = [wp.zeros(cfg.face_shape(a), dtype=fl, device=dev) for a in range(3)]
+        # per face, the fluid's solid volume over the particles' deposited there (one way: 1, the
+        # clear fluid has none; each particle takes -V grad p as it is)
+        make = wp.zeros if spec.two_way else wp.ones
+        self.pressure_share = [make(cfg.face_shape(a), dtype=fl, device=dev) for a in range(3)]
+        self._share_out = self.pressure_share if spec.two_way else [wp.zeros_like(x) for x in self.pressure_share]
         # max k, max |k v_a|, max k / m over the particles (order-independent atomics; the ranks' max)
         self._largest = wp.zeros(3, dtype=wp.float64, device=dev)
         # the unit of the solid-volume sums: the whole scene's largest particle, the same on every rank
@@ -104,7 +125,9 @@ class FluidCoupling:
                 dt_np = np.dtype(precision)
                 self._one_way = self._on_mesh((jnp.ones(cfg.dims, dt_np),
                                                [jnp.zeros(cfg.face_shape(a), dt_np) for a in range(3)]))
+                self._one_way_faces = self._on_mesh([jnp.ones(cfg.face_shape(a), dt_np) for a in range(3)])
         self.pressure_gradient = tuple(jnp.zeros(cfg.face_shape(a), np.dtype(precision)) for a in range(3))
+        self._boundary_values = spec.boundary_values(0.0)
         self.velocity = None  # the fluid's face velocities on the Warp device (what its kernels read)
         self.info: dict = {}
         self.exchanges = 0
@@ -124,6 +147,7 @@ class FluidCoupling:
         self._equivalent_radius = wp.zeros(n, dtype=wp.float64, device=dev)
         self.particle_drag_coefficient = wp.zeros(n, dtype=wp.float64, device=dev)
         self.particle_drag_force = wp.zeros(n, dtype=wp.vec3d, device=dev)  # sorted order
+        self.particle_pressure_force = wp.zeros(n, dtype=wp.vec3d, device=dev)  # sorted order
 
     def start(self) -> None:
         """The fluid at rest in the particles' porosity now (collective over the reducer's ranks)."""
@@ -198,7 +222,8 @@ class FluidCoupling:
             m, st = particles
             wp.launch(self._drag_kernel, m.particle_count,
                       inputs=[st.position, st.velocity, st.material, self._equivalent_radius, m.material_density,
-                              self.porosity, *[wp.from_jax(u) for u in self.velocity], *self._grid_inputs(),
+                              self.porosity, self.flow_porosity, *[wp.from_jax(u) for u in self.velocity],
+                              *self._grid_inputs(),
                               self.spec.density, self.spec.viscosity],
                       outputs=[self.particle_drag_coefficient, self._largest], device=self.device)
         if self.reducer is not None:
@@ -206,17 +231,24 @@ class FluidCoupling:
         for a in range(3):
             self._k_sum[a].zero_()
             self._kv_sum[a].zero_()
+            self._solid_sum[a].zero_()
+            self._plain_k_sum[a].zero_()
         if particles is not None:
             wp.launch(self._deposit_kernel, m.particle_count,
                       inputs=[st.position, st.velocity, self.particle_drag_coefficient, self._largest,
+                              self.flow_porosity, self._equivalent_radius, 1.0 / self._volume_unit,
                               *self._grid_inputs()],
-                      outputs=[*self._k_sum, *self._kv_sum], device=self.device)
-        self._sum(self._k_sum + self._kv_sum)
+                      outputs=[*self._k_sum, *self._kv_sum, *self._solid_sum, *self._plain_k_sum],
+                      device=self.device)
+        self._sum(self._k_sum + self._kv_sum + self._solid_sum + self._plain_k_sum)
         for a in range(3):
             wp.launch(self._faces_kernel, cfg.face_shape(a),
                       inputs=[self._k_sum[a], self._kv_sum[a], self._largest, a, cfg.dims[a], int(cfg.periodic(a)),
-                              cfg.cell_volume],
-                      outputs=[self.face_drag[a], self.face_drag_velocity[a]], device=self.device)
+                              cfg.cell_volume, self._solid_sum[a], self._volume_unit, self.flow_porosity, self._dims,
+                              self._periodic, self._plain_k_sum[a]],
+                      outputs=[self.face_drag[a], self.face_drag_velocity[a], self._share_out[a],
+                               self.pressure_porosity[a]],
+                      device=self.device)
 
     def _fluid_step(self, time: float) -> None:
         """The JAX step on the Warp fields (DLPack views; the streams synchronised both ways)."""
@@ -224,14 +256,17 @@ class FluidCoupling:
         if self.spec.two_way:
             if self._jax_views is None:  # JAX views of the Warp fields: made once, read at every step
                 self._jax_views = (wp.to_jax(self.porosity), [wp.to_jax(k) for k in self.face_drag],
-                                   [wp.to_jax(k) for k in self.face_drag_velocity])
-            porosity, drag, drag_velocity = self._on_mesh(self._jax_views)
+                                   [wp.to_jax(k) for k in self.face_drag_velocity],
+                                   [wp.to_jax(e) for e in self.pressure_porosity])
+            porosity, drag, drag_velocity, pressure_porosity = self._on_mesh(self._jax_views)
         else:
             porosity, drag = self._one_way
             drag_velocity = drag
-        values = self._on_mesh(jax.device_put(self.spec.boundary_values(time).astype(np.dtype(self.precision)),
-                                              self.jax_device))
-        state, gradient, self.info = self._step(self.state, porosity, drag, drag_velocity, values, self.dt)
+            pressure_porosity = self._one_way_faces
+        self._boundary_values = self.spec.boundary_values(time).astype(np.dtype(self.precision))
+        values = self._on_mesh(jax.device_put(self._boundary_values, self.jax_device))
+        state, gradient, self.info = self._step(self.state, porosity, drag, drag_velocity, pressure_porosity, values,
+                                                self.dt)
         self._set_state(state)
         self.pressure_gradient = gradient if self.sharding is None else tuple(self.sharding.gather(g)
                                                                               for g in gradient)
@@ -245,10 +280,11 @@ class FluidCoupling:
         m, st = particles
         wp.launch(self._force_kernel, m.particle_count,
                   inputs=[st.position, st.velocity, st.particle_id, self._equivalent_radius,
-                          self.particle_drag_coefficient, *[wp.from_jax(u) for u in self.velocity],
-                          *[wp.from_jax(g) for g in self.pressure_gradient], *self._grid_inputs(),
+                          self.particle_drag_coefficient, self.flow_porosity, *[wp.from_jax(u) for u in self.velocity],
+                          *[wp.from_jax(g) for g in self.pressure_gradient], *self.pressure_share, *self._grid_inputs(),
                           self.spec.density, wp.vec3d(*m.gravity)],
-                  outputs=[self.sim.solver.external_force, self.particle_drag_force], device=self.device)
+                  outputs=[self.sim.solver.external_force, self.particle_drag_force, self.particle_pressure_force],
+                  device=self.device)
 
     def _check_solve(self, time: float | None) -> None:
         iterations = int(self.info["iterations"])
@@ -301,17 +337,59 @@ class FluidCoupling:
 
     # ------------------------------------------------------------------ reports
     def fields(self) -> dict:
-        """The fluid now, as numpy: porosity (cells), pressure [Pa] (excess over hydrostatic),
-        velocity (cells, 3) [m/s] interstitial at cell centres (the mean of each cell's faces)."""
+        """The fluid now, as numpy:
+
+        - porosity (cells): the porosity the flow was solved with (one way: the particles', which
+          the drag reads; the flow itself saw none), pressure (cells) [Pa], excess over hydrostatic;
+        - velocity (cells, 3) [m/s]: interstitial, at cell centres (the mean of each cell's faces);
+        - flux_x, flux_y, flux_z (face arrays) [m/s]: the superficial velocity eps u through each face,
+          positive along +axis (n + 1 faces along a bounded axis, n along a periodic one);
+        - boundary_pressure_x-, ... (one per bounded side; the cells' shape without that axis) [Pa]:
+          the prescribed value on a pressure side; on a velocity or wall side, the edge cells'
+          pressure carried half a cell by the gradient the face's momentum balance gives."""
         cfg = self.config
-        centre = []
+        centre, flux = [], {}
+        eps = np.asarray(self.state.porosity, np.float64)
         for a in range(3):
             u = np.asarray(self.state.velocity[a], np.float64)
             centre.append(0.5 * (u + np.roll(u, -1, a)) if cfg.periodic(a)
                           else 0.5 * (np.take(u, range(cfg.dims[a]), a) + np.take(u, range(1, cfg.dims[a] + 1), a)))
-        return {"porosity": np.asarray(self.state.porosity, np.float64),
-                "pressure": np.asarray(self.state.pressure, np.float64),
-                "velocity": np.stack(centre, axis=-1)}
+            flux[f"flux_{'xyz'[a]}"] = u * _face_mean(eps, a, cfg.periodic(a))
+        pressure = np.asarray(self.state.pressure, np.float64)
+        out = {"porosity": eps if self.spec.two_way else self.porosity.numpy().astype(np.float64),
+               "pressure": pressure, "velocity": np.stack(centre, axis=-1), **flux}
+        for a in range(3):
+            if cfg.periodic(a):
+                continue
+            g = np.asarray(self.pressure_gradient[a], np.float64)
+            half = 0.5 * cfg.spacing[a]
+            for side, (cell, face, sign) in enumerate(((0, 0, -1.0), (-1, -1, 1.0))):
+                name = f"boundary_pressure_{'xyz'[a]}{'-+'[side]}"
+                if cfg.kinds[a][side] == "pressure":
+                    out[name] = np.full(np.take(pressure, cell, a).shape, float(self._boundary_values[a, side]))
+                else:
+                    out[name] = np.take(pressure, cell, a) + sign * half * np.take(g, face, a)
+        return out
+
+    def particle_forces(self) -> dict:
+        """The fluid's force on each of the attached Simulation's particles, as held since the last
+        exchange, (N, 3) [N] in its particle order (ghosts left out): ``drag`` k (u - v),
+        ``pressure_gradient`` -V grad p of the excess pore pressure, ``buoyancy`` -rho_f V g (the
+        hydrostatic part) and their sum ``total`` (what the particle is pushed by). Zero for a
+        particle outside the fluid's box."""
+        if self.sim is None:
+            return {name: np.zeros((0, 3)) for name in ("drag", "pressure_gradient", "buoyancy", "total")}
+        m, st = self.sim.model, self.sim.solver.state
+        ids = st.particle_id.numpy()
+        own = ids < m.ghost_start
+        out = {}
+        for name, sorted_values in (("drag", self.particle_drag_force), ("pressure_gradient", self.particle_pressure_force)):
+            values = np.zeros((m.ghost_start, 3))
+            values[ids[own]] = sorted_values.numpy()[own]
+            out[name] = values
+        out["total"] = self.sim.solver.external_force.numpy()[:m.ghost_start].astype(np.float64)
+        out["buoyancy"] = out["total"] - out["drag"] - out["pressure_gradient"]
+        return out
 
     def drag_totals(self) -> tuple[np.ndarray, np.ndarray]:
         """(drag on the particles summed, drag on the fluid summed) [N] of the last exchange: equal

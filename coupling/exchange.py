@@ -29,8 +29,11 @@ import warp as wp
 from warpdem.contact_params import SPHERE_VOLUME_FACTOR
 
 from .drag import make_drag_laws
+from .porosity import POROSITY_FLOOR
 
 FIXED_POINT_BITS = 40
+# eps_f / eps_own <= 1 / POROSITY_FLOOR: the K sums' unit leaves room for it (no int64 overflow)
+MAX_FACE_RATIO = 1.0 / POROSITY_FLOOR
 CUBE_ROOT_OF_3_OVER_4PI = (3.0 / (4.0 * np.pi)) ** (1.0 / 3.0)
 ONE_THIRD = 1.0 / 3.0
 
@@ -70,6 +73,19 @@ def face_pair(s: wp.vec3d, a: int, dims: wp.vec3i, periodic: wp.vec3i):
     return first, second, wp.clamp(w, wp.float64(0.0), wp.float64(1.0))
 
 
+@wp.func
+def neighbour_cells(index: wp.vec3i, a: int, dims: wp.vec3i, periodic: wp.vec3i):
+    """The two cells beside face ``index`` normal to axis ``a`` (a boundary face: its one cell twice)."""
+    below = index
+    above = index
+    if periodic[a] != 0:
+        below[a] = (index[a] - 1 + dims[a]) % dims[a]
+    else:
+        below[a] = wp.max(index[a] - 1, 0)
+        above[a] = wp.min(index[a], dims[a] - 1)
+    return below, above
+
+
 @functools.cache
 def exchange_kernels(ft, fl, law: str, superquadrics: bool):
     """Kernels for particle float type ``ft``, fluid float type ``fl`` and drag law ``law``."""
@@ -79,17 +95,52 @@ def exchange_kernels(ft, fl, law: str, superquadrics: bool):
     inverse_fraction = wp.float64(2.0**FIXED_POINT_BITS)
 
     @wp.func
-    def sample(faces: wp.array3d(dtype=fl), first: wp.vec3i, second: wp.vec3i, w: wp.float64):
-        return (wp.float64(1.0) - w) * wp.float64(faces[first[0], first[1], first[2]]) \
-            + w * wp.float64(faces[second[0], second[1], second[2]])
+    def sample_shared(g: wp.array3d(dtype=fl), share: wp.array3d(dtype=fl), first: wp.vec3i, second: wp.vec3i,
+                      w: wp.float64):
+        return (wp.float64(1.0) - w) * wp.float64(g[first[0], first[1], first[2]]) \
+            * wp.float64(share[first[0], first[1], first[2]]) \
+            + w * wp.float64(g[second[0], second[1], second[2]]) * wp.float64(share[second[0], second[1], second[2]])
 
     @wp.func
-    def interpolate(fx: wp.array3d(dtype=fl), fy: wp.array3d(dtype=fl), fz: wp.array3d(dtype=fl), s: wp.vec3d,
-                    dims: wp.vec3i, periodic: wp.vec3i):
+    def shared_gradient(gx: wp.array3d(dtype=fl), gy: wp.array3d(dtype=fl), gz: wp.array3d(dtype=fl),
+                        share_x: wp.array3d(dtype=fl), share_y: wp.array3d(dtype=fl), share_z: wp.array3d(dtype=fl),
+                        s: wp.vec3d, dims: wp.vec3i, periodic: wp.vec3i):
+        # the pressure gradient a particle's volume takes: each face's, times its pressure share
         f0, s0, w0 = face_pair(s, 0, dims, periodic)
         f1, s1, w1 = face_pair(s, 1, dims, periodic)
         f2, s2, w2 = face_pair(s, 2, dims, periodic)
-        return wp.vec3d(sample(fx, f0, s0, w0), sample(fy, f1, s1, w1), sample(fz, f2, s2, w2))
+        return wp.vec3d(sample_shared(gx, share_x, f0, s0, w0), sample_shared(gy, share_y, f1, s1, w1),
+                        sample_shared(gz, share_z, f2, s2, w2))
+
+    @wp.func
+    def face_porosity(porosity: wp.array3d(dtype=fl), index: wp.vec3i, a: int, dims: wp.vec3i, periodic: wp.vec3i):
+        # the fluid's face porosity: the mean of the two cells beside the face (fluid.face_average)
+        below, above = neighbour_cells(index, a, dims, periodic)
+        return wp.float64(0.5) * (wp.float64(porosity[below[0], below[1], below[2]])
+                                  + wp.float64(porosity[above[0], above[1], above[2]]))
+
+    @wp.func
+    def sample_flux(faces: wp.array3d(dtype=fl), porosity: wp.array3d(dtype=fl), a: int, first: wp.vec3i,
+                    second: wp.vec3i, w: wp.float64, dims: wp.vec3i, periodic: wp.vec3i):
+        # the superficial velocity eps_f u_f along axis a, linear between the two faces
+        return (wp.float64(1.0) - w) * face_porosity(porosity, first, a, dims, periodic) \
+            * wp.float64(faces[first[0], first[1], first[2]]) \
+            + w * face_porosity(porosity, second, a, dims, periodic) * wp.float64(faces[second[0], second[1], second[2]])
+
+    @wp.func
+    def fluid_velocity_at(ux: wp.array3d(dtype=fl), uy: wp.array3d(dtype=fl), uz: wp.array3d(dtype=fl),
+                          flow_porosity: wp.array3d(dtype=fl), s: wp.vec3d, dims: wp.vec3i, periodic: wp.vec3i):
+        # The interstitial velocity a particle sees: the superficial velocity (continuous across a
+        # bed's edge, where the face porosity is the mean of a bed cell and a clear one) divided by
+        # the porosity of the particle's own cell, the one its drag law reads
+        f0, s0, w0 = face_pair(s, 0, dims, periodic)
+        f1, s1, w1 = face_pair(s, 1, dims, periodic)
+        f2, s2, w2 = face_pair(s, 2, dims, periodic)
+        c = cell_of(s, dims)
+        own = wp.float64(flow_porosity[c[0], c[1], c[2]])
+        return wp.vec3d(sample_flux(ux, flow_porosity, 0, f0, s0, w0, dims, periodic),
+                        sample_flux(uy, flow_porosity, 1, f1, s1, w1, dims, periodic),
+                        sample_flux(uz, flow_porosity, 2, f2, s2, w2, dims, periodic)) / own
 
     @wp.kernel(enable_backward=False, module="unique")
     def equivalent_radii(radius: wp.array(dtype=ft), shape: wp.array(dtype=wp.int32),
@@ -110,7 +161,8 @@ def exchange_kernels(ft, fl, law: str, superquadrics: bool):
     def drag_coefficients(
         position: wp.array(dtype=vec3), velocity: wp.array(dtype=vec3), material: wp.array(dtype=wp.int32),
         equivalent_radius: wp.array(dtype=wp.float64), material_density: wp.array(dtype=ft),
-        porosity: wp.array3d(dtype=fl), ux: wp.array3d(dtype=fl), uy: wp.array3d(dtype=fl), uz: wp.array3d(dtype=fl),
+        porosity: wp.array3d(dtype=fl), flow_porosity: wp.array3d(dtype=fl),
+        ux: wp.array3d(dtype=fl), uy: wp.array3d(dtype=fl), uz: wp.array3d(dtype=fl),
         origin: wp.vec3d, spacing: wp.vec3d, dims: wp.vec3i, periodic: wp.vec3i, rho: wp.float64, mu: wp.float64,
         coefficient: wp.array(dtype=wp.float64),
         largest: wp.array(dtype=wp.float64),  # (3,): max k, max |k v_a|, max k / m (order-independent atomics)
@@ -123,7 +175,7 @@ def exchange_kernels(ft, fl, law: str, superquadrics: bool):
             c = cell_of(s, dims)
             eps = wp.float64(porosity[c[0], c[1], c[2]])
             v = wp.vec3d(velocity[i])
-            slip = wp.length(interpolate(ux, uy, uz, s, dims, periodic) - v)
+            slip = wp.length(fluid_velocity_at(ux, uy, uz, flow_porosity, s, dims, periodic) - v)
             k = drag_law(wp.float64(2.0) * r, eps, slip, rho, mu)
             wp.atomic_max(largest, 0, k)
             wp.atomic_max(largest, 1, k * wp.max(wp.max(wp.abs(v[0]), wp.abs(v[1])), wp.abs(v[2])))
@@ -139,10 +191,13 @@ def exchange_kernels(ft, fl, law: str, superquadrics: bool):
     @wp.kernel(enable_backward=False, module="unique")
     def deposit_drag(
         position: wp.array(dtype=vec3), velocity: wp.array(dtype=vec3), coefficient: wp.array(dtype=wp.float64),
-        largest: wp.array(dtype=wp.float64), origin: wp.vec3d, spacing: wp.vec3d, dims: wp.vec3i,
-        periodic: wp.vec3i,
+        largest: wp.array(dtype=wp.float64), flow_porosity: wp.array3d(dtype=fl),
+        equivalent_radius: wp.array(dtype=wp.float64), inverse_volume_unit: wp.float64,
+        origin: wp.vec3d, spacing: wp.vec3d, dims: wp.vec3i, periodic: wp.vec3i,
         kx: wp.array3d(dtype=wp.int64), ky: wp.array3d(dtype=wp.int64), kz: wp.array3d(dtype=wp.int64),
         kvx: wp.array3d(dtype=wp.int64), kvy: wp.array3d(dtype=wp.int64), kvz: wp.array3d(dtype=wp.int64),
+        sx: wp.array3d(dtype=wp.int64), sy: wp.array3d(dtype=wp.int64), sz: wp.array3d(dtype=wp.int64),
+        qx: wp.array3d(dtype=wp.int64), qy: wp.array3d(dtype=wp.int64), qz: wp.array3d(dtype=wp.int64),
     ):
         i = wp.tid()
         k = coefficient[i]
@@ -150,8 +205,16 @@ def exchange_kernels(ft, fl, law: str, superquadrics: bool):
             return
         s, inside = locate(wp.vec3d(position[i]), origin, spacing, dims, periodic)
         v = wp.vec3d(velocity[i])
-        inv_k = inverse_fraction / largest[0]
+        c = cell_of(s, dims)
+        own = wp.float64(flow_porosity[c[0], c[1], c[2]])
+        # sum w k / eps_own: times eps_f it is the fluid's K, so that sum_f K_f u_f V_f is sum_i k_i u(x_i)
+        # with u(x_i) as fluid_velocity_at reads it (the drag on the fluid is minus the particles');
+        # sum w k (the q sums) over it is the face's pressure porosity
+        inv_k = inverse_fraction / (largest[0] * wp.float64(MAX_FACE_RATIO))
+        inv_q = inverse_fraction / largest[0]
         inv_kv = inverse_fraction / wp.max(largest[1], wp.float64(1.0e-300))
+        r = equivalent_radius[i]
+        solid = wp.float64(SPHERE_VOLUME_FACTOR) * r * r * r
         for a in range(3):
             first, second, w = face_pair(s, a, dims, periodic)
             for side in range(2):
@@ -160,21 +223,31 @@ def exchange_kernels(ft, fl, law: str, superquadrics: bool):
                 if side == 1:
                     index = second
                     weight = w
+                ratio = wp.float64(1.0) / own
                 if a == 0:
-                    deposit(kx, index, weight * k, inv_k)
+                    deposit(kx, index, weight * k * ratio, inv_k)
                     deposit(kvx, index, weight * k * v[0], inv_kv)
+                    deposit(sx, index, weight * solid, inverse_volume_unit)
+                    deposit(qx, index, weight * k, inv_q)
                 elif a == 1:
-                    deposit(ky, index, weight * k, inv_k)
+                    deposit(ky, index, weight * k * ratio, inv_k)
                     deposit(kvy, index, weight * k * v[1], inv_kv)
+                    deposit(sy, index, weight * solid, inverse_volume_unit)
+                    deposit(qy, index, weight * k, inv_q)
                 else:
-                    deposit(kz, index, weight * k, inv_k)
+                    deposit(kz, index, weight * k * ratio, inv_k)
                     deposit(kvz, index, weight * k * v[2], inv_kv)
+                    deposit(sz, index, weight * solid, inverse_volume_unit)
+                    deposit(qz, index, weight * k, inv_q)
 
     @wp.kernel(enable_backward=False, module="unique")
     def finish_faces(
         k_sum: wp.array3d(dtype=wp.int64), kv_sum: wp.array3d(dtype=wp.int64), largest: wp.array(dtype=wp.float64),
         axis: int, cells_along: int, axis_periodic: int, cell_volume: wp.float64,
-        k_face: wp.array3d(dtype=fl), kv_face: wp.array3d(dtype=fl),
+        solid_sum: wp.array3d(dtype=wp.int64), volume_unit: wp.float64, flow_porosity: wp.array3d(dtype=fl),
+        dims: wp.vec3i, periodic: wp.vec3i, q_sum: wp.array3d(dtype=wp.int64),
+        k_face: wp.array3d(dtype=fl), kv_face: wp.array3d(dtype=fl), pressure_share: wp.array3d(dtype=fl),
+        pressure_porosity: wp.array3d(dtype=fl),
     ):
         i, j, m = wp.tid()
         along = i
@@ -185,9 +258,29 @@ def exchange_kernels(ft, fl, law: str, superquadrics: bool):
         volume = cell_volume
         if axis_periodic == 0 and (along == 0 or along == cells_along):
             volume = wp.float64(0.5) * cell_volume
-        k_face[i, j, m] = fl(wp.float64(k_sum[i, j, m]) * (largest[0] * unit_fraction) / volume)
+        eps_f = face_porosity(flow_porosity, wp.vec3i(i, j, m), axis, dims, periodic)
+        k_over_eps = wp.float64(k_sum[i, j, m]) * (largest[0] * wp.float64(MAX_FACE_RATIO) * unit_fraction)
+        k_face[i, j, m] = fl(eps_f * k_over_eps / volume)
+        # The porosity the face's pressure gradient acts through: where the drag acts (the
+        # particles' own, drag-weighted harmonic mean), not the face's volume mean. At a bed's edge
+        # the face's volume is half bed, half clear fluid; the pressure falls across the bed half
+        # only, at the bed's -drag / eps_bed (with eps_f there the bed lost part of its pressure drop)
+        k_plain = wp.float64(q_sum[i, j, m]) * (largest[0] * unit_fraction)
+        eps_p = eps_f
+        if k_plain > wp.float64(0.0) and k_over_eps > wp.float64(0.0):
+            eps_p = wp.min(k_plain / k_over_eps, wp.float64(1.0))
+        pressure_porosity[i, j, m] = fl(eps_p)
         kv_face[i, j, m] = fl(wp.float64(kv_sum[i, j, m]) * (wp.max(largest[1], wp.float64(1.0e-300)) * unit_fraction)
                               / volume)
+        # the face's solid volume as the fluid's pressure term counts it, (1 - eps_p) V_f, over the
+        # particles' volume deposited there with the interpolation weights: the pressure-gradient
+        # force the particles take from this face then sums to the (1 - eps_p) V_f grad p the fluid
+        # leaves to the solid (model A: the fluid carries eps_p grad p), exactly
+        deposited = wp.float64(solid_sum[i, j, m]) * volume_unit
+        share = wp.float64(0.0)
+        if deposited > wp.float64(0.0):
+            share = (wp.float64(1.0) - eps_p) * volume / deposited
+        pressure_share[i, j, m] = fl(share)
 
     @wp.kernel(enable_backward=False, module="unique")
     def finish_porosity(solid: wp.array3d(dtype=wp.int64), unit: wp.float64, cell_volume: wp.float64,
@@ -199,24 +292,30 @@ def exchange_kernels(ft, fl, law: str, superquadrics: bool):
     def fluid_forces(
         position: wp.array(dtype=vec3), velocity: wp.array(dtype=vec3), particle_id: wp.array(dtype=wp.int32),
         equivalent_radius: wp.array(dtype=wp.float64), coefficient: wp.array(dtype=wp.float64),
-        ux: wp.array3d(dtype=fl), uy: wp.array3d(dtype=fl), uz: wp.array3d(dtype=fl),
+        flow_porosity: wp.array3d(dtype=fl), ux: wp.array3d(dtype=fl), uy: wp.array3d(dtype=fl), uz: wp.array3d(dtype=fl),
         gx: wp.array3d(dtype=fl), gy: wp.array3d(dtype=fl), gz: wp.array3d(dtype=fl),
+        share_x: wp.array3d(dtype=fl), share_y: wp.array3d(dtype=fl), share_z: wp.array3d(dtype=fl),
         origin: wp.vec3d, spacing: wp.vec3d, dims: wp.vec3i, periodic: wp.vec3i, rho: wp.float64,
         gravity: wp.vec3d,
         external_force: wp.array(dtype=vec3),  # (N,) scene order [N]
         drag_force: wp.array(dtype=wp.vec3d),  # (N,) sorted order [N], the drag part (reports)
+        pressure_force: wp.array(dtype=wp.vec3d),  # (N,) sorted order [N], -V grad p of the excess pressure
     ):
         i = wp.tid()
         s, inside = locate(wp.vec3d(position[i]), origin, spacing, dims, periodic)
         drag = wp.vec3d(wp.float64(0.0))
+        pressure = wp.vec3d(wp.float64(0.0))
         total = wp.vec3d(wp.float64(0.0))
         if inside != 0:
             r = equivalent_radius[i]
             volume = wp.float64(SPHERE_VOLUME_FACTOR) * r * r * r
-            drag = coefficient[i] * (interpolate(ux, uy, uz, s, dims, periodic) - wp.vec3d(velocity[i]))
+            drag = coefficient[i] * (fluid_velocity_at(ux, uy, uz, flow_porosity, s, dims, periodic)
+                                     - wp.vec3d(velocity[i]))
             # -V grad p_total, with p_total = p + rho g.(x - lo): the excess pressure's gradient and buoyancy
-            total = drag - volume * interpolate(gx, gy, gz, s, dims, periodic) - (rho * volume) * gravity
+            pressure = -volume * shared_gradient(gx, gy, gz, share_x, share_y, share_z, s, dims, periodic)
+            total = drag + pressure - (rho * volume) * gravity
         drag_force[i] = drag
+        pressure_force[i] = pressure
         external_force[particle_id[i]] = vec3(total)
 
     return equivalent_radii, drag_coefficients, deposit_drag, finish_faces, finish_porosity, fluid_forces

@@ -246,9 +246,10 @@ def conjugate_gradient(operator, rhs, x0, preconditioner, tolerance: float, max_
 def make_step(cfg: FluidConfig):
     """The jitted fluid step for ``cfg``:
 
-    ``step(state, porosity, drag_coefficient, drag_velocity, boundary_values, dt)`` ->
-    ``(new_state, pressure_gradient, info)`` with porosity (cells) the particles' porosity now, drag_coefficient K
-    and drag_velocity Kv three face arrays each, boundary_values a (3, 2) array (pressure [Pa] on
+    ``step(state, porosity, drag_coefficient, drag_velocity, pressure_porosity, boundary_values, dt)`` ->
+    ``(new_state, pressure_gradient, info)`` with porosity (cells) the particles' porosity now, drag_coefficient K,
+    drag_velocity Kv and pressure_porosity (the porosity the pressure gradient acts through: the
+    drag's, :mod:`coupling.exchange`; :func:`face_porosities` without particles) three face arrays each, boundary_values a (3, 2) array (pressure [Pa] on
     pressure sides, superficial velocity [m/s] on velocity sides, ignored elsewhere) and dt [s].
     pressure_gradient: the new pressure's gradient on the three sets of faces [Pa/m]; info: pressure iterations, relative residual, continuity error max|div(eps u) + d eps/dt| dt,
     Courant number max |u| dt / h."""
@@ -258,17 +259,18 @@ def make_step(cfg: FluidConfig):
     invert_laplacian = laplacian_inverse(make_grid(cfg.dims, cfg.lo, cfg.hi), cfg.kinds, dtype)
     rho = cfg.density
 
-    def step(state: FluidState, porosity, drag_coefficient, drag_velocity, boundary_values, dt):
+    def step(state: FluidState, porosity, drag_coefficient, drag_velocity, pressure_porosity, boundary_values, dt):
         u = state.velocity
         eps = porosity
         eps_face = [face_average(eps, a, cfg.periodic(a)) for a in range(3)]
+        eps_p = pressure_porosity
         terms = explicit_terms(cfg, u)
         u_hat, coeff, fixed_flux = [], [], []
         for a in range(3):
             inertia = rho * eps_face[a] / dt
             denom = inertia + drag_coefficient[a]
             u_hat.append((inertia * u[a] + drag_velocity[a] + eps_face[a] * terms[a]) / denom)
-            coeff.append(jnp.where(solved[a], eps_face[a] ** 2 / denom, 0.0))
+            coeff.append(jnp.where(solved[a], eps_face[a] * eps_p[a] / denom, 0.0))
             if cfg.periodic(a):
                 fixed_flux.append(jnp.zeros(cfg.face_shape(a), dtype))
             else:
@@ -305,12 +307,24 @@ def make_step(cfg: FluidConfig):
         grads = gradients(p, False)
         flux = [jnp.where(solved[a], eps_face[a] * u_hat[a] - coeff[a] * grads[a], fixed_flux[a]) for a in range(3)]
         velocity = tuple(flux[a] / eps_face[a] for a in range(3))
+        # a prescribed-flux face (velocity, wall) solves no pressure; the gradient its fluid's
+        # momentum balance asks for, rho eps du/dt = -eps_p grad p - (K u - Kv) + eps (mu lap u - rho u.grad u),
+        # is what the particles beside it feel (with 0 there they lost their share of the bed's pressure drop)
+        grads = [jnp.where(solved[a], grads[a],
+                           (eps_face[a] * (terms[a] - rho * (velocity[a] - u[a]) / dt)
+                            - (drag_coefficient[a] * velocity[a] - drag_velocity[a])) / eps_p[a]) for a in range(3)]
         continuity = jnp.max(jnp.abs(divergence(cfg, flux) + source)) * dt
         courant = jnp.max(jnp.stack([jnp.max(jnp.abs(velocity[a])) * dt / cfg.spacing[a] for a in range(3)]))
         info = {"iterations": iterations, "residual": residual, "continuity": continuity, "courant": courant}
         return FluidState(velocity, p, eps), tuple(grads), info
 
     return jax.jit(step)
+
+
+def face_porosities(cfg: FluidConfig, porosity) -> list:
+    """The face porosities of cell ``porosity`` (each face's mean of its two cells): a step's
+    ``pressure_porosity`` for a fluid whose drag is spread like its volume (no particles' own)."""
+    return [face_average(jnp.asarray(porosity), a, cfg.periodic(a)) for a in range(3)]
 
 
 def face_average_back(faces, axis: int, periodic: bool):

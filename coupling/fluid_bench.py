@@ -13,7 +13,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .coupled import DEFAULT_TOLERANCE, jax_device_for
-from .fluid import FluidConfig, initial_state, make_step
+from .fluid import FluidConfig, initial_state, make_step, face_porosities
 
 
 def measure_fluid(n: int, device, steps: int, precision: str = "float32") -> dict:
@@ -29,16 +29,17 @@ def measure_fluid(n: int, device, steps: int, precision: str = "float32") -> dic
         porosity = jnp.asarray(rng.uniform(0.35, 0.5, cfg.dims).astype(dt))
         drag = [jnp.asarray(rng.uniform(1e5, 2e5, cfg.face_shape(a)).astype(dt)) for a in range(3)]
         drag_velocity = [jnp.zeros(cfg.face_shape(a), dt) for a in range(3)]
+        faces = face_porosities(cfg, porosity)
         values = jnp.asarray(np.array([[0, 0], [0, 0], [50.0, 0.0]], dt))
         state = initial_state(cfg, porosity, jdev)
         step = make_step(cfg)
         for _ in range(2):
-            state, _, info = step(state, porosity, drag, drag_velocity, values, 1e-3)
+            state, _, info = step(state, porosity, drag, drag_velocity, faces, values, 1e-3)
         jax.block_until_ready(state)
         iterations = 0
         t0 = time.perf_counter()
         for _ in range(steps):
-            state, _, info = step(state, porosity, drag, drag_velocity, values, 1e-3)
+            state, _, info = step(state, porosity, drag, drag_velocity, faces, values, 1e-3)
             iterations += info["iterations"]
         jax.block_until_ready(state)
         elapsed = time.perf_counter() - t0

@@ -43,7 +43,8 @@ def main() -> int:
             # the largest sphere's volume, 1e-13 in porosity); divided by the fluid step in the
             # continuity source d(eps)/dt, one quantum moves this column's pressure by ~3e-7 Pa
             # (1e-8 of it, whatever the solver tolerance: measured at 1e-10 to 1e-13).
-            if not error <= (1e-6 if name == "pressure" else 1e-9) * scale:
+            pressure_like = name == "pressure" or name.startswith("boundary_pressure")  # the boundaries' from it
+            if not error <= (1e-6 if pressure_like else 1e-9) * scale:
                 problems.append(f"devices = {devices}: {name} differs from one device's by {error:.3e} (of {scale:.3e})")
         moved = float(np.abs(one.positions() - seepage_column().particles.position).max())
         dx = float(np.abs(split.positions() - one.positions()).max())

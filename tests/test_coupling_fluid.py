@@ -9,7 +9,7 @@ jax.config.update("jax_enable_x64", True)  # tests only: the library never sets 
 import jax.numpy as jnp  # noqa: E402
 
 from coupling.drag import drag_coefficient  # noqa: E402
-from coupling.fluid import FluidConfig, initial_state, make_step  # noqa: E402
+from coupling.fluid import FluidConfig, face_porosities, initial_state, make_step  # noqa: E402
 
 RHO, MU = 1000.0, 1.0e-3
 PERIODIC = ("periodic", "periodic")
@@ -32,7 +32,8 @@ def run(cfg, porosity, resistance, values, dt, steps):
     info = None
     for _ in range(steps):
         k = resistance(state) if callable(resistance) else resistance
-        state, _, info = step(state, jnp.asarray(porosity), k, zeros, jnp.asarray(values), dt)
+        state, _, info = step(state, jnp.asarray(porosity), k, zeros, face_porosities(cfg, porosity),
+                              jnp.asarray(values), dt)
     return state, info
 
 
@@ -91,7 +92,8 @@ def test_viscous_decay_matches_the_discrete_operator():
     zeros = uniform_faces(cfg, 0.0)
     steps = 40
     for _ in range(steps):
-        state, _, info = step(state, jnp.ones(cfg.dims), zeros, zeros, jnp.zeros((3, 2)), dt)
+        state, _, info = step(state, jnp.ones(cfg.dims), zeros, zeros, face_porosities(cfg, jnp.ones(cfg.dims)),
+                              jnp.zeros((3, 2)), dt)
     h = length / n
     factor = 1.0 - dt * (MU / RHO) * 4.0 * np.sin(np.pi / n) ** 2 / h**2
     assert np.allclose(np.asarray(state.velocity[0]), wave * factor**steps, rtol=0, atol=1e-13)
@@ -113,7 +115,8 @@ def test_continuity_with_changing_porosity_in_a_closed_box():
     for _ in range(5):
         change = 0.01 * rng.standard_normal(cfg.dims)
         eps = eps + change - change.mean()
-        state, _, info = step(state, jnp.asarray(eps), drag, drag_velocity, jnp.zeros((3, 2)), 1e-2)
+        state, _, info = step(state, jnp.asarray(eps), drag, drag_velocity, face_porosities(cfg, eps),
+                              jnp.zeros((3, 2)), 1e-2)
         assert float(info["continuity"]) < 1e-13
         assert float(info["residual"]) < 1e-13
         for a in range(3):  # no flow through the walls
@@ -130,6 +133,7 @@ def test_boundary_values_are_traced():
     zeros = uniform_faces(cfg, 0.0)
     sizes = []
     for dp in (1.0, 2.0, 5.0, 7.0):
-        state, _, _ = step(state, jnp.full(cfg.dims, 0.5), k, zeros, jnp.array([[0, 0], [0, 0], [dp, 0.0]]), 1e-2)
+        state, _, _ = step(state, jnp.full(cfg.dims, 0.5), k, zeros, face_porosities(cfg, jnp.full(cfg.dims, 0.5)),
+                          jnp.array([[0, 0], [0, 0], [dp, 0.0]]), 1e-2)
         sizes.append(step._cache_size())
     assert sizes[1:] == [sizes[1]] * 3  # (the first call's input arrays differ in placement, not in values)

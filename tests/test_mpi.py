@@ -164,6 +164,31 @@ def test_without_id_sorted_rows_several_ranks_agree_to_round_off(tmp_path):
     assert 0 < difference < 1e-3 * 0.0008, difference
 
 
+def test_fixed_posts_stay_put_on_several_ranks_as_on_one(tmp_path):
+    """The pile falling onto nine posts of a fixed material: on 2 ranks (posts on both sides of
+    the cut, grains migrating over them) bitwise the one-rank run, the posts where they began."""
+    import numpy as np
+
+    import warpdem as wd
+
+    posts = [[x, y, 0.002] for x in (0.002, 0.006, 0.010) for y in (0.002, 0.006, 0.010)]
+    scene = (PILE.replace("steps = 8000", "steps = 6000")
+             .replace("lo = [0.0, 0.0, 0.0], hi = [0.012, 0.012, 0.03]", "lo = [0.0, 0.0, 0.0045], hi = [0.012, 0.012, 0.0345]")
+             .replace("[[spheres]]", "[materials.post]\ndensity = 2500.0\nyoung = 5.0e7\npoisson = 0.25\nfixed = true\n\n"
+                      f"[[spheres]]\nmaterial = \"post\"\npositions = {posts}\nradius = 0.001\n\n[[spheres]]", 1))
+    (tmp_path / "pile.toml").write_text(scene)
+    _warpdem(tmp_path, 1, "--out", "one")
+    _warpdem(tmp_path, 2, "--out", "two")
+    one, two = wd.read_results(tmp_path / "one/results.h5"), wd.read_results(tmp_path / "two/results.h5")
+    assert one["fixed"].sum() == 9 and np.array_equal(two["fixed"], one["fixed"])
+    for name in STATE:
+        np.testing.assert_array_equal(two[name], one[name], err_msg=name)
+    held = one["fixed"].astype(bool)
+    np.testing.assert_array_equal(two["position"][-1][held], np.array(posts))
+    assert np.abs(two["velocity"][-1][held]).max() == 0.0
+    assert one["coordination_number"][-1] > 0.1  # landed: contacts (on the posts and the floor)
+
+
 def test_how_the_distributed_runner_cuts():
     from warpdem.parallel.run import launched_on_several_ranks, parse_grid
 

@@ -54,6 +54,7 @@ class KernelConfig:
     meshes: bool = False  # triangle-mesh walls: per-particle candidate triangles and mesh contact slots
     moving_meshes: bool = False  # some mesh moves: particles are taken into each mesh's frame at the step time
     one_particle_material: bool = False  # every particle has the same material (walls may differ)
+    fixed_particles: bool = False  # some particle material is fixed: its particles are not integrated
     ghosts: bool = False  # the last particles are ghosts: read-only copies, not integrated (warpdem.parallel)
 
 

@@ -32,6 +32,7 @@ class Model:
     material_count: int
     pair_params: wp.array  # (M, M) vector of PAIR_PARAM_COUNT
     material_density: wp.array  # (M,) [kg/m^3]
+    material_fixed: wp.array  # (M,) int32: 1 for a fixed material (its particles never move)
     wall_origin: wp.array  # (W,) plane point at t = 0 [m]
     wall_normal: wp.array  # (W,) unit, into the particle side
     wall_velocity: wp.array  # (W,) [m/s]
@@ -162,8 +163,12 @@ def build_model(scene: Scene, device, ghosts: int = 0, load_units=None) -> tuple
         meshes=bool(scene.meshes),
         moving_meshes=any(m.moving for m in scene.meshes),
         one_particle_material=len(np.unique(p.material)) == 1,
+        fixed_particles=bool(scene.fixed_particles().any()),
         ghosts=ghosts > 0,
     )
+    if config.fixed_particles and config.deforming_cell:
+        raise ValueError("fixed materials in a deformable periodic cell: a fixed particle cannot follow the "
+                         "cell's deformation; fix none, or use a rigid periodic domain or walls")
     v3 = wp.types.vector(3, ft)
     params_t = wp.types.vector(PAIR_PARAM_COUNT, ft)
     lo, hi = _grid_bounds(scene)
@@ -176,6 +181,7 @@ def build_model(scene: Scene, device, ghosts: int = 0, load_units=None) -> tuple
         material_count=len(mats),
         pair_params=wp.array(table.astype(np_ft), dtype=params_t, device=dev),
         material_density=wp.array(np.array([m.density or 0.0 for m in mats], dtype=np_ft), dtype=ft, device=dev),
+        material_fixed=wp.array(np.array([int(m.fixed) for m in mats], dtype=np.int32), dtype=wp.int32, device=dev),
         wall_origin=wp.array(np.array([w.point for w in walls], dtype=np_ft).reshape(-1, 3), dtype=v3, device=dev),
         wall_normal=wp.array(np.array([w.normal for w in walls], dtype=np_ft).reshape(-1, 3), dtype=v3, device=dev),
         wall_velocity=wp.array(np.array([w.velocity for w in walls], dtype=np_ft).reshape(-1, 3), dtype=v3, device=dev),

@@ -83,7 +83,7 @@ class HDF5Writer:
         if header["fluid"] is not None:  # the fluid grid's fields, cell-centred (coupling.coupled.fields)
             grid = f.create_group("fluid")
             grid.attrs.update(header["fluid"])
-            for name, shape in fluid_field_shapes(header["fluid"]["cells"]):
+            for name, shape in fluid_field_shapes(header["fluid"]["cells"], header["fluid"]["periodic"]):
                 s.create_dataset(name, (0, *shape), maxshape=(None, *shape), dtype=np.float64, chunks=(1, *shape))
         if self.store_contacts:
             create_contact_datasets(f)
@@ -152,7 +152,9 @@ def results_header(scene, *, dt: float, dt_critical: float, device: str, periodi
         periodic=np.array(periodic, dtype=bool), box_length=np.asarray(box_length, np.float64),
     )
     fixed = {
-        "particles": {"radius": p.radius, "material": p.material, "shape": p.shape},
+        "particles": {"radius": p.radius, "material": p.material, "shape": p.shape,
+                      # 1 for a particle of a fixed material (only where a scene has some)
+                      **({"fixed": scene.fixed_particles().astype(np.int8)} if scene.fixed_particles().any() else {})},
         "shapes": {
             "half_axes": np.array([q.half_axes for q in scene.shapes], dtype=np.float64).reshape(-1, 3),
             "exponents": np.array([q.exponents for q in scene.shapes], dtype=np.float64).reshape(-1, 2),
@@ -164,14 +166,29 @@ def results_header(scene, *, dt: float, dt_critical: float, device: str, periodi
               for mw in scene.meshes]
     fluid = None
     if scene.fluid is not None:
-        fluid = dict(lo=np.asarray(scene.fluid.lo), hi=np.asarray(scene.fluid.hi), cells=np.asarray(scene.fluid.cells))
+        fluid = dict(lo=np.asarray(scene.fluid.lo), hi=np.asarray(scene.fluid.hi), cells=np.asarray(scene.fluid.cells),
+                     periodic=np.array([k[0] == "periodic" for k in scene.fluid.kinds()]))
     return {"attrs": attrs, "fixed": fixed, "meshes": meshes, "fluid": fluid}
 
 
-def fluid_field_shapes(cells) -> tuple:
-    """(snapshot dataset, shape of one snapshot's value) of the fluid's fields on ``cells``."""
+def fluid_spec_shapes(spec) -> tuple:
+    """fluid_field_shapes of a scene's FluidSpec."""
+    return fluid_field_shapes(spec.cells, [kinds[0] == "periodic" for kinds in spec.kinds()])
+
+
+def fluid_field_shapes(cells, periodic) -> tuple:
+    """(snapshot dataset, shape of one snapshot's value) of the fluid's fields (coupling.coupled.fields)
+    on ``cells``, with ``periodic`` per axis (a bounded axis has one face more than cells, and two sides)."""
     cells = tuple(int(c) for c in cells)
-    return ("fluid_porosity", cells), ("fluid_pressure", cells), ("fluid_velocity", (*cells, 3))
+    out = [("fluid_porosity", cells), ("fluid_pressure", cells), ("fluid_velocity", (*cells, 3))]
+    for a in range(3):
+        faces = list(cells)
+        faces[a] += 0 if periodic[a] else 1
+        out.append((f"fluid_flux_{'xyz'[a]}", tuple(faces)))
+    for a in range(3):
+        if not periodic[a]:
+            out += [(f"fluid_boundary_pressure_{'xyz'[a]}{side}", cells[:a] + cells[a + 1:]) for side in "-+"]
+    return tuple(out)
 
 
 def append_rows(ds, start: int, values) -> None:
@@ -208,7 +225,8 @@ def read_results(path) -> dict:
 
     Contacts, when stored, come as ``result["contacts"][k]``: a dict of arrays for snapshot k.
     A coupled run adds ``fluid_porosity``, ``fluid_pressure`` [Pa] (excess pore pressure),
-    ``fluid_velocity`` [m/s] (cell-centred, (S, nx, ny, nz, 3)) and ``fluid_grid`` (lo, hi, cells).
+    ``fluid_velocity`` [m/s] (cell-centred, (S, nx, ny, nz, 3)), ``fluid_flux_x|y|z`` [m/s] (face
+    fluxes), ``fluid_boundary_pressure_<side>`` [Pa] and ``fluid_grid`` (lo, hi, cells, periodic).
     A file from a killed run is cut to the snapshots that were completely written.
     """
     with h5py.File(path, "r", libver="latest", swmr=True) as f:
@@ -236,7 +254,8 @@ def read_fixed_part(f) -> dict:
     """What does not change between snapshots, from an open results file: radius, material,
     shape, shape_half_axes, shape_exponents, wall_normal, meshes (a list of {name, vertices, triangles,
     center}), fluid_grid (coupled runs), attrs."""
-    out = {name: f[f"particles/{name}"][()] for name in ("radius", "material", "shape")}
+    out = {name: f[f"particles/{name}"][()] for name in ("radius", "material", "shape", "fixed")
+           if name != "fixed" or "particles/fixed" in f}
     out.update(shape_half_axes=f["shapes/half_axes"][()], shape_exponents=f["shapes/exponents"][()],
                wall_normal=f["walls/normal"][()])
     out["meshes"] = [

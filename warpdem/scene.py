@@ -29,7 +29,9 @@ class Material:
     ``stiffness_ratio`` (kt/kn) serve the linear law. ``density`` [kg/m^3] is needed only for
     particle materials. ``friction``, ``rolling_friction`` [-] and ``restitution`` [-] are
     mixed between two materials by the rule in :func:`warpdem.contact_params.mix` unless
-    :meth:`Scene.set_pair` overrides them.
+    :meth:`Scene.set_pair` overrides them. ``fixed``: particles of this material never move (a
+    fixed bed, an obstacle); contacts and fluid forces still act on them and are reported, and
+    their own mass enters the contact's effective mass as a free particle's would.
     """
 
     name: str
@@ -41,6 +43,7 @@ class Material:
     rolling_friction: float = 0.0
     normal_stiffness: float | None = None
     stiffness_ratio: float = 2.0 / 3.0
+    fixed: bool = False
 
 
 @dataclass
@@ -229,6 +232,7 @@ class Scene:
         rolling_friction: float = 0.0,
         normal_stiffness: float | None = None,
         stiffness_ratio: float = 2.0 / 3.0,
+        fixed: bool = False,
     ) -> Material:
         """Add a material; see :class:`Material` for the meaning and unit of each field."""
         if not isinstance(name, str) or not name:
@@ -248,6 +252,7 @@ class Scene:
             if normal_stiffness is None
             else check_positive(f"{f} normal_stiffness", normal_stiffness, "N/m"),
             stiffness_ratio=check_positive(f"{f} stiffness_ratio", stiffness_ratio, "-"),
+            fixed=_check_flag(f"{f} fixed", fixed),
         )
         if not 0.66 <= mat.stiffness_ratio <= 1.0:
             warnings.warn(
@@ -582,6 +587,11 @@ class Scene:
     def material_names(self) -> list[str]:
         return list(self.materials)
 
+    def fixed_particles(self) -> np.ndarray:
+        """(N,) bool: which particles are of a fixed material (they never move)."""
+        fixed = np.array([m.fixed for m in self.materials.values()], dtype=bool)
+        return fixed[self.particles.material] if len(fixed) else np.zeros(self.particles.count, bool)
+
     def _particle_material(self, name: str, field_name: str) -> int:
         """Index of a material that particles can be made of (it has a density)."""
         index = self._material_index(name, field_name)
@@ -658,6 +668,12 @@ def _unit_quaternions(field_name: str, values, n: int) -> np.ndarray:
 
 def _pair_key(a: str, b: str) -> tuple[str, str]:
     return (a, b) if a <= b else (b, a)
+
+
+def _check_flag(field: str, value) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{field} = {value!r}: must be true or false")
+    return bool(value)
 
 
 def _check_friction(field_name: str, value) -> float:

@@ -26,7 +26,7 @@ SCENE_KEYS = ("gravity", "contact", "precision", "rolling", "local_damping", "cl
 TOP_KEYS = SCENE_KEYS + ("materials", "pairs", "spheres", "superquadrics", "planes", "boxes", "meshes", "domain", "run",
                          "output", "specimen_walls", "stages", "fluid")
 MATERIAL_KEYS = ("density", "young", "poisson", "friction", "restitution", "rolling_friction", "normal_stiffness",
-                 "stiffness_ratio")
+                 "stiffness_ratio", "fixed")
 PAIR_KEYS = ("materials", "friction", "restitution", "rolling_friction", "normal_stiffness")
 SPHERE_KEYS = ("material", "positions", "radius", "radii", "velocities", "angular_velocities", "lattice",
                "radius_range", "seed", "file", "velocity", "random_packing")
@@ -252,7 +252,8 @@ def scene_to_dict(scene: Scene, include_particles: bool = True) -> dict:
         "gravity": list(scene.gravity), "contact": scene.contact, "precision": scene.precision,
         "rolling": scene.rolling, "local_damping": scene.local_damping, "clip_normal_force": scene.clip_normal_force,
         "materials": {
-            m.name: {k: getattr(m, k) for k in MATERIAL_KEYS if getattr(m, k) is not None}
+            m.name: {k: getattr(m, k) for k in MATERIAL_KEYS
+                     if getattr(m, k) is not None and not (k == "fixed" and not m.fixed)}
             for m in scene.materials.values()
         },
         "pairs": [

@@ -163,7 +163,7 @@ class Solver:
                         wp.vec3d(*inverse_units), nl.mesh_candidate_count, nl.mesh_candidate, m.mesh_triangles,
                         m.triangle_mesh, m.mesh_center, m.mesh_velocity, m.mesh_angular_velocity, m.mesh_material,
                         m.mesh_reach, nl.mesh_rebuild_time, ft(0.5 * self._trigger_distance),
-                        m.pair_params, m.material_density,
+                        m.pair_params, m.material_density, m.material_fixed,
                         m.shape_half_axes, m.shape_exponents, m.shape_volume, m.shape_inertia, v3(*m.gravity),
                         self.external_force, ft(m.local_damping), v3(*m.domain_lo), v3(*m.box_length), m.cell,
                         self._no_cell_load if self.cell_control is None else self.cell_control.cell_load,

@@ -111,6 +111,7 @@ def step_kernels(cfg: KernelConfig, tuning: StepTuning = StepTuning()):
         mesh_trigger: ft,
         pair_params: wp.array2d(dtype=params_t),
         material_density: wp.array(dtype=ft),
+        material_fixed: wp.array(dtype=wp.int32),
         shape_half_axes: wp.array(dtype=vec3),
         shape_exponents: wp.array(dtype=vec3),
         shape_volume: wp.array(dtype=ft),
@@ -353,6 +354,13 @@ def step_kernels(cfg: KernelConfig, tuning: StepTuning = StepTuning()):
                 q_new, w_new = sq_rotate(qi, momentum, inertia_i, dt)
             orientation_out[i] = q_new
             angular_momentum_out[i] = momentum
+        if wp.static(cfg.fixed_particles):
+            if material_fixed[mat_i] != 0:  # held still: its loads were summed above, for reports
+                v_new = vec3(ft(0.0))
+                w_new = vec3(ft(0.0))
+                if wp.static(sq):
+                    orientation_out[i] = qi
+                    angular_momentum_out[i] = vec3(ft(0.0))
         box_new = box
         if wp.static(cfg.deforming_cell):
             box_new = wp.cw_mul(box, vec3(ft(1.0)) + dt * rate)

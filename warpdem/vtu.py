@@ -4,8 +4,8 @@
 snapshot k of a results file:
 
 - ``particles_K.vtu``: one vertex per particle with ``radius`` [m] (bounding radius for a
-  superquadric), ``velocity`` [m/s], ``angular_velocity`` [rad/s], ``material`` and ``id``, and
-  for superquadrics ``orientation`` (w, x, y, z), ``half_axes`` [m] and ``exponents``
+  superquadric), ``velocity`` [m/s], ``angular_velocity`` [rad/s], ``material`` and ``id``,
+  ``fixed`` (1 for a particle of a fixed material, where a scene has some), and for superquadrics ``orientation`` (w, x, y, z), ``half_axes`` [m] and ``exponents``
   (eps1, eps2; 0 for spheres). In ParaView: Glyph by sphere scaled by ``radius``.
 - ``contacts_K.vtu`` (when the file stores contacts): one line cell per contact from the centre
   of i to the centre of j (for a periodic pair, to j's image next to i; for a wall, to the
@@ -53,6 +53,8 @@ def _particle_mesh(res: dict, k: int):
     }
     if sq.any():
         point_data.update(orientation=res["orientation"][k], half_axes=half_axes, exponents=exponents)
+    if "fixed" in res:
+        point_data["fixed"] = res["fixed"].astype(np.int32)
     return meshio.Mesh(x, [("vertex", np.arange(n).reshape(-1, 1))], point_data=point_data)
 
 

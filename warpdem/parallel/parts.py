@@ -24,7 +24,7 @@ import numpy as np
 
 from ..model import particle_masses, principal_inertia
 from ..output import (CONTACT_FIELDS, HDF5Writer, append_contacts, append_rows, create_contact_datasets,
-                      fluid_field_shapes, results_header)
+                      fluid_spec_shapes, results_header)
 from ..readouts import sort_contacts, state_kinetic_energy
 
 RESULTS_INDEX_FORMAT = "warpdem-results-parts"
@@ -47,7 +47,7 @@ class ResultsPart:
     """One rank's results part: append :meth:`write` snapshots, flushed as they come."""
 
     def __init__(self, path: Path, rank: int, ranks: int, walls: int, meshes: int = 0, contacts: bool = False,
-                 superquadrics: bool = False, fluid_cells=None):
+                 superquadrics: bool = False, fluid=None):
         path.parent.mkdir(parents=True, exist_ok=True)
         self.file = h5py.File(path, "w", libver="latest")
         self.file.attrs.update(rank=rank, ranks=ranks)
@@ -64,9 +64,9 @@ class ResultsPart:
         self.fields = [(name, 3) for name in STATE_FIELDS] + (list(ROTATION_FIELDS) if superquadrics else [])
         for name, width in self.fields:
             rows.create_dataset(name, (0, width), maxshape=(None, width), dtype=np.float64, chunks=(4096, width))
-        self.fluid = fluid_cells is not None  # the fluid's fields, each snapshot (one rank's part)
+        self.fluid = fluid is not None  # the fluid's (a FluidSpec) fields, each snapshot (one rank's part)
         if self.fluid:
-            for name, shape in fluid_field_shapes(fluid_cells):
+            for name, shape in fluid_spec_shapes(fluid):
                 s.create_dataset(name, (0, *shape), maxshape=(None, *shape), dtype=np.float64, chunks=(1, *shape))
         self.contacts = contacts
         if contacts:  # the rank's share of the contacts (DistributedSimulation.owned_contacts), per snapshot
@@ -201,7 +201,7 @@ def _merged_row(files, k: int, n: int, scene) -> dict:
         energy = state_kinetic_energy(masses, inertia, state["velocity"], state["angular_velocity"])
         state["orientation"] = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
     poses = [mw.pose(time) for mw in scene.meshes]
-    fluid = {name: f[f"snapshots/{name}"][k] for f in files for name, _ in fluid_field_shapes(scene.fluid.cells)
+    fluid = {name: f[f"snapshots/{name}"][k] for f in files for name, _ in fluid_spec_shapes(scene.fluid)
              if f"snapshots/{name}" in f} if scene.fluid is not None else {}
     return {
         **fluid,

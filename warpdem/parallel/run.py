@@ -156,7 +156,7 @@ def run_distributed(scene, device, out_dir: Path, progress: bool = True, duratio
         1, int(round(out["checkpoint_interval"] / dist.dt)))
     part = ResultsPart(part_path(path, rank), rank, ranks, len(scene.planes), len(scene.meshes), contacts=contacts,
                        superquadrics=dist.superquadrics,
-                       fluid_cells=tuple(scene.fluid.cells) if scene.fluid is not None and rank == 0 else None)
+                       fluid=scene.fluid if rank == 0 else None)
     if rank == 0:
         write_results_index(path, scene.source_text or "", dist.dt, dist.dt_critical, str(device), ranks,
                             contacts=contacts)
