@@ -109,16 +109,17 @@ def test_cuda_specimen_servo_is_reproducible_and_matches_the_cpu(cuda):
     though the threads add in any order; in float64 the CUDA run follows the CPU run."""
     from test_specimen_box import _loose_specimen
 
-    def run(device, precision):
+    def run(device, precision, steps=3000):
         sim = wd.Simulation(_loose_specimen(precision=precision)[0], device=device)
         sim.specimen.control(stress={"x": 5e4, "y": 5e4, "z": 5e4})
-        sim.run(steps=3000)
+        sim.run(steps=steps)
         return sim
 
-    a, b = run(cuda, "float32"), run(cuda, "float32")
+    # the steps test_specimen_box's CPU servo takes to 50 kPa at the default step and wall speed
+    a, b = run(cuda, "float32", 12000), run(cuda, "float32", 12000)
     np.testing.assert_array_equal(a.positions(), b.positions())
     np.testing.assert_array_equal(a.specimen.wall_positions(), b.specimen.wall_positions())
-    np.testing.assert_allclose(a.specimen.stress(), 5e4, rtol=0.05)  # still converging at 3000 steps
+    np.testing.assert_allclose(a.specimen.stress(), 5e4, rtol=0.05)
     _needs_cpu_compiler()
     g, c = run(cuda, "float64"), run("cpu", "float64")
     np.testing.assert_allclose(g.specimen.wall_positions(), c.specimen.wall_positions(), rtol=0, atol=1e-9)

@@ -42,7 +42,8 @@ def timed(name, fn, repeats=5):
 print(f"{sim.device.alias} ({sim.device.name}), N = {n}, fluid cells {f.config.dims}")
 # the parts of real exchanges, in order (each part's inputs as in a run), each timed to its end
 parts = {"porosity (radii + volumes)": f._deposit_porosity, "drag coefficients + faces": f._deposit_drag,
-         "fluid step (JAX, synced)": f._fluid_step, "forces back": f._forces, "solve check": f._check_solve}
+         "fluid step (JAX, synced)": lambda: f._fluid_step(sim.time), "forces back": f._forces,
+         "solve check": lambda: f._check_solve(sim.time)}
 totals = dict.fromkeys(parts, 0.0)
 repeats = 5
 for k in range(repeats + 1):
