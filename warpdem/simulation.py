@@ -618,7 +618,8 @@ class Simulation:
                 ).reshape(-1, 3)
 
     def wall_forces(self) -> np.ndarray:
-        """Total contact force on each wall, shape (W, 3) [N]."""
+        """Total contact force the particles exert on each wall, shape (W, 3) [N]: minus the
+        walls' force on the particles (a bed resting on a floor pushes it along -z)."""
         return self._wall_forces(self.contacts())
 
     def _wall_forces(self, c: dict) -> np.ndarray:
