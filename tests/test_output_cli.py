@@ -145,6 +145,8 @@ def test_demo_scene_is_valid(tmp_path):
     scene = wd.Scene.from_toml(tmp_path / "demo.toml")
     assert scene.particles.count == 5000 and len(scene.planes) == 6
     scene.validate()
+    # the README's main job must not trip its own safety checks on its first screen
+    assert not wd.Simulation(scene, device="cpu").safety_report().findings
 
 
 def test_scene_to_dict_round_trip():

@@ -99,6 +99,7 @@ def save_checkpoint(sim, path) -> Path:
     settings = json.dumps(_host_settings(sim), default=float)
     scene = json.dumps(scene_to_dict(sim.scene))
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    _remove_stale_temp_files(path)
     try:
         with h5py.File(tmp, "w") as f:
             f.attrs["format"] = FORMAT
@@ -119,16 +120,13 @@ def save_checkpoint(sim, path) -> Path:
     return path
 
 
-def load_checkpoint(path, device=None):
-    """A Simulation restored from a checkpoint; on the device it was written on (or ``device``)."""
+def _read_checkpoint_file(path: Path):
+    """(settings text, scene text, datasets, device written on) of a checkpoint, its checksum
+    verified; CheckpointError for a file that is not one, another version's, or damaged."""
     import h5py
 
     from . import __version__
-    from .detection import CellGrid
-    from .scene_toml import scene_from_dict
-    from .simulation import Simulation
 
-    path = Path(path)
     try:
         f = h5py.File(path, "r")
     except OSError as e:
@@ -150,8 +148,55 @@ def load_checkpoint(path, device=None):
         if _digest(datasets, settings_text + scene_text) != f.attrs["sha256"]:
             raise CheckpointError(f"checkpoint {path}: the checksum does not match its contents; the file is damaged")
         written_on = str(f.attrs["device"])
-    settings = json.loads(settings_text)
-    sim = Simulation(scene_from_dict(json.loads(scene_text)), device=device or written_on, dt=settings["dt"],
+    return settings_text, scene_text, datasets, written_on
+
+
+def _damaged(path, e: Exception) -> CheckpointError:
+    return CheckpointError(f"checkpoint {path}: cannot be read ({type(e).__name__}: {e}); the file is damaged "
+                           "or not a checkpoint")
+
+
+def checkpoint_scene(path) -> dict:
+    """The scene (in scene_to_dict's form) a checkpoint was written for: what ``--resume``
+    compares the scene file with."""
+    path = Path(path)
+    try:
+        return json.loads(_read_checkpoint_file(path)[1])
+    except CheckpointError:
+        raise
+    except Exception as e:
+        raise _damaged(path, e) from e
+
+
+def _remove_stale_temp_files(path: Path) -> None:
+    """The temp files a killed writer left beside ``path`` (.NAME.tmpPID of a process gone)."""
+    for stale in path.parent.glob(f".{path.name}.tmp*"):
+        pid = stale.name.rsplit(".tmp", 1)[-1]
+        if not pid.isdigit() or int(pid) == os.getpid():
+            continue
+        try:
+            os.kill(int(pid), 0)
+        except ProcessLookupError:
+            stale.unlink(missing_ok=True)
+        except PermissionError:
+            pass  # another user's live process
+
+
+def load_checkpoint(path, device=None):
+    """A Simulation restored from a checkpoint; on the device it was written on (or ``device``)."""
+    from .detection import CellGrid
+    from .scene_toml import scene_from_dict
+    from .simulation import Simulation
+
+    path = Path(path)
+    try:
+        settings_text, scene_text, datasets, written_on = _read_checkpoint_file(path)
+        settings, scene_data = json.loads(settings_text), json.loads(scene_text)
+    except CheckpointError:
+        raise
+    except Exception as e:  # h5py's RuntimeError on a damaged B-tree, a flipped byte in a text, ...
+        raise _damaged(path, e) from e
+    sim = Simulation(scene_from_dict(scene_data), device=device or written_on, dt=settings["dt"],
                      skin=settings["skin"], allow_overlap=True, block_steps=settings["block_steps"],
                      rebuild_every_step=settings["rebuild_every_step"], graph=settings["use_graph"],
                      overlap_warning=settings["overlap_warning"], overlap_action=settings["overlap_action"],

@@ -9,6 +9,15 @@ from pathlib import Path
 
 DEMO_SCENE = "demo.toml"
 
+# exit codes (docs/output.md, "Exit codes"): 0 done; 2 the input (scene file, option, checkpoint,
+# results file) is wrong, the message says which field and why; 3 the run itself went wrong
+# (SimulationError: non-finite values, lost contacts, ...); 70 an error warpdem did not expect
+# (a bug: rerun with --debug and report the traceback); 130 interrupted (a checkpoint is written)
+EXIT_INPUT, EXIT_RUN, EXIT_INTERNAL, EXIT_INTERRUPTED = 2, 3, 70, 130
+LONG_RUN_STEPS = 100_000_000  # a run above this many steps needs --yes (it says how long it would take)
+# for the estimate shown with the refusal (docs/performance.md: one H100, one CPU core)
+GPU_RATE, CPU_CORE_RATE = 3.0e9, 3.5e6  # particle-steps/s
+
 
 def _quiet_warp():
     import warp as wp
@@ -19,7 +28,68 @@ def _quiet_warp():
     return wp
 
 
-def run_scene(scene, device, out_dir: Path, progress: bool = True, duration=None, resume=None) -> int:
+def first_difference(a, b, where: str = "") -> str | None:
+    """Where two plain-data trees (dicts, lists, values) first differ, as 'key.key[3]: x != y'."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        for key in sorted(set(a) | set(b), key=str):
+            if key not in a or key not in b:
+                return f"{where}{key}: only in {'the checkpoint' if key in a else 'the scene file'}"
+            found = first_difference(a[key], b[key], f"{where}{key}.")
+            if found:
+                return found
+        return None
+    if isinstance(a, list) and isinstance(b, list):
+        if len(a) != len(b):
+            return f"{where.rstrip('.')}: {len(a)} entries in the checkpoint, {len(b)} in the scene file"
+        for k, (x, y) in enumerate(zip(a, b)):
+            found = first_difference(x, y, f"{where.rstrip('.')}[{k}].")
+            if found:
+                return found
+        return None
+    return None if a == b else f"{where.rstrip('.')}: {a!r} in the checkpoint, {b!r} in the scene file"
+
+
+def _check_resume_scene(scene, resume) -> None:
+    """Refuse a checkpoint written for another scene (its particles would run under this file's
+    settings, and the results would name this file's scene as theirs)."""
+    import json
+
+    from .checkpoint import checkpoint_scene
+    from .scene_toml import scene_to_dict
+
+    difference = first_difference(checkpoint_scene(resume), json.loads(json.dumps(scene_to_dict(scene))))
+    if difference:
+        raise ValueError(f"--resume {resume}: the checkpoint was written for another scene (first difference: "
+                         f"{difference}); resume with the scene file it was written for, or pass "
+                         "--scene-from-checkpoint to continue the checkpoint's own scene")
+
+
+def _human_time(seconds: float) -> str:
+    for unit, size in (("years", 3.15e7), ("days", 86400.0), ("hours", 3600.0), ("minutes", 60.0)):
+        if seconds >= size:
+            return f"{seconds / size:.3g} {unit}"
+    return f"{seconds:.3g} s"
+
+
+def check_run_length(scene, dt: float, total: int, yes: bool) -> None:
+    """Refuse a step that the precision cannot hold, and (without ``yes``) a run of more than
+    LONG_RUN_STEPS steps, naming its length and what it would take."""
+    import numpy as np
+
+    if not np.isfinite(dt) or dt <= 0.0 or (scene.precision == "float32" and float(np.float32(dt)) == 0.0):
+        raise ValueError(f"time step dt = {dt!r} s: not a positive step in {scene.precision} (usually the stiffness "
+                         "or a tiny particle: check young / normal_stiffness and the radii)")
+    if total > LONG_RUN_STEPS and not yes:
+        work = float(total) * max(scene.particles.count, 1)
+        raise ValueError(
+            f"the run is {total:.4g} steps of dt = {dt:.4g} s ({total * dt:.4g} s of simulated time, {work:.3g} "
+            f"particle-steps): about {_human_time(work / GPU_RATE)} on one GPU, {_human_time(work / CPU_CORE_RATE)} "
+            f"on one CPU core. More than {LONG_RUN_STEPS:.0e} steps needs --yes; or shorten [run] duration, or "
+            "check what sets dt (the stiffest material, the smallest particle)")
+
+
+def run_scene(scene, device, out_dir: Path, progress: bool = True, duration=None, resume=None,
+              scene_from_checkpoint: bool = False, dry_run: bool = False, yes: bool = False) -> int:
     """Run a scene with its [run] and [output] settings; print the summary. Returns an exit code.
 
     A checkpoint is written to OUT/checkpoint.h5 (``[output] checkpoint``) at the end, every
@@ -34,21 +104,43 @@ def run_scene(scene, device, out_dir: Path, progress: bool = True, duration=None
     if duration is None:
         duration = file_duration
     else:
+        from .errors import check_positive
+
+        check_positive("--duration", duration, "s")
         steps = None  # --duration overrides the file's duration or steps
     if duration is None and steps is None:
         raise ValueError("[run]: give duration [s] or steps")
     out = scene.output_settings
-    out_dir.mkdir(parents=True, exist_ok=True)
+    if not dry_run:
+        out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / out.get("file", "results.h5")
     checkpoint = out_dir / out.get("checkpoint", "checkpoint.h5")
+    for name, target in (("file", path), ("checkpoint", checkpoint)):
+        if not target.parent.is_dir() and not (dry_run and target.parent == out_dir):  # now, not at the end
+            raise ValueError(f"[output] {name} = {out.get(name)!r}: the directory {target.parent} does not exist")
+    provenance = scene.source_text
+    if resume is not None:
+        if scene_from_checkpoint:
+            import json
+
+            from .checkpoint import checkpoint_scene
+
+            provenance = (f"# the scene of checkpoint {resume} (run with --scene-from-checkpoint), as JSON\n"
+                          + json.dumps(checkpoint_scene(resume)))
+        else:
+            _check_resume_scene(scene, resume)
+    scene.validate()  # before the step is computed from the materials (names what is missing)
     print(f"warpdem {wd.__version__}: {scene.summary()}")
     if resume is None:
+        dt = wd.timestep.time_step_limits(scene).time_step(run.get("dt"), run.get("dt_factor"))
+        check_run_length(scene, dt, steps if steps is not None else int(round(duration / dt)), yes)
         sim = wd.Simulation(scene, device=device, **run)
     else:
         sim = wd.Simulation.from_checkpoint(resume, device=device)
         print(f"resumed from {resume} at step {sim.step_count} (t = {sim.time:.6g} s)")
         path = path.with_name(f"{path.stem}_from_step{sim.step_count}{path.suffix}")
     total = steps if steps is not None else int(round(duration / sim.dt))
+    check_run_length(scene, sim.dt, total - sim.step_count, yes)
     remaining = total - sim.step_count
     if remaining <= 0:
         print(f"nothing to run: the checkpoint is at step {sim.step_count}, the run ends at step {total}")
@@ -56,8 +148,12 @@ def run_scene(scene, device, out_dir: Path, progress: bool = True, duration=None
     print(f"device {sim.device} ({sim.device.name}), dt = {sim.dt:.4e} s ({sim.dt / sim.dt_critical:.3f} x critical), "
           f"skin = {sim.skin:.3e} m, neighbour capacity {sim.solver.neighbors.capacity}")
     print(sim.safety_report())
+    if dry_run:
+        print(f"dry run: {remaining} steps of {sim.dt:.4e} s would follow (to t = {sim.time + remaining * sim.dt:.6g} s); "
+              "nothing was run or written")
+        return 0
     vtu = out_dir / out["vtu"] if out.get("vtu") else None
-    with wd.HDF5Writer(path, contacts=bool(out.get("contacts", False)), scene_text=scene.source_text,
+    with wd.HDF5Writer(path, contacts=bool(out.get("contacts", False)), scene_text=provenance,
                        vtu=vtu) as writer:
         summary = sim.run(steps=remaining, progress=progress, output=writer, output_interval=out.get("interval"),
                           checkpoint=checkpoint, checkpoint_interval=out.get("checkpoint_interval"))
@@ -96,6 +192,8 @@ def cmd_run(args) -> int:
     if scene.stages and (args.resume or args.duration is not None):
         raise ValueError("a scene with [[stages]] runs them in full; --from-stage NAME restarts it at a stage "
                          "(not --resume / --duration)")
+    if args.dry_run and (scene.stages or launched_on_several_ranks()):
+        raise ValueError("--dry-run: for a one-rank run without [[stages]] (not yet for stages or MPI ranks)")
     if launched_on_several_ranks():  # mpirun -np K with K > 1
         from .parallel.run import run_distributed, run_distributed_stages
 
@@ -115,8 +213,11 @@ def cmd_run(args) -> int:
         return 0
     if args.from_stage:
         raise ValueError(f"--from-stage {args.from_stage!r}: the scene has no [[stages]]")
+    if args.scene_from_checkpoint and not args.resume:
+        raise ValueError("--scene-from-checkpoint: only with --resume CHECKPOINT")
     return run_scene(scene, args.device, Path(args.out), progress=not args.no_progress, duration=args.duration,
-                     resume=args.resume)
+                     resume=args.resume, scene_from_checkpoint=args.scene_from_checkpoint, dry_run=args.dry_run,
+                     yes=args.yes)
 
 
 def cmd_demo(args) -> int:
@@ -209,6 +310,7 @@ def cmd_bench(args) -> int:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="warpdem", description="DEM for granular soils on NVIDIA Warp")
+    parser.add_argument("--debug", action="store_true", help="show the Python traceback of an error")
     sub = parser.add_subparsers(dest="command", required=True)
 
     def common(p):
@@ -222,7 +324,14 @@ def main(argv=None) -> int:
     p.add_argument("--from-stage", default=None, metavar="NAME",
                    help="a scene with [[stages]]: start at stage NAME from the file the stage before it wrote")
     p.add_argument("--resume", default=None, metavar="CHECKPOINT",
-                   help="continue from a checkpoint (written to OUT/checkpoint.h5) to the scene's duration")
+                   help="continue from a checkpoint (written to OUT/checkpoint.h5) to the scene's duration; the "
+                        "checkpoint must have been written for this scene file")
+    p.add_argument("--dry-run", action="store_true",
+                   help="read and check the scene, build the simulation, print its safety report; take no step")
+    p.add_argument("--yes", action="store_true", help=f"run even beyond {LONG_RUN_STEPS:.0e} steps")
+    p.add_argument("--scene-from-checkpoint", action="store_true",
+                   help="with --resume: continue the checkpoint's own scene even where the scene file differs "
+                        "(the results then record the checkpoint's scene)")
     p.add_argument("--grid", default=None, metavar="KXxKYxKZ",
                    help="under mpirun: the sub-domains along x, y, z (product = ranks; default: the grid that "
                         "cuts the least area, e.g. slabs across a tall box)")
@@ -251,15 +360,26 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     import warnings
 
+    from .errors import SimulationError
+
     warnings.formatwarning = lambda message, category, *rest, **kw: f"warpdem: {category.__name__}: {message}\n"
     try:
         return args.func(args)
-    except (ValueError, OSError) as exc:
-        print(f"warpdem: error: {exc}", file=sys.stderr)
-        return 2
     except KeyboardInterrupt as exc:
         print(f"warpdem: interrupted{': ' + str(exc) if str(exc) else ''}", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
+    except Exception as exc:  # one paragraph, never a traceback (unless --debug)
+        if args.debug:
+            raise
+        if isinstance(exc, SimulationError):
+            print(f"warpdem: the run failed: {exc}", file=sys.stderr)
+            return EXIT_RUN
+        if isinstance(exc, (ValueError, TypeError, OSError)):
+            print(f"warpdem: error: {exc}", file=sys.stderr)
+            return EXIT_INPUT
+        print(f"warpdem: internal error ({type(exc).__name__}: {exc}); this is a bug in warpdem or a case it "
+              "does not check yet: rerun with --debug for the traceback and report it", file=sys.stderr)
+        return EXIT_INTERNAL
 
 
 if __name__ == "__main__":

@@ -19,9 +19,37 @@ class NumericalSafetyWarning(UserWarning):
     """A run may be inaccurate (large overlaps, ...). Turn into errors with ``warnings.simplefilter``."""
 
 
+def check_number(field: str, value, unit: str) -> float:
+    """Return ``value`` as float if it is a real number: not a bool (``true`` is not 1), not a
+    string, not None; else raise ``ValueError`` naming the field and the type found."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{field} = {value!r}: must be a number [{unit}], not {_type_name(value)}")
+    return float(value)
+
+
+def check_flag(field: str, value) -> bool:
+    """Return ``value`` if it is true or false (a bool); a string such as "false" or a number is
+    an error, not a truth value."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{field} = {value!r}: must be true or false, not {_type_name(value)}")
+    return bool(value)
+
+
+def _type_name(value) -> str:
+    if isinstance(value, (bool, np.bool_)):
+        return "a true/false value"
+    if isinstance(value, str):
+        return "a string"
+    if value is None:
+        return "empty (None)"
+    if isinstance(value, (list, tuple, dict, np.ndarray)):
+        return f"a {type(value).__name__}"
+    return f"a {type(value).__name__}"
+
+
 def check_positive(field: str, value, unit: str) -> float:
     """Return ``value`` as float if it is finite and > 0, else raise ``ValueError``."""
-    v = float(value)
+    v = check_number(field, value, unit)
     if not math.isfinite(v) or v <= 0.0:
         raise ValueError(f"{field} = {value!r}: must be a finite number > 0 [{unit}]")
     return v
@@ -29,7 +57,7 @@ def check_positive(field: str, value, unit: str) -> float:
 
 def check_range(field: str, value, lo: float, hi: float, unit: str, lo_open=False, hi_open=False) -> float:
     """Return ``value`` as float if it lies in the interval, else raise ``ValueError``."""
-    v = float(value)
+    v = check_number(field, value, unit)
     bad_lo = v <= lo if lo_open else v < lo
     bad_hi = v >= hi if hi_open else v > hi
     if not math.isfinite(v) or bad_lo or bad_hi:
@@ -40,6 +68,9 @@ def check_range(field: str, value, lo: float, hi: float, unit: str, lo_open=Fals
 
 def check_vectors(field: str, values, count: int | None, unit: str) -> np.ndarray:
     """Return ``values`` as a finite float64 array of shape (count, 3) (count=None: any)."""
+    raw = np.asarray(values, dtype=object) if not isinstance(values, np.ndarray) else values
+    if raw.dtype == bool or (raw.dtype == object and any(isinstance(v, (bool, np.bool_, str)) for v in raw.ravel())):
+        raise ValueError(f"{field}: expected numbers of shape (N, 3) [{unit}], got {values!r} (true/false or text)")
     try:
         a = np.asarray(values, dtype=np.float64)
     except (TypeError, ValueError) as exc:

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import check_choice, check_positive, check_range
+from .errors import check_choice, check_flag, check_positive, check_range
 
 DRAG_LAWS = ("ergun_wen_yu", "di_felice", "beetstra")
 BOUNDARY_KINDS = ("periodic", "pressure", "velocity", "wall")
@@ -106,5 +106,5 @@ def make_fluid_spec(density, viscosity, lo, hi, cells, boundaries=None, drag_law
     return FluidSpec(density=density, viscosity=viscosity, lo=tuple(lo), hi=tuple(hi),
                      cells=tuple(int(c) for c in cells_arr), boundaries=sides,
                      drag_law=check_choice("add_fluid drag_law", drag_law, DRAG_LAWS),
-                     coupling_interval=coupling_interval, precision=precision, two_way=bool(two_way),
-                     advection=bool(advection), tolerance=tolerance, devices=devices)
+                     coupling_interval=coupling_interval, precision=precision, two_way=check_flag("add_fluid two_way", two_way),
+                     advection=check_flag("add_fluid advection", advection), tolerance=tolerance, devices=devices)

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import check_choice, check_positive, check_range, check_vector3, check_vectors
+from .errors import check_choice, check_flag, check_positive, check_range, check_vector3, check_vectors
 
 CONTACT_LAWS = ("hertz_mindlin", "linear")
 ROLLING_MODELS = ("none", "constant_torque")
@@ -205,7 +205,7 @@ class Scene:
         self.precision = check_choice("precision", precision, PRECISIONS)
         self.rolling = check_choice("rolling", rolling, ROLLING_MODELS)
         self.local_damping = check_range("local_damping", local_damping, 0.0, 1.0, "-", hi_open=True)
-        self.clip_normal_force = bool(clip_normal_force)
+        self.clip_normal_force = check_flag("clip_normal_force", clip_normal_force)
         self.materials: dict[str, Material] = {}
         self.pairs: dict[tuple[str, str], PairOverride] = {}
         self.particles = Particles()
@@ -252,7 +252,7 @@ class Scene:
             if normal_stiffness is None
             else check_positive(f"{f} normal_stiffness", normal_stiffness, "N/m"),
             stiffness_ratio=check_positive(f"{f} stiffness_ratio", stiffness_ratio, "-"),
-            fixed=_check_flag(f"{f} fixed", fixed),
+            fixed=check_flag(f"{f} fixed", fixed),
         )
         if not 0.66 <= mat.stiffness_ratio <= 1.0:
             warnings.warn(
@@ -470,12 +470,14 @@ class Scene:
         whose lengths can be stress- or strain-controlled during the run (``Simulation.specimen``):
         the element test without wall effects."""
         lo_v, hi_v = _check_box("set_domain", lo, hi)
-        per = tuple(bool(p) for p in periodic)
+        if isinstance(periodic, (str, bool, np.bool_)) or len(periodic) != 3:
+            raise ValueError(f"set_domain periodic = {periodic!r}: must be three true/false values (x, y, z)")
+        per = tuple(check_flag(f"set_domain periodic[{a}]", p) for a, p in enumerate(periodic))
         if len(per) != 3:
             raise ValueError(f"set_domain periodic = {periodic!r}: expected three booleans")
         if deformable and not all(per):
             raise ValueError("set_domain deformable=True: the cell must be periodic along all three axes")
-        self.domain = Domain(lo=lo_v, hi=hi_v, periodic=per, deformable=bool(deformable))
+        self.domain = Domain(lo=lo_v, hi=hi_v, periodic=per, deformable=check_flag("set_domain deformable", deformable))
 
     def add_fluid(self, density: float = 1000.0, viscosity: float = 1.0e-3, lo=None, hi=None, cells=None,
                   boundaries=None, drag_law: str = "di_felice", coupling_interval: int = 50, precision=None,
@@ -600,7 +602,7 @@ class Scene:
         return index
 
     def _material_index(self, name: str, field_name: str) -> int:
-        if name not in self.materials:
+        if not isinstance(name, str) or name not in self.materials:
             known = ", ".join(repr(m) for m in self.materials) or "none defined yet"
             raise ValueError(f"{field_name} = {name!r}: unknown material (known: {known})")
         return list(self.materials).index(name)
@@ -624,7 +626,7 @@ class Scene:
         nsq = int(p.is_superquadric.sum())
         kinds = f"{p.count - nsq} spheres, {nsq} superquadrics ({len(self.shapes)} shapes)" if nsq else f"{p.count} spheres"
         return (
-            f"{kinds} (bounding radius {p.radius.min():.4g}-{p.radius.max():.4g} m), "
+            f"{kinds}{f' (bounding radius {p.radius.min():.4g}-{p.radius.max():.4g} m)' if p.count else ''}, "
             f"{len(self.planes)} planes, {len(self.meshes)} meshes, {len(self.materials)} materials, contact={self.contact}, "
             f"rolling={self.rolling}, precision={self.precision}"
         )
@@ -668,12 +670,6 @@ def _unit_quaternions(field_name: str, values, n: int) -> np.ndarray:
 
 def _pair_key(a: str, b: str) -> tuple[str, str]:
     return (a, b) if a <= b else (b, a)
-
-
-def _check_flag(field: str, value) -> bool:
-    if not isinstance(value, (bool, np.bool_)):
-        raise ValueError(f"{field} = {value!r}: must be true or false")
-    return bool(value)
 
 
 def _check_friction(field_name: str, value) -> float:

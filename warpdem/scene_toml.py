@@ -9,11 +9,14 @@ the ``Simulation`` and run settings the CLI uses. Unknown keys are errors that l
 
 from __future__ import annotations
 
+import contextlib
+import re
 import sys
 from pathlib import Path
 
 import numpy as np
 
+from .errors import check_flag, check_positive
 from .packing import lattice_positions, random_orientations, uniform_radii
 from .scene import Scene
 
@@ -43,6 +46,30 @@ RUN_KEYS = ("duration", "steps", "dt", "dt_factor", "skin", "allow_overlap", "de
 OUTPUT_KEYS = ("interval", "contacts", "file", "checkpoint", "checkpoint_interval", "vtu")
 FLUID_KEYS = ("density", "viscosity", "lo", "hi", "cells", "boundaries", "drag_law", "coupling_interval", "precision",
               "two_way", "advection", "tolerance", "devices")
+
+
+def check_whole_count(field: str, value, unit: str) -> int:
+    """An integer > 0 (not a bool, not 2.5, not "10"), as int."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value <= 0:
+        raise ValueError(f"{field} = {value!r}: must be a whole number > 0 [{unit}]")
+    return int(value)
+
+
+def check_run_settings(run: dict) -> None:
+    """The [run] table's values, by type and range (before anything is built)."""
+    if "duration" in run:
+        check_positive("[run] duration", run["duration"], "s")
+    if "steps" in run:
+        check_whole_count("[run] steps", run["steps"], "steps")
+    for key, unit in (("dt", "s"), ("dt_factor", "-"), ("skin", "m")):
+        if key in run:
+            check_positive(f"[run] {key}", run[key], unit)
+    if "block_steps" in run:
+        check_whole_count("[run] block_steps", run["block_steps"], "steps")
+    if "allow_overlap" in run:
+        check_flag("[run] allow_overlap", run["allow_overlap"])
+    if "device" in run and not isinstance(run["device"], str):
+        raise ValueError(f"[run] device = {run['device']!r}: must be a string such as \"cpu\" or \"cuda:0\"")
 
 
 def _check_keys(where: str, table: dict, allowed) -> None:
@@ -75,46 +102,64 @@ def scene_from_text(text: str, base_dir=Path("."), name: str = "<text>") -> Scen
 
 
 def scene_from_dict(data: dict, base_dir=Path(".")) -> Scene:
+    if not isinstance(data, dict):
+        raise ValueError(f"scene = {data!r}: expected a table of keys")
     _check_keys("scene file", data, TOP_KEYS)
-    scene = Scene(**{k: data[k] for k in SCENE_KEYS if k in data})
+    with _in_block("scene file"):
+        scene = Scene(**{k: data[k] for k in SCENE_KEYS if k in data})
     materials = data.get("materials", {})
     if not isinstance(materials, dict):
         raise ValueError(f"materials = {materials!r}: expected tables [materials.NAME]")
     for name, props in materials.items():
-        _check_keys(f"[materials.{name}]", props, MATERIAL_KEYS)
-        scene.add_material(name, **props)
-    for k, pair in enumerate(data.get("pairs", [])):
-        _check_keys(f"[[pairs]] #{k + 1}", pair, PAIR_KEYS)
+        where = f"[materials.{name}]"
+        _check_keys(where, props, MATERIAL_KEYS)
+        with _in_block(where):
+            scene.add_material(name=name, **props)
+    for k, pair in enumerate(_blocks(data, "pairs")):
+        where = f"[[pairs]] #{k + 1}"
+        _check_keys(where, pair, PAIR_KEYS)
         mats = pair.get("materials")
         if not (isinstance(mats, list) and len(mats) == 2):
-            raise ValueError(f"[[pairs]] #{k + 1} materials = {mats!r}: expected two material names")
-        scene.set_pair(mats[0], mats[1], **{key: v for key, v in pair.items() if key != "materials"})
-    for k, block in enumerate(data.get("spheres", [])):
-        _add_sphere_block(scene, block, f"[[spheres]] #{k + 1}", base_dir)
-    for k, block in enumerate(data.get("superquadrics", [])):
-        _add_superquadric_block(scene, block, f"[[superquadrics]] #{k + 1}")
-    for k, plane in enumerate(data.get("planes", [])):
-        _check_keys(f"[[planes]] #{k + 1}", plane, PLANE_KEYS)
-        scene.add_plane(**plane)
-    for k, box in enumerate(data.get("boxes", [])):
-        _check_keys(f"[[boxes]] #{k + 1}", box, BOX_KEYS)
-        scene.add_box(**box)
-    for k, block in enumerate(data.get("meshes", [])):
-        _add_mesh_block(scene, block, f"[[meshes]] #{k + 1}", base_dir)
+            raise ValueError(f"{where} materials = {mats!r}: expected two material names")
+        with _in_block(where):
+            scene.set_pair(mats[0], mats[1], **{key: v for key, v in pair.items() if key != "materials"})
+    for k, block in enumerate(_blocks(data, "spheres")):
+        with _in_block(f"[[spheres]] #{k + 1}"):
+            _add_sphere_block(scene, block, f"[[spheres]] #{k + 1}", base_dir)
+    for k, block in enumerate(_blocks(data, "superquadrics")):
+        with _in_block(f"[[superquadrics]] #{k + 1}"):
+            _add_superquadric_block(scene, block, f"[[superquadrics]] #{k + 1}")
+    for k, plane in enumerate(_blocks(data, "planes")):
+        where = f"[[planes]] #{k + 1}"
+        _check_keys(where, plane, PLANE_KEYS)
+        with _in_block(where):
+            scene.add_plane(**plane)
+    for k, box in enumerate(_blocks(data, "boxes")):
+        where = f"[[boxes]] #{k + 1}"
+        _check_keys(where, box, BOX_KEYS)
+        with _in_block(where):
+            scene.add_box(**box)
+    for k, block in enumerate(_blocks(data, "meshes")):
+        with _in_block(f"[[meshes]] #{k + 1}"):
+            _add_mesh_block(scene, block, f"[[meshes]] #{k + 1}", base_dir)
     if "specimen_walls" in data:  # a scene written by to_dict: the specimen box as its six planes
-        walls = [int(w) for w in data["specimen_walls"]]
+        with _in_block("specimen_walls"):
+            walls = [int(w) for w in data["specimen_walls"]]
         if len(walls) != 6 or not all(0 <= w < len(scene.planes) for w in walls):
             raise ValueError(f"specimen_walls = {data['specimen_walls']!r}: expected six wall indices "
                              f"(-x, +x, -y, +y, -z, +z) of the {len(scene.planes)} planes")
         scene.specimen_walls = walls
     if "domain" in data:
         _check_keys("[domain]", data["domain"], DOMAIN_KEYS)
-        scene.set_domain(**data["domain"])
+        with _in_block("[domain]"):
+            scene.set_domain(**data["domain"])
     if "fluid" in data:
         _check_keys("[fluid]", data["fluid"], FLUID_KEYS)
-        scene.add_fluid(**data["fluid"])
+        with _in_block("[fluid]"):
+            scene.add_fluid(**data["fluid"])
     run = data.get("run", {})
     _check_keys("[run]", run, RUN_KEYS)
+    check_run_settings(run)
     output = data.get("output", {})
     _check_keys("[output]", output, OUTPUT_KEYS)
     scene.run_settings = dict(run)
@@ -122,8 +167,33 @@ def scene_from_dict(data: dict, base_dir=Path(".")) -> Scene:
     if "stages" in data:
         from .stages import check_stages
 
-        scene.stages = check_stages(data["stages"])
+        with _in_block("[[stages]]"):
+            scene.stages = check_stages(data["stages"])
     return scene
+
+
+def _blocks(data: dict, key: str) -> list:
+    """The [[key]] blocks of a scene file (a list of tables)."""
+    blocks = data.get(key, [])
+    if not isinstance(blocks, list) or not all(isinstance(b, dict) for b in blocks):
+        raise ValueError(f"{key} = {blocks!r}: expected [[{key}]] blocks (tables)")
+    return blocks
+
+
+@contextlib.contextmanager
+def _in_block(where: str):
+    """Errors raised while one block of a scene file is built, as ValueError naming the block
+    (a missing key, a value of a type no check expected: never a traceback)."""
+    try:
+        yield
+    except (TypeError, ValueError, KeyError, IndexError, AttributeError, OverflowError) as e:
+        text = str(e) if not isinstance(e, KeyError) else f"missing key {e}"
+        missing = re.findall(r"'(\w+)'", text) if isinstance(e, TypeError) and "required" in text else []
+        if missing:
+            text = f"missing key(s) {', '.join(missing)}"
+        if text.startswith(where) or (isinstance(e, ValueError) and where.split()[0].strip("[]") in text):
+            raise
+        raise ValueError(f"{where}: {text}") from e
 
 
 def _add_mesh_block(scene: Scene, block: dict, where: str, base_dir: Path) -> None:

@@ -101,6 +101,10 @@ class TimeStepLimits:
         from .errors import check_positive, check_range
 
         if dt is None:
+            if not (math.isfinite(self.critical) and self.critical > 0.0):
+                raise ValueError(f"the materials give no finite time step (critical dt = {self.critical!r} s): a "
+                                 "density, young or normal_stiffness far outside physical values (over- or "
+                                 "underflow); check the [materials] tables")
             dt = self.default if dt_factor is None else (
                 check_range("dt_factor", dt_factor, 0.0, 1.0, "-", lo_open=True) * self.critical)
         dt = check_positive("dt", dt, "s")
