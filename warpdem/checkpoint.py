@@ -120,35 +120,42 @@ def save_checkpoint(sim, path) -> Path:
     return path
 
 
-def _read_checkpoint_file(path: Path):
-    """(settings text, scene text, datasets, device written on) of a checkpoint, its checksum
-    verified; CheckpointError for a file that is not one, another version's, or damaged."""
+def _read_checkpoint(path: Path):
+    """(settings, scene dict, datasets, device written on) of a checkpoint, its checksum verified;
+    CheckpointError for a file that is not one, another version's, or damaged in any way (h5py's
+    RuntimeError on a damaged B-tree, a flipped byte in a text or an attribute name, ...)."""
     import h5py
-
-    from . import __version__
 
     try:
         f = h5py.File(path, "r")
     except OSError as e:
         raise CheckpointError(f"checkpoint {path}: cannot be read as HDF5 ({e}); truncated or not a checkpoint") from e
-    with f:
-        if f.attrs.get("format") != FORMAT:
-            raise CheckpointError(f"checkpoint {path}: not a warpdem checkpoint (format {f.attrs.get('format')!r})")
-        if int(f.attrs["format_version"]) != FORMAT_VERSION or f.attrs["warpdem_version"] != __version__:
-            raise CheckpointError(
-                f"checkpoint {path}: written by warpdem {f.attrs['warpdem_version']} (checkpoint format "
-                f"{int(f.attrs['format_version'])}); this is warpdem {__version__} (format {FORMAT_VERSION}). A "
-                "checkpoint restarts only with the version that wrote it; rerun from the scene file instead")
-        settings_text, scene_text = str(f.attrs["settings"]), str(f.attrs["scene"])
-        try:
+    try:
+        with f:
+            _check_format(f, path)
+            settings_text, scene_text = str(f.attrs["settings"]), str(f.attrs["scene"])
             datasets = {}
             f.visititems(lambda name, obj: datasets.__setitem__(name, obj[()]) if isinstance(obj, h5py.Dataset) else None)
-        except (OSError, KeyError) as e:
-            raise CheckpointError(f"checkpoint {path}: a dataset cannot be read ({e}); the file is damaged") from e
-        if _digest(datasets, settings_text + scene_text) != f.attrs["sha256"]:
-            raise CheckpointError(f"checkpoint {path}: the checksum does not match its contents; the file is damaged")
-        written_on = str(f.attrs["device"])
-    return settings_text, scene_text, datasets, written_on
+            if _digest(datasets, settings_text + scene_text) != f.attrs["sha256"]:
+                raise CheckpointError(f"checkpoint {path}: the checksum does not match its contents; the file is damaged")
+            written_on = str(f.attrs["device"])
+        return json.loads(settings_text), json.loads(scene_text), datasets, written_on
+    except CheckpointError:
+        raise
+    except Exception as e:
+        raise _damaged(path, e) from e
+
+
+def _check_format(f, path) -> None:
+    from . import __version__
+
+    if f.attrs.get("format") != FORMAT:
+        raise CheckpointError(f"checkpoint {path}: not a warpdem checkpoint (format {f.attrs.get('format')!r})")
+    if int(f.attrs["format_version"]) != FORMAT_VERSION or f.attrs["warpdem_version"] != __version__:
+        raise CheckpointError(
+            f"checkpoint {path}: written by warpdem {f.attrs['warpdem_version']} (checkpoint format "
+            f"{int(f.attrs['format_version'])}); this is warpdem {__version__} (format {FORMAT_VERSION}). A "
+            "checkpoint restarts only with the version that wrote it; rerun from the scene file instead")
 
 
 def _damaged(path, e: Exception) -> CheckpointError:
@@ -158,10 +165,15 @@ def _damaged(path, e: Exception) -> CheckpointError:
 
 def checkpoint_scene(path) -> dict:
     """The scene (in scene_to_dict's form) a checkpoint was written for: what ``--resume``
-    compares the scene file with."""
+    compares the scene file with. Reads the scene attribute only (loading the checkpoint then
+    verifies its checksum)."""
+    import h5py
+
     path = Path(path)
     try:
-        return json.loads(_read_checkpoint_file(path)[1])
+        with h5py.File(path, "r") as f:
+            _check_format(f, path)
+            return json.loads(str(f.attrs["scene"]))
     except CheckpointError:
         raise
     except Exception as e:
@@ -189,13 +201,7 @@ def load_checkpoint(path, device=None):
     from .simulation import Simulation
 
     path = Path(path)
-    try:
-        settings_text, scene_text, datasets, written_on = _read_checkpoint_file(path)
-        settings, scene_data = json.loads(settings_text), json.loads(scene_text)
-    except CheckpointError:
-        raise
-    except Exception as e:  # h5py's RuntimeError on a damaged B-tree, a flipped byte in a text, ...
-        raise _damaged(path, e) from e
+    settings, scene_data, datasets, written_on = _read_checkpoint(path)
     sim = Simulation(scene_from_dict(scene_data), device=device or written_on, dt=settings["dt"],
                      skin=settings["skin"], allow_overlap=True, block_steps=settings["block_steps"],
                      rebuild_every_step=settings["rebuild_every_step"], graph=settings["use_graph"],

@@ -140,7 +140,8 @@ def run_scene(scene, device, out_dir: Path, progress: bool = True, duration=None
         print(f"resumed from {resume} at step {sim.step_count} (t = {sim.time:.6g} s)")
         path = path.with_name(f"{path.stem}_from_step{sim.step_count}{path.suffix}")
     total = steps if steps is not None else int(round(duration / sim.dt))
-    check_run_length(scene, sim.dt, total - sim.step_count, yes)
+    if resume is not None:  # a fresh run was checked before it was built
+        check_run_length(scene, sim.dt, total - sim.step_count, yes)
     remaining = total - sim.step_count
     if remaining <= 0:
         print(f"nothing to run: the checkpoint is at step {sim.step_count}, the run ends at step {total}")

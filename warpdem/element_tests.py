@@ -77,9 +77,7 @@ def unbalanced_force_ratio(sim, contacts: dict | None = None) -> float:
     c = sim.contacts() if contacts is None else contacts
     contact_force, _ = sim.contact_forces(c)
     net = contact_force + sim.masses()[:, None] * np.asarray(sim.scene.gravity)
-    fixed = getattr(sim.scene, "fixed_particles", None)
-    if fixed is not None:
-        net[fixed()] = 0.0  # held still: whatever load they carry is balanced by their fixing
+    net[sim.scene.fixed_particles()] = 0.0  # held still: whatever load they carry is balanced by their fixing
     return analysis.unbalanced_force_ratio(net, c)
 
 

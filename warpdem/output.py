@@ -144,6 +144,7 @@ def results_header(scene, *, dt: float, dt_critical: float, device: str, periodi
     from . import __version__
 
     p = scene.particles
+    fixed_particles = scene.fixed_particles()
     w = len(scene.planes)
     attrs = dict(
         format=FORMAT, format_version=FORMAT_VERSION, warpdem_version=__version__, dt=dt, dt_critical=dt_critical,
@@ -154,7 +155,7 @@ def results_header(scene, *, dt: float, dt_critical: float, device: str, periodi
     fixed = {
         "particles": {"radius": p.radius, "material": p.material, "shape": p.shape,
                       # 1 for a particle of a fixed material (only where a scene has some)
-                      **({"fixed": scene.fixed_particles().astype(np.int8)} if scene.fixed_particles().any() else {})},
+                      **({"fixed": fixed_particles.astype(np.int8)} if fixed_particles.any() else {})},
         "shapes": {
             "half_axes": np.array([q.half_axes for q in scene.shapes], dtype=np.float64).reshape(-1, 3),
             "exponents": np.array([q.exponents for q in scene.shapes], dtype=np.float64).reshape(-1, 2),
