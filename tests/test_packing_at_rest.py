@@ -1,7 +1,7 @@
 """Dense packings stay at rest at the default time step: a pre-stressed FCC lattice (Z = 12, the
-densest coordination) perturbed by 1e-6 rad/s does not spin itself up, for every law, damping,
-rolling model and precision; a step above the critical one (warpdem.timestep) does, and the
-safety report says so before the run."""
+densest coordination) and a compressed random specimen, perturbed by 1e-6 rad/s, do not spin
+themselves up, for every law, damping, rolling model and precision; a step above the critical
+one (warpdem.timestep) does, and the safety report says so before the run."""
 
 import warnings
 
@@ -9,6 +9,9 @@ import numpy as np
 import pytest
 
 import warpdem as wd
+from helpers import legacy_dt
+from warpdem import element_tests as et
+from warpdem import generate
 from warpdem.timestep import time_step_limits
 
 SPIN_KICK = 1e-6  # rad/s, the perturbation's scale
@@ -84,8 +87,6 @@ def test_equilibrium_counts_the_spin_the_contacts_resist_and_reports_rattlers():
     contacts resist holds it back, and the report says so. A small sphere spinning at 1000 rad/s
     in an octahedral hole of the lattice at rest touches nothing: a rattler, reported apart,
     holding nothing back."""
-    from warpdem import element_tests as et
-
     scene = fcc_scene(0.5)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", wd.NumericalSafetyWarning)
@@ -107,3 +108,86 @@ def test_equilibrium_counts_the_spin_the_contacts_resist_and_reports_rattlers():
     assert report.reached and report.rattlers == 1
     assert report.max_rattler_spin == pytest.approx(1000.0, rel=1e-6) and report.max_spin < 1e-3
     assert report.rattler_kinetic_energy > 1e3 * (report.kinetic_energy - report.rattler_kinetic_energy)
+
+
+# -- a random dense specimen ---------------------------------------------------------------------
+RANDOM_SIDE = 0.006  # periodic cell side [m]: ~135 grains of 0.8-1.0 mm
+RANDOM_STRESS = {"hertz_mindlin": 2.3e5, "linear": 6e5}  # [Pa]: largest overlaps ~3 % of the radius
+
+
+def random_scene(law, pos, radius, restitution=0.3, precision="float64", rolling_friction=0.0, friction=0.5,
+                 local_damping=0.0, spin=None):
+    """Grains of glass-like stiffness scaled down (E 0.7 GPa; linear k_n 1e5 N/m) in a fixed
+    periodic cell of side RANDOM_SIDE."""
+    scene = wd.Scene(gravity=(0, 0, 0), precision=precision, contact=law, local_damping=local_damping,
+                     rolling="constant_torque" if rolling_friction else "none")
+    scene.add_material("sand", density=2650.0, young=7e8, poisson=0.3, normal_stiffness=1e5, stiffness_ratio=0.8,
+                       friction=friction, restitution=restitution, rolling_friction=rolling_friction)
+    scene.add_spheres(pos, radius, "sand", angular_velocities=spin)
+    scene.set_domain((0, 0, 0), (RANDOM_SIDE,) * 3, periodic=(True, True, True))
+    return scene
+
+
+@pytest.fixture(scope="module")
+def random_specimens():
+    """Per law, one random specimen compressed once in float64: frictionless radius expansion to
+    RANDOM_STRESS (frictionless: it leaves no tangential springs, so the state is also an
+    equilibrium of the frictional grains the cases re-materialise), then settled under Cundall
+    local damping to an unbalanced force ratio of ~1e-11. Positions and radii [m] per law."""
+    specimens = {}
+    diameters = generate.uniform_diameters(0.8e-3, 1.0e-3, 5000, seed=1)
+    cloud = generate.random_packing((0, 0, 0), (RANDOM_SIDE,) * 3, diameters, porosity=0.76, seed=2)
+    for law, stress in RANDOM_STRESS.items():
+        sim = wd.Simulation(random_scene(law, *cloud, friction=0.0), device="cpu")
+        et.radius_expansion(sim, mean_stress=stress, growth_per_step=2e-4, check_every=128)
+        settle = wd.Simulation(random_scene(law, sim.positions(), sim.radii(), friction=0.0, local_damping=0.7),
+                               device="cpu", allow_overlap=True)
+        report = et.run_to_equilibrium(settle, unbalanced=1e-8, kinetic_ratio=1e-20, max_steps=50_000)
+        assert report.reached and report.rattlers < 0.1 * settle.particle_count
+        specimens[law] = settle.positions(), settle.radii()
+    return specimens
+
+
+@pytest.mark.parametrize("precision", ["float32", "float64"])
+@pytest.mark.parametrize("rolling_friction", [0.0, 0.1])
+@pytest.mark.parametrize("law", ["hertz_mindlin", "linear"])
+@pytest.mark.parametrize("restitution", [0.05, 0.1, 0.3, 0.5, 0.9])
+def test_random_dense_specimen_stays_at_rest_at_the_default_step(random_specimens, restitution, law,
+                                                                 rolling_friction, precision):
+    """The compressed specimen (coordination ~6, a spread of overlaps and contact stiffnesses),
+    frictional now, spun by ~1e-6 rad/s: after 400 steps it is at rest by run_to_equilibrium's
+    own kinetic criterion (float64 decays to ~1e-8 rad/s; float32's rounding of the positions
+    leaves an imbalance of ~1e-5 that holds 1e-3 to 0.1 rad/s, kinetic / elastic energy ~1e-10),
+    and no window's spin outgrows the first's. The test below shows the same specimen running
+    away at steps the default replaced."""
+    pos, radius = random_specimens[law]
+    spin = np.random.default_rng(0).normal(0, SPIN_KICK, pos.shape)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", wd.NumericalSafetyWarning)
+        sim = wd.Simulation(random_scene(law, pos, radius, restitution, precision, rolling_friction, spin=spin),
+                            device="cpu", allow_overlap=True)
+    spins = spin_history(sim)
+    state = et.equilibrium_state(sim)
+    assert max(spins[1:]) <= 3.0 * max(spins[0], SPIN_KICK), spins
+    assert state.translational_ratio < et.KINETIC_RATIO and state.rotational_ratio < et.KINETIC_RATIO, state
+    assert sim.dt <= sim.dt_critical
+
+
+@pytest.mark.parametrize("law, restitution, factor", [("hertz_mindlin", 0.05, None), ("linear", 0.05, 2.0),
+                                                      ("linear", 0.9, 1.5)])
+def test_the_random_specimen_runs_away_above_the_critical_step(random_specimens, law, restitution, factor):
+    """The issue's case: at the step of earlier versions (0.2 of the Rayleigh time, 3.7 x the
+    critical step here) low restitution spins the Hertz specimen up to ~1e3 rad/s, every
+    contact sliding; the linear law runs away at 1.5-2 x. The Z = 12 bound is conservative for
+    a coordination of ~6 (no growth here below ~2 x), so these are steps well above it; the
+    safety report names each before the run."""
+    pos, radius = random_specimens[law]
+    spin = np.random.default_rng(0).normal(0, SPIN_KICK, pos.shape)
+    scene = random_scene(law, pos, radius, restitution, spin=spin)
+    dt = legacy_dt(scene) if factor is None else factor * time_step_limits(scene).critical
+    assert dt > 1.4 * time_step_limits(scene).critical
+    with pytest.warns(wd.NumericalSafetyWarning, match="above the stable step of a dense packing"):
+        sim = wd.Simulation(scene, device="cpu", allow_overlap=True, dt=dt)
+    sim.step(400)
+    state = et.equilibrium_state(sim)
+    assert state.max_spin > 1e2 and state.rotational_ratio > 1e3 * et.KINETIC_RATIO, state
