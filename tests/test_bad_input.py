@@ -122,7 +122,7 @@ def test_law_needs_its_material_data():
 def test_unknown_toml_keys_are_listed(tmp_path):
     path = tmp_path / "s.toml"
     path.write_text('contact = "linear"\ngravty = [0, 0, -9.81]\n')
-    with pytest.raises(ValueError, match=r"scene file: unknown key\(s\) gravty; valid keys are gravity, contact"):
+    with pytest.raises(ValueError, match=r"scene file '.*s.toml': top level: unknown key\(s\) gravty; valid keys are gravity, contact"):
         wd.Scene.from_toml(path)
     path.write_text('[materials.glass]\ndensity = 2500.0\nyoungs = 1e7\n')
     with pytest.raises(ValueError, match=r"\[materials.glass\]: unknown key\(s\) youngs; valid keys are density, young"):

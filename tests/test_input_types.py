@@ -63,6 +63,47 @@ def test_valid_values_still_pass():
     wd.Scene().set_domain((0, 0, 0), (1, 1, 1), periodic=(True, False, True))
 
 
+@pytest.mark.parametrize("triangles, message", [
+    ([[0, 1, 2.5]], r"triangles\[0\] = \[0.0, 1.0, 2.5\]: indices must be whole numbers"),
+    ([[0, 1, True]], "true/false or text"), ([[0, 1, "2"]], "true/false or text"),
+    ([[0, 1, 2, 3]], r"expected shape \(N, 3\)")])
+def test_triangle_indices_are_whole_numbers_not_truncated(triangles, message):
+    mesh = {"material": "glass", "vertices": [[0, 0, 0], [0.01, 0, 0], [0, 0.01, 0]], "triangles": triangles}
+    with pytest.raises(ValueError, match=message):
+        scene_from_dict({**BASE, "meshes": [mesh]})
+    scene = scene_from_dict({**BASE, "meshes": [{**mesh, "triangles": [[0, 1, 2.0]]}]})  # a whole float is an index
+    assert sorted(scene.meshes[0].triangles[0].tolist()) == [0, 1, 2]  # (the winding may be reoriented)
+
+
+def test_read_errors_name_the_file(tmp_path):
+    """Scene text that is not UTF-8, a particle file that is missing or not numbers, a results
+    file that is not HDF5 or not complete: each message names the file."""
+    from warpdem.scene_toml import scene_from_toml
+
+    (tmp_path / "binary.toml").write_bytes(bytes(range(200, 256)))
+    with pytest.raises(ValueError, match=r"scene file '.*binary.toml': not UTF-8 text \(byte 0xc8 at position 0\)"):
+        scene_from_toml(tmp_path / "binary.toml")
+    block = '[materials.glass]\ndensity = 2500.0\nyoung = 1e7\npoisson = 0.3\n[[spheres]]\nmaterial = "glass"\n'
+    (tmp_path / "csv.toml").write_text(block + 'radius = 1e-3\nfile = "grains.csv"\n')
+    with pytest.raises(ValueError, match=r"scene file '.*csv.toml': \[\[spheres\]\] #1 file = 'grains.csv': cannot "
+                                         r"read '.*grains.csv'"):
+        scene_from_toml(tmp_path / "csv.toml")
+    (tmp_path / "grains.csv").write_text("# x, y, z\n0.0, 0.0, zero\n")
+    with pytest.raises(ValueError, match=r"'.*grains.csv' is not comma-separated numbers x, y, z\[, radius\]"):
+        scene_from_toml(tmp_path / "csv.toml")
+    (tmp_path / "fake.h5").write_text("not HDF5")
+    with pytest.raises(OSError, match=r"results file '.*fake.h5': cannot be opened as HDF5"):
+        wd.read_results(tmp_path / "fake.h5")
+    import h5py
+
+    with h5py.File(tmp_path / "empty.h5", "w") as f:
+        f.attrs["format"] = "warpdem-results"
+    with pytest.raises(ValueError, match=r"results file '.*empty.h5': incomplete or damaged"):
+        wd.read_results(tmp_path / "empty.h5")
+    out = _cli("export", "empty.h5", "--vtu", "v", cwd=tmp_path)
+    assert out.returncode == cli.EXIT_INPUT and "empty.h5" in out.stderr and "Traceback" not in out.stderr
+
+
 def _cli(*args, cwd):
     return subprocess.run([sys.executable, "-m", "warpdem.cli", *args], cwd=cwd, capture_output=True, text=True,
                           timeout=300)

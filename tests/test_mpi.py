@@ -146,6 +146,28 @@ def test_mpirun_warpdem_run_equals_one_rank_bitwise_and_restarts_on_other_ranks(
         np.testing.assert_array_equal(again[name], three[name], err_msg=name)
 
 
+def test_mpirun_dry_run_and_a_resume_from_another_scenes_checkpoint(tmp_path):
+    """Under mpirun, --dry-run builds the ranks' simulations, reports the split and the steps, and
+    writes nothing; --resume refuses a distributed checkpoint of another scene (exit 2), naming
+    the first difference, as a one-rank run does."""
+    mpiexec = _mpiexec()
+    if mpiexec is None:
+        pytest.skip("no mpiexec")
+    (tmp_path / "pile.toml").write_text(PILE)
+    out = _warpdem(tmp_path, 2, "--out", "dry", "--dry-run")
+    assert "dry run on 2 ranks: owned particles per rank [" in out and "8000 steps of 6.0000e-06 s would follow" in out
+    assert not (tmp_path / "dry").exists()
+    _warpdem(tmp_path, 2, "--out", "two", "--duration", "0.0006")
+    (tmp_path / "pile.toml").write_text(PILE.replace("density = 2500.0", "density = 2600.0"))
+    refused = subprocess.run([mpiexec, "-n", "2", sys.executable, "-m", "warpdem.cli", "run", "pile.toml", "--resume",
+                              "two/checkpoint.h5", "--out", "two", "--no-progress"], cwd=tmp_path, capture_output=True,
+                             text=True, timeout=600)
+    assert refused.returncode == 2, refused.stderr[-2000:]
+    assert ("the checkpoint was written for another scene (first difference: materials.glass.density: 2500.0 in the "
+            "checkpoint, 2600.0 in the scene file)") in refused.stderr
+    assert not (tmp_path / "two/results_from_step100.h5").exists()
+
+
 def test_without_id_sorted_rows_several_ranks_agree_to_round_off(tmp_path):
     """With the default list order (touching pairs first: memory order decides the force sums'
     order) 2 ranks and one differ by round-off, which the pile's collisions amplify (~100x per 300

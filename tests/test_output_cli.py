@@ -7,10 +7,12 @@ import sys
 import textwrap
 import time
 
+import h5py
 import numpy as np
 import pytest
 
 import warpdem as wd
+from warpdem.cli import NO_CUDA_DRIVER
 from helpers import periodic_gas
 
 SCENE_TOML = textwrap.dedent(
@@ -106,6 +108,21 @@ def test_killed_run_leaves_readable_file(tmp_path, delay):
     assert list(res["step"]) == [5 * i for i in range(k)]
     assert res["position"].shape == (k, 1000, 3) and np.isfinite(res["position"]).all()
     assert len(res["contacts"]) == k
+    if delay == 0.3:  # the writer's "open for write" flag: plain h5py refuses the file until it is repaired
+        with pytest.raises(OSError, match="already open for write"):
+            h5py.File(path, "r")
+        out = _cli("repair", "killed.h5", "--out", "repaired.h5", cwd=tmp_path)
+        assert out.returncode == 0 and f"{k} complete snapshots" in out.stdout, out.stderr
+        with h5py.File(tmp_path / "repaired.h5", "r") as f:  # plain h5py now
+            assert f["snapshots/position"].shape == (k, 1000, 3)
+            assert f["contacts/first"].shape == (k,)
+        repaired = wd.read_results(tmp_path / "repaired.h5")
+        for name in ("step", "position", "velocity", "kinetic_energy"):
+            np.testing.assert_array_equal(repaired[name], res[name])
+        for a, b in zip(repaired["contacts"], res["contacts"]):
+            np.testing.assert_array_equal(a["normal_force"], b["normal_force"])
+        assert repaired["attrs"].keys() == res["attrs"].keys()
+        assert _cli("repair", "missing.h5", cwd=tmp_path).returncode == 2
 
 
 def _cli(*args, cwd):
@@ -121,6 +138,7 @@ def test_cli_run_scene_file(tmp_path):
     assert short.returncode == 0, short.stderr
     end = float(short.stdout.split("(to t = ")[1].split(" s")[0])
     assert abs(end - 0.002) < 1e-5  # --duration overrides the file's [run] duration
+    assert NO_CUDA_DRIVER not in out.stderr  # Warp's native line, on a machine without a GPU
     for line in ("particle-steps/s", "dt ", "x critical", "max overlap ratio", "kinetic energy"):
         assert line in out.stdout
     res = wd.read_results(tmp_path / "res" / "results.h5")

@@ -68,6 +68,25 @@ def test_stages_run_in_order_and_a_later_stage_reruns_from_its_predecessor(tmp_p
         rerun = f["record/axial_strain"][()], f["record/q"][()]
     np.testing.assert_array_equal(rerun[0], first_run[0])
     np.testing.assert_array_equal(rerun[1], first_run[1])
+    # another scene's checkpoint is refused, naming the first difference; the particles' state
+    # (which the earlier stages moved) is not compared, their count is
+    denser = scene_from_text(SCENE.replace("density = 2650.0", "density = 2700.0"))
+    with pytest.raises(ValueError, match=r"--from-stage 'shear': stage 2's .*hold.ckpt: the checkpoint was written for "
+                                         r"another scene \(first difference: materials.sand.density: 2650.0 in the "
+                                         r"checkpoint, 2700.0 in the scene file\)"):
+        stages.run_stages(denser, "cpu", tmp_path, from_stage="shear", progress=False)
+    fewer = scene_from_text(SCENE.replace("porosity = 0.75", "porosity = 0.8"))
+    with pytest.raises(ValueError, match=r"first difference: particle count: \d+ in the checkpoint, \d+ in the scene"):
+        stages.run_stages(fewer, "cpu", tmp_path, from_stage="shear", progress=False)
+    # a dry run builds the start of the stages, reports and lists them, and writes nothing
+    capsys.readouterr()
+    before = sorted((p.name, p.stat().st_mtime_ns) for p in tmp_path.iterdir())
+    stages.run_stages(scene, "cpu", tmp_path, from_stage="shear", progress=False, dry_run=True)
+    said = capsys.readouterr().out
+    assert "numerical safety" in said and "stage 3/3 'shear': shear" in said and "nothing was run or written" in said
+    assert "stage 2/3" not in said and sorted((p.name, p.stat().st_mtime_ns) for p in tmp_path.iterdir()) == before
+    stages.run_stages(scene, "cpu", tmp_path / "dry", progress=False, dry_run=True)
+    assert "stage 1/3 'consolidate'" in capsys.readouterr().out and not (tmp_path / "dry").exists()
     # without it (here: the checkpoint is another kind's, a run over MPI ranks'), from the stage
     # file's scene: fresh contacts, the same test but not the same bits
     checkpoint = stages.stage_checkpoint(tmp_path, 1, "hold")

@@ -1,4 +1,4 @@
-"""Command line: ``warpdem run | demo | export | merge | info | bench``."""
+"""Command line: ``warpdem run | demo | export | merge | repair | info | bench``."""
 
 from __future__ import annotations
 
@@ -7,6 +7,8 @@ import sys
 from importlib import resources
 from pathlib import Path
 
+from .budget import CPU_CORE_RATE, GPU_RATE, LONG_RUN_STEPS, check_run_length, human_bytes, human_time
+
 DEMO_SCENE = "demo.toml"
 
 # exit codes (docs/output.md, "Exit codes"): 0 done; 2 the input (scene file, option, checkpoint,
@@ -14,78 +16,37 @@ DEMO_SCENE = "demo.toml"
 # (SimulationError: non-finite values, lost contacts, ...); 70 an error warpdem did not expect
 # (a bug: rerun with --debug and report the traceback); 130 interrupted (a checkpoint is written)
 EXIT_INPUT, EXIT_RUN, EXIT_INTERNAL, EXIT_INTERRUPTED = 2, 3, 70, 130
-LONG_RUN_STEPS = 100_000_000  # a run above this many steps needs --yes (it says how long it would take)
-# for the estimate shown with the refusal (docs/performance.md: one H100, one CPU core)
-GPU_RATE, CPU_CORE_RATE = 3.0e9, 3.5e6  # particle-steps/s
+NO_CUDA_DRIVER = "Could not find or load the NVIDIA CUDA driver"  # what Warp's native library prints
 
 
-def _quiet_warp():
+def _quiet_warp(device: str | None = None):
+    """Warp initialised for the command line: quiet, and without the native library's "no CUDA
+    driver" line on a machine without a GPU unless ``device`` asks for CUDA (a CPU user has
+    nothing to do about it). Anything else Warp prints at start-up is passed on."""
+    import os
+    import tempfile
+
     import warp as wp
 
     # the CLI is an application: it may set Warp's options (the library never does)
     wp.config.quiet = True
     wp.config.log_level = wp.LOG_WARNING
+    sys.stderr.flush()  # (wp.init is a no-op once Warp is initialised)
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as caught:  # the line comes from C, past sys.stderr: catch fd 2
+        os.dup2(caught.fileno(), 2)
+        try:
+            wp.init()
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        caught.seek(0)
+        lines = caught.read().decode(errors="replace").splitlines()
+    wants_cuda = device is not None and device.startswith("cuda")
+    for line in lines:
+        if wants_cuda or NO_CUDA_DRIVER not in line:
+            print(line, file=sys.stderr)
     return wp
-
-
-def first_difference(a, b, where: str = "") -> str | None:
-    """Where two plain-data trees (dicts, lists, values) first differ, as 'key.key[3]: x != y'."""
-    if isinstance(a, dict) and isinstance(b, dict):
-        for key in sorted(set(a) | set(b), key=str):
-            if key not in a or key not in b:
-                return f"{where}{key}: only in {'the checkpoint' if key in a else 'the scene file'}"
-            found = first_difference(a[key], b[key], f"{where}{key}.")
-            if found:
-                return found
-        return None
-    if isinstance(a, list) and isinstance(b, list):
-        if len(a) != len(b):
-            return f"{where.rstrip('.')}: {len(a)} entries in the checkpoint, {len(b)} in the scene file"
-        for k, (x, y) in enumerate(zip(a, b)):
-            found = first_difference(x, y, f"{where.rstrip('.')}[{k}].")
-            if found:
-                return found
-        return None
-    return None if a == b else f"{where.rstrip('.')}: {a!r} in the checkpoint, {b!r} in the scene file"
-
-
-def _check_resume_scene(scene, resume) -> None:
-    """Refuse a checkpoint written for another scene (its particles would run under this file's
-    settings, and the results would name this file's scene as theirs)."""
-    import json
-
-    from .checkpoint import checkpoint_scene
-    from .scene_toml import scene_to_dict
-
-    difference = first_difference(checkpoint_scene(resume), json.loads(json.dumps(scene_to_dict(scene))))
-    if difference:
-        raise ValueError(f"--resume {resume}: the checkpoint was written for another scene (first difference: "
-                         f"{difference}); resume with the scene file it was written for, or pass "
-                         "--scene-from-checkpoint to continue the checkpoint's own scene")
-
-
-def _human_time(seconds: float) -> str:
-    for unit, size in (("years", 3.15e7), ("days", 86400.0), ("hours", 3600.0), ("minutes", 60.0)):
-        if seconds >= size:
-            return f"{seconds / size:.3g} {unit}"
-    return f"{seconds:.3g} s"
-
-
-def check_run_length(scene, dt: float, total: int, yes: bool) -> None:
-    """Refuse a step that the precision cannot hold, and (without ``yes``) a run of more than
-    LONG_RUN_STEPS steps, naming its length and what it would take."""
-    import numpy as np
-
-    if not np.isfinite(dt) or dt <= 0.0 or (scene.precision == "float32" and float(np.float32(dt)) == 0.0):
-        raise ValueError(f"time step dt = {dt!r} s: not a positive step in {scene.precision} (usually the stiffness "
-                         "or a tiny particle: check young / normal_stiffness and the radii)")
-    if total > LONG_RUN_STEPS and not yes:
-        work = float(total) * max(scene.particles.count, 1)
-        raise ValueError(
-            f"the run is {total:.4g} steps of dt = {dt:.4g} s ({total * dt:.4g} s of simulated time, {work:.3g} "
-            f"particle-steps): about {_human_time(work / GPU_RATE)} on one GPU, {_human_time(work / CPU_CORE_RATE)} "
-            f"on one CPU core. More than {LONG_RUN_STEPS:.0e} steps needs --yes; or shorten [run] duration, or "
-            "check what sets dt (the stiffest material, the smallest particle)")
 
 
 def run_scene(scene, device, out_dir: Path, progress: bool = True, duration=None, resume=None,
@@ -128,7 +89,9 @@ def run_scene(scene, device, out_dir: Path, progress: bool = True, duration=None
             provenance = (f"# the scene of checkpoint {resume} (run with --scene-from-checkpoint), as JSON\n"
                           + json.dumps(checkpoint_scene(resume)))
         else:
-            _check_resume_scene(scene, resume)
+            from .resume import check_resume_scene
+
+            check_resume_scene(scene, resume)
     scene.validate()  # before the step is computed from the materials (names what is missing)
     print(f"warpdem {wd.__version__}: {scene.summary()}")
     if resume is None:
@@ -149,6 +112,11 @@ def run_scene(scene, device, out_dir: Path, progress: bool = True, duration=None
     print(f"device {sim.device} ({sim.device.name}), dt = {sim.dt:.4e} s ({sim.dt / sim.dt_critical:.3f} x critical), "
           f"skin = {sim.skin:.3e} m, neighbour capacity {sim.solver.neighbors.capacity}")
     print(sim.safety_report())
+
+    rate, where = (GPU_RATE, "one GPU") if sim.device.is_cuda else (CPU_CORE_RATE, "one CPU core")
+    print(f"estimate              {remaining} steps: about {human_time(remaining * max(sim.particle_count, 1) / rate)} "
+          f"(at {rate:.2g} particle-steps/s, typical of {where}); memory at least "
+          f"{human_bytes(sim.memory_estimate)}")
     if dry_run:
         print(f"dry run: {remaining} steps of {sim.dt:.4e} s would follow (to t = {sim.time + remaining * sim.dt:.6g} s); "
               "nothing was run or written")
@@ -182,7 +150,7 @@ def _prepare_jax(scene) -> None:
 
 
 def cmd_run(args) -> int:
-    _quiet_warp()
+    _quiet_warp(args.device)
     import warpdem as wd
 
     scene = wd.Scene.from_toml(args.scene)
@@ -193,24 +161,31 @@ def cmd_run(args) -> int:
     if scene.stages and (args.resume or args.duration is not None):
         raise ValueError("a scene with [[stages]] runs them in full; --from-stage NAME restarts it at a stage "
                          "(not --resume / --duration)")
-    if args.dry_run and (scene.stages or launched_on_several_ranks()):
-        raise ValueError("--dry-run: for a one-rank run without [[stages]] (not yet for stages or MPI ranks)")
     if launched_on_several_ranks():  # mpirun -np K with K > 1
         from .parallel.run import run_distributed, run_distributed_stages
 
         if scene.stages:
             return run_distributed_stages(scene, args.device, Path(args.out), from_stage=args.from_stage,
-                                          progress=not args.no_progress, grid=args.grid)
+                                          progress=not args.no_progress, grid=args.grid, dry_run=args.dry_run)
         if args.from_stage:
             raise ValueError(f"--from-stage {args.from_stage!r}: the scene has no [[stages]]")
+        if args.scene_from_checkpoint:
+            raise ValueError("--scene-from-checkpoint: for a one-rank run (under mpirun the ranks build the scene "
+                             "file's scene)")
+        if args.resume:
+            from .resume import check_resume_scene
+
+            check_resume_scene(scene, args.resume, base_dir=Path(args.scene).parent, remedy="")
         return run_distributed(scene, args.device, Path(args.out), progress=not args.no_progress,
-                               duration=args.duration, resume=args.resume, grid=args.grid)
+                               duration=args.duration, resume=args.resume, grid=args.grid, dry_run=args.dry_run,
+                               yes=args.yes)
     if args.grid:
         raise ValueError("--grid: the sub-domains of a run under mpirun -np K (K > 1)")
     if scene.stages:
         from .stages import run_stages
 
-        run_stages(scene, args.device, Path(args.out), from_stage=args.from_stage, progress=not args.no_progress)
+        run_stages(scene, args.device, Path(args.out), from_stage=args.from_stage, progress=not args.no_progress,
+                   dry_run=args.dry_run)
         return 0
     if args.from_stage:
         raise ValueError(f"--from-stage {args.from_stage!r}: the scene has no [[stages]]")
@@ -222,7 +197,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    _quiet_warp()
+    _quiet_warp(args.device)
     from .scene_toml import scene_from_text
 
     text = resources.files("warpdem").joinpath("scenes", DEMO_SCENE).read_text()
@@ -256,7 +231,7 @@ def _print_packing(path: Path) -> None:
 
 
 def cmd_info(args) -> int:
-    wp = _quiet_warp()
+    wp = _quiet_warp("cuda")  # info reports the devices: the driver line says why there is no GPU
     import platform
 
     import h5py
@@ -264,7 +239,6 @@ def cmd_info(args) -> int:
 
     import warpdem as wd
 
-    wp.init()
     print(f"warpdem {wd.__version__}")
     print(f"python  {platform.python_version()} ({platform.machine()})")
     print(f"warp    {wp.__version__}; numpy {np.__version__}; h5py {h5py.__version__}")
@@ -302,8 +276,16 @@ def cmd_merge(args) -> int:
     return 0
 
 
+def cmd_repair(args) -> int:
+    from .output import repair_results
+
+    path, snapshots = repair_results(Path(args.results), Path(args.out) if args.out else None)
+    print(f"wrote {path}: {snapshots} complete snapshots, closed (any HDF5 tool reads it)")
+    return 0
+
+
 def cmd_bench(args) -> int:
-    _quiet_warp()
+    _quiet_warp(getattr(args, "device", None))
     from .bench import main as bench_main
 
     return bench_main(args)
@@ -351,6 +333,10 @@ def main(argv=None) -> int:
     p.add_argument("index", help="the parts' index (OUT/results.parts.json)")
     p.add_argument("--out", default=None, help="results file to write (default: the run's, beside the index)")
     p.set_defaults(func=cmd_merge)
+    p = sub.add_parser("repair", help="close the results file of a killed run for any HDF5 tool")
+    p.add_argument("results", help="results HDF5 file")
+    p.add_argument("--out", default=None, help="file to write (default: the results file, replaced)")
+    p.set_defaults(func=cmd_repair)
     p = sub.add_parser("info", help="versions and devices")
     p.set_defaults(func=cmd_info)
     p = sub.add_parser("bench", help="throughput benchmark (particle-steps/s, contacts/s)")

@@ -66,15 +66,21 @@ def check_range(field: str, value, lo: float, hi: float, unit: str, lo_open=Fals
     return v
 
 
-def check_vectors(field: str, values, count: int | None, unit: str) -> np.ndarray:
-    """Return ``values`` as a finite float64 array of shape (count, 3) (count=None: any)."""
+def _numbers_array(values, expected: str) -> np.ndarray:
+    """``values`` as a float64 array; true/false or text anywhere in it, or a ragged nesting, is a
+    ValueError saying ``expected``."""
     raw = np.asarray(values, dtype=object) if not isinstance(values, np.ndarray) else values
     if raw.dtype == bool or (raw.dtype == object and any(isinstance(v, (bool, np.bool_, str)) for v in raw.ravel())):
-        raise ValueError(f"{field}: expected numbers of shape (N, 3) [{unit}], got {values!r} (true/false or text)")
+        raise ValueError(f"{expected} (true/false or text)")
     try:
-        a = np.asarray(values, dtype=np.float64)
+        return np.asarray(values, dtype=np.float64)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{field}: expected numbers of shape (N, 3) [{unit}], got {values!r}") from exc
+        raise ValueError(expected) from exc
+
+
+def check_vectors(field: str, values, count: int | None, unit: str) -> np.ndarray:
+    """Return ``values`` as a finite float64 array of shape (count, 3) (count=None: any)."""
+    a = _numbers_array(values, f"{field}: expected numbers of shape (N, 3) [{unit}], got {values!r}")
     if a.ndim == 1 and a.shape[0] == 3:
         a = a[None, :]
     if a.ndim != 2 or a.shape[1] != 3 or (count is not None and a.shape[0] != count):
@@ -85,6 +91,20 @@ def check_vectors(field: str, values, count: int | None, unit: str) -> np.ndarra
         k = int(np.argmax(bad))
         raise ValueError(f"{field}[{k}] = {a[k].tolist()}: must be finite [{unit}] ({int(bad.sum())} such rows)")
     return a
+
+
+def check_indices(field: str, values, width: int) -> np.ndarray:
+    """Return ``values`` as an int64 array of shape (N, ``width``): whole numbers only (2.0 is
+    taken, 2.5, true or text is an error naming the first bad row), never truncated."""
+    a = _numbers_array(values, f"{field}: expected whole-number indices of shape (N, {width})")
+    if a.size % width or (a.ndim > 1 and a.shape[-1] != width):
+        raise ValueError(f"{field}: expected shape (N, {width}), got {a.shape}")
+    a = a.reshape(-1, width)
+    bad = ~(np.isfinite(a) & (a == np.round(a))).all(axis=1)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise ValueError(f"{field}[{k}] = {a[k].tolist()}: indices must be whole numbers ({int(bad.sum())} such rows)")
+    return a.astype(np.int64)
 
 
 def check_vector3(field: str, value, unit: str) -> tuple[float, float, float]:

@@ -26,6 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .errors import check_indices
+
 MERGE_TOLERANCE = 1e-9  # of the mesh's bounding-box diagonal
 DEGENERATE_AREA = 1e-12  # of the diagonal squared
 
@@ -105,7 +107,7 @@ def load_mesh(path, transform=None) -> TriangleMesh:
 def mesh_from_arrays(vertices, triangles, name: str = "mesh", transform=None) -> TriangleMesh:
     """The same cleaning and checks for arrays: vertices (V, 3) [m], triangles (T, 3)."""
     v = np.asarray(vertices, np.float64).reshape(-1, 3)
-    t = np.asarray(triangles, np.int64).reshape(-1, 3)
+    t = check_indices(f"mesh {name} triangles", triangles, 3)
     if not np.isfinite(v).all():
         raise ValueError(f"mesh {name}: {int((~np.isfinite(v)).any(axis=1).sum())} vertices are not finite")
     if len(t) == 0:

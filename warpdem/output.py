@@ -9,6 +9,8 @@ leaves a file holding every completed snapshot (and it can be read while the run
 from __future__ import annotations
 
 import json
+import os
+from contextlib import contextmanager
 from pathlib import Path
 
 import h5py
@@ -230,18 +232,12 @@ def read_results(path) -> dict:
     fluxes), ``fluid_boundary_pressure_<side>`` [Pa] and ``fluid_grid`` (lo, hi, cells, periodic).
     A file from a killed run is cut to the snapshots that were completely written.
     """
-    with h5py.File(path, "r", libver="latest", swmr=True) as f:
-        if f.attrs.get("format") != FORMAT:
-            raise ValueError(f"{path}: not a warpdem results file (format attribute {f.attrs.get('format')!r})")
-        out = {name: ds[()] for name, ds in f["snapshots"].items()}
-        lengths = [len(v) for v in out.values()]
+    with open_results(path) as f:
+        complete = complete_snapshots(f)
+        out = {name: ds[:complete] for name, ds in f["snapshots"].items()}
         if "contacts" in f:
             c = f["contacts"]
             firsts, counts = c["first"][()], c["count"][()]
-            lengths += [len(firsts), len(counts)]
-        complete = min(lengths)  # a kill between two appends leaves some datasets a row longer
-        out = {name: v[:complete] for name, v in out.items()}
-        if "contacts" in f:
             fields = {name: c[name][()] for name in CONTACT_FIELDS if name in c}  # older files: no "mesh"
             out["contacts"] = [
                 {name: a[first:first + count] for name, a in fields.items()}
@@ -249,6 +245,63 @@ def read_results(path) -> dict:
             ]
         out.update(read_fixed_part(f))
     return out
+
+
+@contextmanager
+def open_results(path):
+    """A results file open for reading (SWMR: also a running or killed writer's), its format
+    checked; every failure to open or read it is an OSError or ValueError naming the file."""
+    try:
+        f = h5py.File(path, "r", libver="latest", swmr=True)
+    except OSError as exc:
+        raise OSError(f"results file {str(path)!r}: cannot be opened as HDF5 ({exc})") from None
+    with f:
+        if f.attrs.get("format") != FORMAT:
+            raise ValueError(f"{path}: not a warpdem results file (format attribute {f.attrs.get('format')!r})")
+        try:
+            yield f
+        except KeyError as exc:
+            raise ValueError(f"results file {str(path)!r}: incomplete or damaged ({exc})") from None
+
+
+def complete_snapshots(f) -> int:
+    """The snapshots an open results file holds completely: a kill between two appends leaves
+    some datasets a row longer than others."""
+    lengths = [ds.shape[0] for ds in f["snapshots"].values()]
+    if "contacts" in f:
+        lengths += [f["contacts/first"].shape[0], f["contacts/count"].shape[0]]
+    return min(lengths, default=0)
+
+
+def repair_results(path, out=None) -> tuple[Path, int]:
+    """Rewrite the results file of a killed run (HDF5 keeps a writer's "open for write" flag in a
+    file SWMR left open: plain ``h5py.File(path)`` and HDF5 tools then refuse it) as a closed file
+    of its complete snapshots, to ``out`` (default: in place, through a temporary file renamed
+    over it). Returns (the repaired file, its snapshot count). A closed file is rewritten the same
+    way (cut to its complete snapshots), so repairing twice is harmless."""
+    path = Path(path)
+    target = Path(out) if out is not None else path
+    tmp = target.with_name(f".{target.name}.repair-{os.getpid()}")
+    try:
+        with open_results(path) as src, h5py.File(tmp, "w", libver="latest") as dst:
+            complete = complete_snapshots(src)
+            dst.attrs.update(src.attrs)
+            for name in src:
+                src.copy(src[name], dst, name=name)
+            for ds in dst["snapshots"].values():
+                ds.resize(complete, axis=0)
+            if "contacts" in dst:
+                c = dst["contacts"]
+                c["first"].resize(complete, axis=0)
+                c["count"].resize(complete, axis=0)
+                rows = int(c["first"][complete - 1] + c["count"][complete - 1]) if complete else 0
+                for name in CONTACT_FIELDS:
+                    if name in c:
+                        c[name].resize(rows, axis=0)
+        os.replace(tmp, target)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return target, complete
 
 
 def read_fixed_part(f) -> dict:

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import check_positive, check_range, check_vector3
+from .budget import LATTICE_BYTES_PER_SITE, available_host_bytes, check_fits
 
 
 def lattice_positions(lo, hi, spacing: float, jitter: float = 0.0, seed: int = 0, count: int | None = None) -> np.ndarray:
@@ -25,6 +26,10 @@ def lattice_positions(lo, hi, spacing: float, jitter: float = 0.0, seed: int = 0
     n_axis = np.floor((hi_v - lo_v) / spacing + 1e-9).astype(int)
     if (n_axis < 1).any():
         raise ValueError(f"lattice lo = {tuple(lo_v)}, hi = {tuple(hi_v)}: box smaller than spacing = {spacing} m")
+    sites = int(np.prod(n_axis.astype(np.float64)))
+    check_fits(f"a lattice of spacing {spacing} m in lo = {lo_v.tolist()}, hi = {hi_v.tolist()} ({sites:.3g} sites)",
+               sites * LATTICE_BYTES_PER_SITE, available_host_bytes(), "this machine",
+               "use a larger spacing or a smaller box")
     grid = np.stack(np.meshgrid(*[np.arange(k) for k in n_axis], indexing="ij"), axis=-1).reshape(-1, 3)
     grid = grid[np.lexsort((grid[:, 0], grid[:, 1], grid[:, 2]))]  # x fastest, z slowest
     pos = lo_v + (grid + 0.5) * spacing

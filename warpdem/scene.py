@@ -215,6 +215,7 @@ class Scene:
         self.specimen_walls: list[int] | None = None  # the six walls of the specimen box, if any
         self.domain: Domain | None = None
         self.source_text: str | None = None  # the TOML text, when read from a file
+        self.source_dir: Path | None = None  # the directory its relative file paths resolve against
         self.run_settings: dict = {}  # [run] table of a scene file (used by the CLI)
         self.output_settings: dict = {}  # [output] table of a scene file
         self.stages: list[dict] = []  # [[stages]] of a scene file: an element-test workflow (stages.py)

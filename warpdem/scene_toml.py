@@ -87,6 +87,9 @@ def scene_from_toml(path) -> Scene:
         text = path.read_text()
     except OSError as exc:
         raise ValueError(f"scene file {str(path)!r}: cannot be read ({exc.strerror})") from exc
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"scene file {str(path)!r}: not UTF-8 text (byte {exc.object[exc.start]:#04x} at "
+                         f"position {exc.start}): a scene file is TOML text") from None
     return scene_from_text(text, base_dir=path.parent, name=str(path))
 
 
@@ -96,16 +99,23 @@ def scene_from_text(text: str, base_dir=Path("."), name: str = "<text>") -> Scen
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"scene file {name!r}: not valid TOML ({exc})") from exc
-    scene = scene_from_dict(data, base_dir=base_dir)
+    if name == "<text>":
+        scene = scene_from_dict(data, base_dir=base_dir)
+    else:
+        try:
+            scene = scene_from_dict(data, base_dir=base_dir)
+        except ValueError as exc:  # every message names the file it is about
+            raise ValueError(f"scene file {name!r}: {exc}") from exc
     scene.source_text = text
+    scene.source_dir = Path(base_dir)
     return scene
 
 
 def scene_from_dict(data: dict, base_dir=Path(".")) -> Scene:
     if not isinstance(data, dict):
         raise ValueError(f"scene = {data!r}: expected a table of keys")
-    _check_keys("scene file", data, TOP_KEYS)
-    with _in_block("scene file"):
+    _check_keys("top level", data, TOP_KEYS)
+    with _in_block("top level"):
         scene = Scene(**{k: data[k] for k in SCENE_KEYS if k in data})
     materials = data.get("materials", {})
     if not isinstance(materials, dict):
@@ -196,6 +206,17 @@ def _in_block(where: str):
         raise ValueError(f"{where}: {text}") from e
 
 
+def _read_positions_csv(path: Path, where: str) -> np.ndarray:
+    """The rows of a comma-separated particle file (columns x, y, z[, radius] [m], '#' comments)."""
+    try:
+        return np.loadtxt(path, delimiter=",", ndmin=2, comments="#")
+    except OSError as exc:
+        raise ValueError(f"{where}: cannot read {str(path)!r} ({exc.strerror or exc})") from None
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{where}: {str(path)!r} is not comma-separated numbers x, y, z[, radius] [m] "
+                         f"({exc})") from None
+
+
 def _add_mesh_block(scene: Scene, block: dict, where: str, base_dir: Path) -> None:
     """A mesh from a file (relative to the scene file) or from explicit vertices and triangles
     (what to_dict writes, so a checkpoint does not depend on the file)."""
@@ -228,7 +249,7 @@ def _add_sphere_block(scene: Scene, block: dict, where: str, base_dir: Path) -> 
         _check_keys(f"{where} lattice", block["lattice"], LATTICE_KEYS)
         positions = lattice_positions(seed=seed, **block["lattice"])
     else:
-        table = np.loadtxt(base_dir / block["file"], delimiter=",", ndmin=2, comments="#")
+        table = _read_positions_csv(base_dir / block["file"], f"{where} file = {block['file']!r}")
         if table.shape[1] not in (3, 4):
             raise ValueError(f"{where} file = {block['file']!r}: expected columns x, y, z[, radius] [m]")
         positions, radii = table[:, :3], (table[:, 3] if table.shape[1] == 4 else None)

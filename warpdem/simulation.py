@@ -13,6 +13,7 @@ from . import readouts
 from .errors import NumericalSafetyWarning, SimulationError, check_choice, check_positive, check_range
 from .contact_table import ContactTableWatch
 from .safety import EnergyWatch, SafetyReport, safety_report, warn_findings
+from .budget import check_simulation_memory
 from .model import build_model, particle_masses, particle_sizes, principal_inertia
 from .progress import ProgressBar
 from .scene import Scene
@@ -133,6 +134,7 @@ class Simulation:
         load_units=None,
     ):
         self.scene = scene
+        self.memory_estimate = check_simulation_memory(scene, device, neighbor_capacity)  # [bytes], a lower bound
         self.model, state = build_model(scene, device, ghosts, load_units)
         self.device = self.model.device
         self.overlap_warning = check_positive("overlap_warning", overlap_warning, "-")

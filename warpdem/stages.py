@@ -88,7 +88,7 @@ def stage_checkpoint(out_dir: Path, index: int, name: str) -> Path:
 
 
 def run_stages(scene, device, out_dir: Path, from_stage: str | None = None, progress: bool = True,
-               comm=None, grid=None) -> None:
+               comm=None, grid=None, dry_run: bool = False) -> None:
     """Run the scene's stages in order (from ``from_stage`` on, starting from the file the stage
     before it wrote), writing each stage's end state into ``out_dir``.
 
@@ -103,7 +103,7 @@ def run_stages(scene, device, out_dir: Path, from_stage: str | None = None, prog
     say = print if rank == 0 else (lambda *a, **k: None)
     start = 0
     out_dir = Path(out_dir)
-    if rank == 0:
+    if rank == 0 and not dry_run:
         out_dir.mkdir(parents=True, exist_ok=True)
     device = device or scene.run_settings.get("device")
     sim = None
@@ -116,6 +116,11 @@ def run_stages(scene, device, out_dir: Path, from_stage: str | None = None, prog
             checkpoint = stage_checkpoint(out_dir, start - 1, names[start - 1])
             previous = stage_file(out_dir, start - 1, names[start - 1])
             kind = _checkpoint_kind(checkpoint)
+            if kind is not None:
+                from .resume import check_resume_scene
+
+                check_resume_scene(scene, checkpoint, option=f"--from-stage {from_stage!r}: stage {start}'s",
+                                   state=False, remedy=", or run all stages again (without --from-stage)")
             if kind == ("distributed" if comm is not None else "one rank"):
                 sim = _resume(checkpoint, scene, device, comm, grid)
                 say(f"resumed from {checkpoint} (bitwise)", flush=True)
@@ -127,6 +132,18 @@ def run_stages(scene, device, out_dir: Path, from_stage: str | None = None, prog
                 raise ValueError(f"--from-stage {from_stage!r}: {previous} is missing; run the earlier stages first")
     if sim is None:
         sim = _open(scene, device, comm, grid, allow_overlap=start > 0)
+    if dry_run:
+        if comm is None:
+            say(sim.safety_report())
+        else:
+            from .parallel.run import dry_run_ranks
+
+            say(dry_run_ranks(sim))
+        for index in range(start, len(stages)):
+            stage = dict(stages[index])
+            say(f"stage {index + 1}/{len(stages)} {stage.pop('name')!r}: {stage.pop('procedure')} {stage}")
+        say("dry run: the stages above would follow; nothing was run or written")
+        return
     for index in range(start, len(stages)):
         stage = dict(stages[index])
         name, procedure = stage.pop("name"), stage.pop("procedure")

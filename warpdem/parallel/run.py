@@ -88,8 +88,21 @@ def _rank_device(comm, device: str) -> str:
         local.Free()
 
 
+def dry_run_ranks(dist, remaining: int | None = None) -> str:
+    """What a dry run under mpirun reports (every rank calls it: the counts are gathered): the
+    particles each rank owns and the steps that would follow."""
+    counts = dist.comm.allgather(int(dist.owned_count))
+    line = (f"dry run on {len(counts)} ranks: owned particles per rank {counts} (imbalance "
+            f"{max(counts) / max(sum(counts) / len(counts), 1e-300) - 1:.2f}); the numerical-safety report of the "
+            "whole scene: `warpdem run --dry-run` without mpirun")
+    if remaining is not None:
+        line += (f"\n{remaining} steps of {dist.dt:.4e} s would follow (to t = {dist.time + remaining * dist.dt:.6g} "
+                 "s); nothing was run or written")
+    return line
+
+
 def run_distributed_stages(scene, device, out_dir: Path, from_stage=None, progress: bool = True,
-                           grid: str | None = None) -> int:
+                           grid: str | None = None, dry_run: bool = False) -> int:
     """A scene's ``[[stages]]`` on the ranks of MPI.COMM_WORLD (:func:`warpdem.stages.run_stages`)."""
     from mpi4py import MPI
 
@@ -104,12 +117,12 @@ def run_distributed_stages(scene, device, out_dir: Path, from_stage=None, progre
         warnings.filterwarnings("ignore", category=NumericalSafetyWarning)
     device = _rank_device(comm, device or scene.run_settings.get("device") or "cpu")
     run_stages(scene, device, out_dir, from_stage=from_stage, progress=progress, comm=comm,
-               grid=parse_grid(grid, comm.Get_size()))
+               grid=parse_grid(grid, comm.Get_size()), dry_run=dry_run)
     return 0
 
 
 def run_distributed(scene, device, out_dir: Path, progress: bool = True, duration=None, resume=None,
-                    grid: str | None = None) -> int:
+                    grid: str | None = None, dry_run: bool = False, yes: bool = False) -> int:
     """The distributed counterpart of ``cli.run_scene`` (same arguments, same files merged);
     ``grid``: ``"KXxKYxKZ"`` boxes (default: the grid that cuts the least area)."""
     from mpi4py import MPI
@@ -132,10 +145,16 @@ def run_distributed(scene, device, out_dir: Path, progress: bool = True, duratio
         raise ValueError("[run]: give duration [s] or steps")
     out = scene.output_settings
     contacts = bool(out.get("contacts", False))
-    out_dir.mkdir(parents=True, exist_ok=True)
+    if not dry_run:
+        out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / out.get("file", "results.h5")
     checkpoint = out_dir / out.get("checkpoint", "checkpoint.h5")
     if resume is None:
+        from ..budget import check_run_length
+        from ..timestep import time_step_limits
+
+        dt = time_step_limits(scene).time_step(run.get("dt"), run.get("dt_factor"))
+        check_run_length(scene, dt, steps if steps is not None else int(round(duration / dt)), yes)
         dist = DistributedSimulation(comm, scene, grid=boxes, device=device, dt=run.get("dt"),
                                      dt_factor=run.get("dt_factor"), skin=run.get("skin"))
     else:
@@ -149,6 +168,13 @@ def run_distributed(scene, device, out_dir: Path, progress: bool = True, duratio
         "a correctness layer, not yet a fast one)")
     if remaining <= 0:
         say(f"nothing to run: the checkpoint is at step {dist.step_count}, the run ends at step {total}")
+        return 0
+    if resume is not None:
+        from ..budget import check_run_length
+
+        check_run_length(scene, dist.dt, remaining, yes)
+    if dry_run:
+        say(dry_run_ranks(dist, remaining))
         return 0
     interval_time = out.get("interval")
     interval = max(1, int(round(interval_time / dist.dt))) if interval_time else max(1, remaining // 20)
