@@ -100,6 +100,12 @@ class FluidCoupling:
         self._periodic = wp.vec3i(*(int(cfg.periodic(a)) for a in range(3)))
         self._solid = wp.zeros(cfg.dims, dtype=wp.int64, device=dev)
         self.porosity = wp.zeros(cfg.dims, dtype=fl, device=dev)
+        self._smoother = None  # the porosity's diffusion smoothing (coupling.smoothing), only where asked for
+        if spec.smoothing_length is not None:
+            from .smoothing import PorositySmoother
+
+            self._smoother = PorositySmoother(spec.smoothing_length, cfg.spacing, cfg.dims,
+                                              [cfg.periodic(a) for a in range(3)], fl, dev)
         # the porosity the flow was solved with (one way: the clear fluid's ones); a particle's
         # interstitial velocity is the flow's superficial velocity over it
         self.flow_porosity = self.porosity if spec.two_way else wp.ones(cfg.dims, dtype=fl, device=dev)
@@ -203,6 +209,8 @@ class FluidCoupling:
         wp.launch(self._porosity_kernel, self.config.dims,
                   inputs=[self._solid, self._volume_unit, self.config.cell_volume, POROSITY_FLOOR],
                   outputs=[self.porosity], device=self.device)
+        if self._smoother is not None:
+            self._smoother(self.porosity)
 
     def exchange(self, time: float | None = None) -> None:
         """One coupling step at ``time`` [s] (default: the simulation's time; see the module

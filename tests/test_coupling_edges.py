@@ -22,7 +22,7 @@ def ergun(eps, superficial, length):
             + 1.75 * RHO * (1 - eps) * superficial**2 / (eps**3 * D)) * length
 
 
-def lattice_bed(cell, inlet, below, offset=0.0, two_way=True):
+def lattice_bed(cell, inlet, below, offset=0.0, two_way=True, smoothing=None):
     """A 4 x 4 x 16 lattice of fixed spheres whose bottom is ``below`` cells + ``offset`` [m] above
     the inlet, cells ``cell`` [m] tall, three clear cells above; laterally periodic. Returns the
     Simulation, the bed's porosity, its length [m] and width [m]."""
@@ -40,7 +40,7 @@ def lattice_bed(cell, inlet, below, offset=0.0, two_way=True):
     bottom = ({"kind": "velocity", "value": U} if inlet == "velocity"
               else {"kind": "pressure", "value": ergun(eps, U, length)})
     scene.add_fluid(density=RHO, viscosity=MU, lo=(0, 0, 0), hi=(width, width, cells_z * cell), cells=(2, 2, cells_z),
-                    drag_law="ergun_wen_yu", coupling_interval=20, two_way=two_way,
+                    drag_law="ergun_wen_yu", coupling_interval=20, two_way=two_way, smoothing_length=smoothing,
                     boundaries={**{s: "periodic" for s in ("x-", "x+", "y-", "y+")}, "z-": bottom,
                                 "z+": {"kind": "pressure", "value": 0.0}})
     return wd.Simulation(scene, device="cpu", safety_warnings=False), eps, length, width

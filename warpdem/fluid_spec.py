@@ -50,6 +50,7 @@ class FluidSpec:
     advection: bool = True
     tolerance: float | None = None  # relative residual of the pressure solve (None: by precision)
     devices: int = 1  # JAX devices of this process the grid is split over (coupling.sharding)
+    smoothing_length: float | None = None  # [m] bandwidth of the porosity's diffusion smoothing (None: off)
 
     @property
     def spacing(self) -> np.ndarray:
@@ -65,7 +66,7 @@ class FluidSpec:
 
 def make_fluid_spec(density, viscosity, lo, hi, cells, boundaries=None, drag_law="di_felice",
                     coupling_interval=50, precision=None, two_way=True, advection=True,
-                    tolerance=None, devices=1) -> FluidSpec:
+                    tolerance=None, devices=1, smoothing_length=None) -> FluidSpec:
     """Validate the arguments of ``Scene.add_fluid`` (each error names the field, value and unit)."""
     density = check_positive("add_fluid density", density, "kg/m^3")
     viscosity = check_positive("add_fluid viscosity", viscosity, "Pa s")
@@ -103,8 +104,12 @@ def make_fluid_spec(density, viscosity, lo, hi, cells, boundaries=None, drag_law
     if tolerance is not None:
         tolerance = check_range("add_fluid tolerance", tolerance, 0.0, 1.0, "-", lo_open=True, hi_open=True)
     devices = int(check_range("add_fluid devices", devices, 1, 4096, "JAX devices"))
+    if smoothing_length is not None:
+        smoothing_length = check_range("add_fluid smoothing_length", smoothing_length, 0.0,
+                                       float(np.linalg.norm(hi - lo)), "m", lo_open=True)
     return FluidSpec(density=density, viscosity=viscosity, lo=tuple(lo), hi=tuple(hi),
                      cells=tuple(int(c) for c in cells_arr), boundaries=sides,
                      drag_law=check_choice("add_fluid drag_law", drag_law, DRAG_LAWS),
                      coupling_interval=coupling_interval, precision=precision, two_way=check_flag("add_fluid two_way", two_way),
-                     advection=check_flag("add_fluid advection", advection), tolerance=tolerance, devices=devices)
+                     advection=check_flag("add_fluid advection", advection), tolerance=tolerance, devices=devices,
+                     smoothing_length=smoothing_length)

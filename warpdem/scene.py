@@ -482,7 +482,8 @@ class Scene:
 
     def add_fluid(self, density: float = 1000.0, viscosity: float = 1.0e-3, lo=None, hi=None, cells=None,
                   boundaries=None, drag_law: str = "di_felice", coupling_interval: int = 50, precision=None,
-                  two_way: bool = True, advection: bool = True, tolerance=None, devices: int = 1) -> None:
+                  two_way: bool = True, advection: bool = True, tolerance=None, devices: int = 1,
+                  smoothing_length=None) -> None:
         """Saturate the scene with a pore fluid on a uniform grid (unresolved CFD-DEM, ``coupling``).
 
         Args:
@@ -502,6 +503,9 @@ class Scene:
             devices: split the grid over this many JAX devices of the process (GPUs, or CPU devices
                 with XLA_FLAGS=--xla_force_host_platform_device_count=K), in slabs along the axis
                 with the most cells that the count divides (:mod:`coupling.sharding`).
+            smoothing_length: bandwidth b [m] of the porosity's diffusion smoothing
+                (:mod:`coupling.smoothing`: a Gaussian kernel exp(-r^2/b^2), the same on any grid;
+                a few particle diameters); None: the cells' own porosity.
         """
         from .fluid_spec import make_fluid_spec
 
@@ -513,7 +517,7 @@ class Scene:
         if cells is None:
             raise ValueError("add_fluid cells = None: give the cells per axis (3 integers; cells of 3-5 diameters)")
         self.fluid = make_fluid_spec(density, viscosity, lo, hi, cells, boundaries, drag_law, coupling_interval,
-                                     precision, two_way, advection, tolerance, devices)
+                                     precision, two_way, advection, tolerance, devices, smoothing_length)
 
     # ------------------------------------------------------------------ checks
     def validate(self) -> None:

@@ -45,7 +45,7 @@ DOMAIN_KEYS = ("lo", "hi", "periodic", "deformable")
 RUN_KEYS = ("duration", "steps", "dt", "dt_factor", "skin", "allow_overlap", "device", "block_steps")
 OUTPUT_KEYS = ("interval", "contacts", "file", "checkpoint", "checkpoint_interval", "vtu")
 FLUID_KEYS = ("density", "viscosity", "lo", "hi", "cells", "boundaries", "drag_law", "coupling_interval", "precision",
-              "two_way", "advection", "tolerance", "devices")
+              "two_way", "advection", "tolerance", "devices", "smoothing_length")
 
 
 def check_whole_count(field: str, value, unit: str) -> int:
@@ -384,7 +384,7 @@ def scene_to_dict(scene: Scene, include_particles: bool = True) -> dict:
         key = p.material.astype(np.int64) * (len(scene.shapes) + 2) + (p.shape + 1)
         cuts = np.flatnonzero(np.diff(key)) + 1
         out["spheres"], out["superquadrics"] = [], []
-        for a, b in zip(np.r_[0, cuts], np.r_[cuts, p.count]):
+        for a, b in zip(np.r_[0, cuts], np.r_[cuts, p.count]) if p.count else ():  # (no particles: no blocks)
             block = {
                 "material": names[int(p.material[a])],
                 "positions": p.position[a:b].tolist(),
