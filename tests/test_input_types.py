@@ -3,6 +3,7 @@ coerced (a string is not a truth value, true is not 1 kg/m^3); run lengths are c
 turns every error into one paragraph with a documented exit code (--debug: the traceback)."""
 
 import math
+import re
 import subprocess
 import sys
 
@@ -296,3 +297,18 @@ def test_fuzzed_scene_files_give_an_error_or_a_dry_run_never_a_traceback(tmp_pat
             assert any(str(p) in err for p in path if isinstance(p, str)) or "#" in err, (path, err)
         outcomes[code] = outcomes.get(code, 0) + 1
     assert outcomes.get(cli.EXIT_INPUT, 0) >= 100  # most mutations are caught
+
+
+def test_the_api_refuses_a_run_of_impossible_length():
+    """Simulation.run checks its length as the CLI does: steps are whole numbers > 0, and a
+    duration of more than LONG_RUN_STEPS steps (a duration in the wrong unit) needs allow_long."""
+    from warpdem.budget import LONG_RUN_STEPS
+
+    sim = wd.Simulation(scene_from_dict(BASE), device="cpu")
+    for steps in (-3, 2.5, True):
+        with pytest.raises(ValueError, match=r"run steps = .*: must be a whole number > 0"):
+            sim.run(steps=steps)
+    with pytest.raises(ValueError, match=r"the run is .* steps .* More than " + re.escape(f"{LONG_RUN_STEPS:.0e}")
+                                         + r" steps needs allow_long=True"):
+        sim.run(duration=3600.0)
+    assert sim.step_count == 0

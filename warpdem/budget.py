@@ -88,7 +88,7 @@ def human_time(seconds: float) -> str:
     return f"{seconds:.3g} s"
 
 
-def check_run_length(scene, dt: float, total: int, yes: bool) -> None:
+def check_run_length(scene, dt: float, total: int, yes: bool, option: str = "--yes") -> None:
     """Refuse a step that the precision cannot hold, and (without ``yes``) a run of more than
     LONG_RUN_STEPS steps, naming its length and what it would take."""
     import numpy as np
@@ -101,5 +101,5 @@ def check_run_length(scene, dt: float, total: int, yes: bool) -> None:
         raise ValueError(
             f"the run is {total:.4g} steps of dt = {dt:.4g} s ({total * dt:.4g} s of simulated time, {work:.3g} "
             f"particle-steps): about {human_time(work / GPU_RATE)} on one GPU, {human_time(work / CPU_CORE_RATE)} "
-            f"on one CPU core. More than {LONG_RUN_STEPS:.0e} steps needs --yes; or shorten [run] duration, or "
+            f"on one CPU core. More than {LONG_RUN_STEPS:.0e} steps needs {option}; or shorten the duration, or "
             "check what sets dt (the stiffest material, the smallest particle)")

@@ -55,6 +55,13 @@ def check_positive(field: str, value, unit: str) -> float:
     return v
 
 
+def check_whole_count(field: str, value, unit: str) -> int:
+    """An integer > 0 (not a bool, not 2.5, not "10"), as int."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value <= 0:
+        raise ValueError(f"{field} = {value!r}: must be a whole number > 0 [{unit}]")
+    return int(value)
+
+
 def check_range(field: str, value, lo: float, hi: float, unit: str, lo_open=False, hi_open=False) -> float:
     """Return ``value`` as float if it lies in the interval, else raise ``ValueError``."""
     v = check_number(field, value, unit)

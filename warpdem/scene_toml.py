@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import check_flag, check_positive
+from .errors import check_flag, check_positive, check_whole_count
 from .packing import lattice_positions, random_orientations, uniform_radii
 from .scene import Scene
 
@@ -46,13 +46,6 @@ RUN_KEYS = ("duration", "steps", "dt", "dt_factor", "skin", "allow_overlap", "de
 OUTPUT_KEYS = ("interval", "contacts", "file", "checkpoint", "checkpoint_interval", "vtu")
 FLUID_KEYS = ("density", "viscosity", "lo", "hi", "cells", "boundaries", "drag_law", "coupling_interval", "precision",
               "two_way", "advection", "tolerance", "devices", "smoothing_length")
-
-
-def check_whole_count(field: str, value, unit: str) -> int:
-    """An integer > 0 (not a bool, not 2.5, not "10"), as int."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value <= 0:
-        raise ValueError(f"{field} = {value!r}: must be a whole number > 0 [{unit}]")
-    return int(value)
 
 
 def check_run_settings(run: dict) -> None:

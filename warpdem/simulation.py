@@ -10,10 +10,11 @@ import numpy as np
 import warp as wp
 
 from . import readouts
-from .errors import NumericalSafetyWarning, SimulationError, check_choice, check_positive, check_range
+from .errors import (NumericalSafetyWarning, SimulationError, check_choice, check_positive, check_range,
+                     check_whole_count)
 from .contact_table import ContactTableWatch
 from .safety import EnergyWatch, SafetyReport, safety_report, warn_findings
-from .budget import check_simulation_memory
+from .budget import check_run_length, check_simulation_memory
 from .model import build_model, particle_masses, particle_sizes, principal_inertia
 from .progress import ProgressBar
 from .scene import Scene
@@ -335,7 +336,7 @@ class Simulation:
 
     def run(self, duration: float | None = None, steps: int | None = None, progress: bool = False,
             output=None, output_interval: float | None = None, checkpoint=None,
-            checkpoint_interval: float | None = None) -> RunSummary:
+            checkpoint_interval: float | None = None, allow_long: bool = False) -> RunSummary:
         """Run for ``duration`` [s] (or ``steps``), writing snapshots and monitors.
 
         Args:
@@ -347,10 +348,16 @@ class Simulation:
             checkpoint: a path: a checkpoint is written there every ``checkpoint_interval`` [s]
                 of simulated time (default: only at the end), at the end, and on SIGINT/SIGTERM
                 before the run stops with KeyboardInterrupt.
+            allow_long: run even beyond ``budget.LONG_RUN_STEPS`` steps (refused otherwise, with
+                what the run would take: a duration in the wrong unit or a tiny step).
         """
         if (duration is None) == (steps is None):
             raise ValueError("run: give exactly one of duration [s] or steps")
-        total = int(steps) if steps is not None else int(round(check_positive("duration", duration, "s") / self.dt))
+        if steps is not None:
+            total = check_whole_count("run steps", steps, "steps")
+        else:
+            total = max(1, int(round(check_positive("run duration", duration, "s") / self.dt)))
+        check_run_length(self.scene, self.dt, total, allow_long, option="allow_long=True")
         # monitors (and snapshots, with an output) every interval; 20 per run by default
         interval_time = output_interval if output_interval is not None else total * self.dt / 20
         interval = max(1, int(round(check_positive("output_interval", interval_time, "s") / self.dt)))
