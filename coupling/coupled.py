@@ -24,21 +24,12 @@ import warp as wp
 from warpdem.contact_params import SPHERE_VOLUME_FACTOR
 from warpdem.errors import NumericalSafetyWarning
 from .exchange import exchange_kernels
-from .fluid import FluidConfig, FluidState, initial_state, make_step
+from .fluid import FluidConfig, FluidState, face_average, face_average_back, initial_state, make_step
 from .porosity import POROSITY_FLOOR, VOLUME_FRACTION_BITS, deposit_solid_volume
 from .sharding import FluidSharding
 
 DEFAULT_TOLERANCE = {"float32": 1e-5, "float64": 1e-10}
 _WP_FLOAT = {"float32": wp.float32, "float64": wp.float64}
-
-
-def _face_mean(cells: np.ndarray, axis: int, periodic: bool) -> np.ndarray:
-    """numpy's fluid.face_average: the mean of the two cells beside each face (a boundary face: its cell)."""
-    if periodic:
-        return 0.5 * (cells + np.roll(cells, 1, axis))
-    n = cells.shape[axis]
-    inner = 0.5 * (np.take(cells, range(n - 1), axis) + np.take(cells, range(1, n), axis))
-    return np.concatenate([np.take(cells, [0], axis), inner, np.take(cells, [n - 1], axis)], axis=axis)
 
 
 def jax_device_for(warp_device):
@@ -358,11 +349,10 @@ class FluidCoupling:
         cfg = self.config
         centre, flux = [], {}
         eps = np.asarray(self.state.porosity, np.float64)
-        for a in range(3):
+        for a in range(3):  # (the fluid's own averages, on the host)
             u = np.asarray(self.state.velocity[a], np.float64)
-            centre.append(0.5 * (u + np.roll(u, -1, a)) if cfg.periodic(a)
-                          else 0.5 * (np.take(u, range(cfg.dims[a]), a) + np.take(u, range(1, cfg.dims[a] + 1), a)))
-            flux[f"flux_{'xyz'[a]}"] = u * _face_mean(eps, a, cfg.periodic(a))
+            centre.append(np.asarray(face_average_back(u, a, cfg.periodic(a)), np.float64))
+            flux[f"flux_{'xyz'[a]}"] = u * np.asarray(face_average(eps, a, cfg.periodic(a)), np.float64)
         pressure = np.asarray(self.state.pressure, np.float64)
         out = {"porosity": eps if self.spec.two_way else self.porosity.numpy().astype(np.float64),
                "pressure": pressure, "velocity": np.stack(centre, axis=-1), **flux}

@@ -154,3 +154,12 @@ def seepage_column():
                     coupling_interval=10, boundaries={**lateral, "z-": {"kind": "velocity", "value": 2e-3},
                                                       "z+": "pressure"})
     return scene
+
+
+def run_cli(*args, cwd, timeout: float = 600):
+    """``warpdem ARGS`` in a fresh process (``python -m warpdem.cli``) in ``cwd``: the CompletedProcess."""
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "warpdem.cli", *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=timeout)

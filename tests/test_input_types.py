@@ -10,6 +10,7 @@ import sys
 import pytest
 
 import warpdem as wd
+from helpers import run_cli
 from warpdem import cli
 from warpdem.scene_toml import scene_from_dict
 
@@ -106,8 +107,7 @@ def test_read_errors_name_the_file(tmp_path):
 
 
 def _cli(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "warpdem.cli", *args], cwd=cwd, capture_output=True, text=True,
-                          timeout=300)
+    return run_cli(*args, cwd=cwd)
 
 
 def test_cli_exit_codes(tmp_path, monkeypatch):

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import warpdem as wd
+from helpers import run_cli
 from warpdem.cli import NO_CUDA_DRIVER
 from helpers import periodic_gas
 
@@ -126,8 +127,7 @@ def test_killed_run_leaves_readable_file(tmp_path, delay):
 
 
 def _cli(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "warpdem.cli", *args], cwd=cwd, capture_output=True, text=True,
-                          timeout=600)
+    return run_cli(*args, cwd=cwd)
 
 
 def test_cli_run_scene_file(tmp_path):
