@@ -21,8 +21,9 @@ import jax.numpy as jnp
 import numpy as np
 import warp as wp
 
-from warpdem.contact_params import SPHERE_VOLUME_FACTOR
+from warpdem.constants import SPHERE_VOLUME_FACTOR
 from warpdem.errors import NumericalSafetyWarning
+
 from .exchange import exchange_kernels
 from .fluid import FluidConfig, FluidState, face_average, face_average_back, initial_state, make_step
 from .porosity import POROSITY_FLOOR, VOLUME_FRACTION_BITS, deposit_solid_volume

@@ -26,7 +26,7 @@ import functools
 import numpy as np
 import warp as wp
 
-from warpdem.contact_params import SPHERE_VOLUME_FACTOR
+from warpdem.constants import SPHERE_VOLUME_FACTOR
 
 from .drag import make_drag_laws
 from .porosity import POROSITY_FLOOR

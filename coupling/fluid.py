@@ -49,6 +49,7 @@ from jax import lax
 
 from .jaxcfd_compat import laplacian_inverse, make_grid
 
+
 @dataclass(frozen=True)
 class FluidConfig:
     """What a compiled fluid step depends on (hashable: the step is cached per config).

@@ -13,7 +13,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .coupled import DEFAULT_TOLERANCE, jax_device_for
-from .fluid import FluidConfig, initial_state, make_step, face_porosities
+from .fluid import FluidConfig, face_porosities, initial_state, make_step
 
 
 def measure_fluid(n: int, device, steps: int, precision: str = "float32") -> dict:

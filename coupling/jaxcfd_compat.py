@@ -11,8 +11,8 @@ equation, non-zero pressure boundaries) is not expressible through jax-cfd and i
 (:mod:`coupling.fluid`). Nothing here patches ``jax`` or ``jax_cfd`` globally.
 """
 
-import numpy as np
 import jax.numpy as jnp
+import numpy as np
 from jax_cfd.base import array_utils, boundaries, fast_diagonalization, grids
 
 _BC = {"periodic": boundaries.BCType.PERIODIC, "pressure": boundaries.BCType.DIRICHLET,

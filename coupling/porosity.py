@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import warp as wp
 
-from warpdem.contact_params import SPHERE_VOLUME_FACTOR
+from warpdem.constants import SPHERE_VOLUME_FACTOR
 
 POROSITY_FLOOR = 0.05  # a cell is never treated as more than 95 % solid (overlaps and round-off)
 VOLUME_FRACTION_BITS = 40

@@ -16,9 +16,9 @@ import argparse
 import time
 
 import numpy as np
+from seepage_beds import DENSITY, WATER, bed_height, deposit_bed, float64_fluid, pyplot, saturated_bed
 
 import warpdem as wd
-from seepage_beds import float64_fluid, pyplot, DENSITY, WATER, bed_height, deposit_bed, saturated_bed
 
 G = 9.81
 

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 import warpdem as wd
-from warpdem.mesh_shapes import conical_hopper, write_mesh
+from warpdem.walls.mesh.shapes import conical_hopper, write_mesh
 
 DENSITY = 2500.0  # glass beads [kg/m^3]
 

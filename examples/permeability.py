@@ -14,8 +14,8 @@ slab's measured porosity n, for each drag law. Writes permeability.png (needs ma
 import argparse
 
 import numpy as np
+from seepage_beds import DIAMETER, WATER, bed_height, deposit_bed, float64_fluid, periodic_images, pyplot, saturated_bed
 
-from seepage_beds import float64_fluid, pyplot, DIAMETER, WATER, bed_height, deposit_bed, periodic_images, saturated_bed
 from warpdem.analysis.volume import porosity as box_porosity
 
 LAWS = ("ergun_wen_yu", "beetstra", "di_felice")

@@ -9,8 +9,8 @@ then brought to rest (unbalanced force ratio < 1 %). Sizes scale with ``width`` 
 import numpy as np
 
 import warpdem as wd
-from warpdem.element_tests import run_to_equilibrium
-from warpdem.generate import random_packing
+from warpdem.scene.generate import random_packing
+from warpdem.specimen.procedures import run_to_equilibrium
 
 DIAMETER = 1e-3  # mean particle diameter [m]
 DENSITY = 2650.0  # quartz [kg/m^3]

@@ -15,10 +15,10 @@ import argparse
 import time
 
 import numpy as np
+from seepage_beds import float64_fluid, pyplot
 
 import warpdem as wd
 from coupling.drag import schiller_naumann_terminal_velocity
-from seepage_beds import float64_fluid, pyplot
 
 D, RHO_P, RHO_F, MU, G = 1e-4, 2500.0, 1000.0, 1e-3, 9.81
 

@@ -15,8 +15,8 @@ import argparse
 import numpy as np
 
 import warpdem as wd
-from warpdem import superquadric as sq
-from warpdem.model import rotation_matrices
+from warpdem.scene.bodies import rotation_matrices
+from warpdem.shapes.superquadric import shape as sq
 
 
 def build_scene(n: int) -> wd.Scene:

@@ -20,8 +20,8 @@ import time
 import numpy as np
 
 import warpdem as wd
-from warpdem import element_tests as et
-from warpdem import generate
+from warpdem.scene import generate
+from warpdem.specimen import procedures as et
 
 # percent passing by mass: a uniform medium sand, scaled x3 so that a few hundred grains make a specimen
 SIEVE_SIZES = np.array([0.25, 0.3, 0.355, 0.425, 0.5]) * 3e-3  # [m]

@@ -15,7 +15,7 @@ def legacy_dt(scene, fraction: float = 0.2) -> float:
     (linear). For tests whose subject is not a dense packing at rest (a collision, an incline,
     bitwise identities), so that they keep the step, and the steps per contact, they were derived
     for; the default step is at most 0.2 of it (docs/physics.md, "Time step")."""
-    from warpdem.timestep import rayleigh_time_step
+    from warpdem.contact.timestep import rayleigh_time_step
 
     if scene.contact == "hertz_mindlin":
         return fraction * rayleigh_time_step(scene)
@@ -27,8 +27,8 @@ def _linear_reference_step(scene) -> float:
     touch (the lightest particles, and particle-wall), k = k_n for the normal mode (m*) and k_t
     for the tangential one (m*/3.5 for spheres: 1 + m r^2 / I; superquadrics 1/(1/m + r^2/I_min)
     for both), whether or not the pair has friction."""
-    from warpdem.contact_params import PAIR_STIFFNESS_NORMAL, PAIR_STIFFNESS_TANGENTIAL, pair_table
-    from warpdem.model import particle_masses, principal_inertia
+    from warpdem.contact.params import PAIR_STIFFNESS_NORMAL, PAIR_STIFFNESS_TANGENTIAL, pair_table
+    from warpdem.scene.bodies import particle_masses, principal_inertia
 
     p = scene.particles
     table = pair_table(scene)
@@ -110,7 +110,7 @@ def single_sphere_on_plane(material: dict, radius, z0, vz, contact="hertz_mindli
 def periodic_gas(precision="float64", count_per_axis=7, length=0.04, radius=0.002, speed=0.3, seed=3,
                  friction=0.0, restitution=1.0, law="hertz_mindlin"):
     """Spheres with random velocities (zero total momentum) in a fully periodic cube."""
-    from warpdem.packing import lattice_positions
+    from warpdem.scene.packing import lattice_positions
 
     scene = wd.Scene(gravity=(0, 0, 0), contact=law, precision=precision)
     scene.add_material("g", density=2500.0, young=1e8, poisson=0.25, friction=friction, restitution=restitution,
@@ -139,7 +139,7 @@ def seepage_column():
     """Spheres of 0.6-1.2 mm settling through water in a laterally periodic column with upward seepage
     (two-way coupled: every rank holds the whole fluid; drag and porosity deposited by each rank,
     summed over the ranks), onto a floor."""
-    from warpdem.packing import lattice_positions
+    from warpdem.scene.packing import lattice_positions
 
     scene = wd.Scene(gravity=(0, 0, -9.81), precision="float64")
     scene.add_material("sand", density=2650.0, young=1e7, poisson=0.3, friction=0.5, restitution=0.2)
@@ -157,9 +157,9 @@ def seepage_column():
 
 
 def run_cli(*args, cwd, timeout: float = 600):
-    """``warpdem ARGS`` in a fresh process (``python -m warpdem.cli``) in ``cwd``: the CompletedProcess."""
+    """``warpdem ARGS`` in a fresh process (``python -m warpdem``) in ``cwd``: the CompletedProcess."""
     import subprocess
     import sys
 
-    return subprocess.run([sys.executable, "-m", "warpdem.cli", *args], cwd=cwd, capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "warpdem", *args], cwd=cwd, capture_output=True, text=True,
                           timeout=timeout)

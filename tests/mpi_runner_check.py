@@ -130,7 +130,7 @@ def superquadric_cluster():
 def deposition_benchmark():
     """The `warpdem bench` scene itself (float32, Hertz-Mindlin with history, walled box), 400
     spheres falling from their lattice into the box."""
-    from warpdem.bench import bench_scene
+    from warpdem.apps.bench import bench_scene
 
     return bench_scene(400)[0]
 
@@ -155,8 +155,8 @@ def mesh_floor():
     """Spheres falling onto a triangle-mesh floor that slides along y under them (friction drags
     them along: mesh contact history; the moving mesh's pose follows the step clock), a column
     spread along x across the cuts."""
-    from warpdem.mesh_shapes import rectangle
-    from warpdem.packing import lattice_positions
+    from warpdem.scene.packing import lattice_positions
+    from warpdem.walls.mesh.shapes import rectangle
 
     scene = wd.Scene(gravity=(0, 0, -9.81), precision="float64")
     scene.add_material("m", density=2500.0, young=5e7, poisson=0.25, friction=0.5, restitution=0.5)
@@ -172,7 +172,7 @@ def specimen_box():
     """A loose specimen of ~260 spheres in a specimen box, its walls servoed to an isotropic 20 kPa
     (``prepare`` sets the control): the walls close in on the loads every rank's particles put
     on them."""
-    from warpdem.generate import random_packing
+    from warpdem.scene.generate import random_packing
 
     scene = wd.Scene(gravity=(0, 0, 0), precision="float64")
     scene.add_material("sand", density=2650.0, young=5e7, poisson=0.25, friction=0.3, restitution=0.5)

@@ -19,8 +19,9 @@ import h5py  # noqa: E402
 import numpy as np  # noqa: E402
 from mpi4py import MPI  # noqa: E402
 
-from warpdem import cli, stages  # noqa: E402
-from warpdem.scene_toml import scene_from_text  # noqa: E402
+from warpdem.apps import cli
+from warpdem.scene.toml import scene_from_text  # noqa: E402
+from warpdem.specimen import stages  # noqa: E402
 
 SCENE = """
 gravity = [0.0, 0.0, 0.0]

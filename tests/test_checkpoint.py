@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 import warpdem as wd
-from warpdem.checkpoint import CheckpointError
-from warpdem.packing import lattice_positions, random_orientations, uniform_radii
+from warpdem.io.checkpoint import CheckpointError
+from warpdem.scene.packing import lattice_positions, random_orientations, uniform_radii
 
 
 def _pile():

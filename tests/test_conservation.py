@@ -3,9 +3,9 @@
 
 import numpy as np
 import pytest
+from helpers import legacy_dt, periodic_gas
 
 import warpdem as wd
-from helpers import legacy_dt, periodic_gas
 
 
 def _pair_collision_energy_error(precision, dt_factor):

@@ -9,9 +9,9 @@ import math
 
 import numpy as np
 import pytest
+from helpers import RIGID, e_star_pair, hertz_impact, legacy_dt, single_sphere_on_plane, track_contact
 
 import warpdem as wd
-from helpers import legacy_dt, RIGID, e_star_pair, hertz_impact, single_sphere_on_plane, track_contact
 
 T1 = {  # material: (E, nu, rho, dmax [m], Fmax [N], tc [s]) from VALIDATION.md
     "glass": (48e9, 0.20, 2800.0, 274.11e-6, 10.697e3, 40.34e-6),

@@ -8,7 +8,7 @@ jax = pytest.importorskip("jax")
 jax.config.update("jax_enable_x64", True)  # tests only: the library never sets it
 
 import warpdem as wd  # noqa: E402
-from warpdem.scene_toml import scene_from_dict, scene_to_dict  # noqa: E402
+from warpdem.scene.toml import scene_from_dict, scene_to_dict  # noqa: E402
 
 
 def cloud_scene():
@@ -56,7 +56,7 @@ def test_fluid_fields_in_results_and_paraview(tmp_path):
     assert res["fluid_velocity"].shape == (3, 3, 3, 6, 3)
     assert np.array_equal(res["fluid_pressure"][-1], sim.fluid.fields()["pressure"])
     assert res["fluid_porosity"][-1].min() < 0.99  # the beads are in the field
-    from warpdem.vtu import export_vtu
+    from warpdem.io.vtu import export_vtu
 
     written = export_vtu(tmp_path / "r.h5", tmp_path / "vtu")
     assert len(written["fluid"]) == 3 and (tmp_path / "vtu" / "fluid.pvd").exists()
@@ -68,7 +68,7 @@ def test_fluid_fields_in_results_and_paraview(tmp_path):
 
 
 def test_warpdem_run_of_a_coupled_scene_file(tmp_path):
-    from warpdem.cli import main
+    from warpdem.apps.cli import main
 
     text = """
 precision = "float64"

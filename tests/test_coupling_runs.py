@@ -11,11 +11,12 @@ import pytest
 jax = pytest.importorskip("jax")
 jax.config.update("jax_enable_x64", True)  # tests only: the library never sets it
 
+from helpers import legacy_dt  # noqa: E402
+
 import warpdem as wd  # noqa: E402
 from warpdem.analysis.volume import porosity as box_porosity  # noqa: E402
-from warpdem.element_tests import run_to_equilibrium  # noqa: E402
-from helpers import legacy_dt  # noqa: E402
-from warpdem.generate import random_packing  # noqa: E402
+from warpdem.scene.generate import random_packing  # noqa: E402
+from warpdem.specimen.procedures import run_to_equilibrium  # noqa: E402
 
 RHO_F, MU, G = 1000.0, 1.0e-3, 9.81
 LATERAL = {"x-": "periodic", "x+": "periodic", "y-": "periodic", "y+": "periodic"}
@@ -230,7 +231,7 @@ def test_coupling_interval_above_the_response_time_warns():
 
 def test_superquadrics_enter_as_spheres_of_equal_volume():
     from coupling.drag import drag_coefficient
-    from warpdem.superquadric import volume as superquadric_volume
+    from warpdem.shapes.superquadric.shape import volume as superquadric_volume
 
     scene = wd.Scene(precision="float64", gravity=(0, 0, 0))
     scene.add_material("sand", density=2650.0, young=1e7, poisson=0.3)

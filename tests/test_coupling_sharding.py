@@ -31,7 +31,7 @@ def test_a_fluid_split_over_devices_is_the_one_device_fluid_to_round_off():
 
 
 def test_the_device_count_is_a_scene_file_key():
-    from warpdem.scene_toml import scene_from_text, scene_to_dict
+    from warpdem.scene.toml import scene_from_text, scene_to_dict
 
     text = """
 gravity = [0.0, 0.0, 0.0]

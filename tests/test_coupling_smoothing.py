@@ -73,7 +73,7 @@ def test_step_count_and_validation():
     with pytest.raises(ValueError, match=r"add_fluid smoothing_length = -0.001: must lie in \(0.0, .*\] \[m\]"):
         scene.add_fluid(cells=(2, 2, 2), smoothing_length=-1e-3)
     scene.add_fluid(cells=(2, 2, 2), smoothing_length=2e-3)
-    from warpdem.scene_toml import scene_from_dict, scene_to_dict
+    from warpdem.scene.toml import scene_from_dict, scene_to_dict
 
     assert scene_from_dict(scene_to_dict(scene)).fluid.smoothing_length == 2e-3
     scene.add_fluid(cells=(2, 2, 2))

@@ -5,7 +5,7 @@ import pytest
 
 import warpdem as wd
 from warpdem.analysis import packing_fraction_in_box
-from warpdem.packing import lattice_positions, uniform_radii
+from warpdem.scene.packing import lattice_positions, uniform_radii
 
 W = 0.02  # box width [m]
 

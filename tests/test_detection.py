@@ -3,9 +3,9 @@ walls, periodic boundaries."""
 
 import numpy as np
 import pytest
+from helpers import brute_force_pairs
 
 import warpdem as wd
-from helpers import brute_force_pairs
 
 
 def _polydisperse_scene(n, periodic, seed, ratio=10.0):

@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
+from helpers import periodic_gas
 
 import warpdem as wd
-from helpers import periodic_gas
 
 
 def _run(scene_kw, steps, **sim_kw):

@@ -10,9 +10,9 @@ import pytest
 
 import warpdem as wd
 from warpdem import analysis
-from warpdem import element_tests as et
-from warpdem.packing import lattice_positions, uniform_radii
-from warpdem.timestep import WALL_IMPACT_SHARE, wall_speed_limit
+from warpdem.contact.timestep import WALL_IMPACT_SHARE, wall_speed_limit
+from warpdem.scene.packing import lattice_positions, uniform_radii
+from warpdem.specimen import procedures as et
 
 
 def _lattice_box(young=3e8, specimen=True, speed=0.0):

@@ -7,9 +7,9 @@ import warnings
 
 import numpy as np
 import pytest
+from helpers import legacy_dt
 
 import warpdem as wd
-from helpers import legacy_dt
 from warpdem.safety import _collision, effective_restitution
 
 
@@ -183,7 +183,7 @@ def test_a_soft_packing_under_10_mpa_is_warned():
     say so while the servo drives it there."""
     from test_element_tests import _specimen_scene
 
-    from warpdem import element_tests as et
+    from warpdem.specimen import procedures as et
 
     sim = wd.Simulation(_specimen_scene(), device="cpu", safety_warnings=False)
     with warnings.catch_warnings():

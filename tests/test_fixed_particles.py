@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 import warpdem as wd
-from warpdem.element_tests import unbalanced_force_ratio
-from warpdem.scene_toml import scene_from_dict, scene_to_dict
+from warpdem.scene.toml import scene_from_dict, scene_to_dict
+from warpdem.specimen.procedures import unbalanced_force_ratio
 
 
 def post_and_grain(fixed=True):
@@ -83,7 +83,7 @@ def test_fixed_particles_in_the_results_paraview_and_a_bitwise_restart(tmp_path)
         out.write(straight)
     res = wd.read_results(tmp_path / "results.h5")
     assert res["fixed"].tolist() == [1, 0]
-    from warpdem.vtu import export_vtu
+    from warpdem.io.vtu import export_vtu
 
     written = export_vtu(tmp_path / "results.h5", tmp_path / "vtu")
     import meshio

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from warpdem import generate
+from warpdem.scene import generate
 
 SIZES = [0.1e-3, 0.2e-3, 0.4e-3, 0.8e-3, 1.6e-3]
 PASSING = [0.0, 10.0, 45.0, 85.0, 100.0]

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import warpdem as wd
-from warpdem.packing import lattice_positions
+from warpdem.scene.packing import lattice_positions
 
 R = 1e-3
 

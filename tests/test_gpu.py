@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 import warp as wp
+from helpers import periodic_gas
 
 import warpdem as wd
-from helpers import periodic_gas
 
 pytestmark = pytest.mark.gpu
 
@@ -42,7 +42,7 @@ def test_graph_replay_equals_plain_launches(cuda):
 def test_cuda_tuned_step_is_bitwise_the_plain_step(cuda, precision, monkeypatch):
     """The vector loads and stores, the hoisted material, the lean launch, the block size and the
     register cap (step_tuning.py) change nothing on CUDA either."""
-    from warpdem.step_tuning import ENVIRONMENT_VARIABLE
+    from warpdem.engine.tuning import ENVIRONMENT_VARIABLE
 
     runs = {}
     for name, tuning in (("default", ""), ("all", "packed_gather=1,packed_motion=1,block_dim=64,max_registers=72"),
@@ -191,7 +191,8 @@ def test_cuda_mesh_walls_are_reproducible_and_match_the_plane(cuda):
 def test_cuda_superquadrics_on_a_mesh_match_the_plane(cuda):
     """Superquadric-triangle contacts on CUDA: grains tumbling onto a flat mesh move as on the plane."""
     from test_superquadric_mesh import _scene, _tumbling_grains
-    from warpdem.mesh_shapes import rectangle
+
+    from warpdem.walls.mesh.shapes import rectangle
 
     on_plane = _tumbling_grains(_scene())
     on_plane.add_plane((0, 0, 0), (0, 0, 1), "sand")

@@ -1,10 +1,10 @@
 """Contact history carried from one Simulation to another (warpdem/parallel/history.py)."""
 
 import numpy as np
+from test_ghosts import R, _pile_arrays, _scene
 
 import warpdem as wd
 from warpdem.parallel.history import contact_history, set_contact_history
-from test_ghosts import R, _pile_arrays, _scene
 
 
 def test_springs_follow_the_particles_into_a_new_simulation():
@@ -43,9 +43,10 @@ def test_superquadric_warm_starts_follow_the_particles_into_a_new_simulation(mon
     MPI runner re-decomposes: both then start from a fresh list, whose pairs known apart are all
     solved once), with rows sorted by id both run on alike over 300 steps, to round-off, and
     they do not without the history."""
-    from warpdem.scene import Particles
-    from warpdem.step_tuning import ENVIRONMENT_VARIABLE
     from test_superquadric_engine import _cluster
+
+    from warpdem.engine.tuning import ENVIRONMENT_VARIABLE
+    from warpdem.scene.scene import Particles
 
     monkeypatch.setenv(ENVIRONMENT_VARIABLE, "rows_by_id=1")
     a = wd.Simulation(_cluster(), device="cpu", safety_warnings=False)

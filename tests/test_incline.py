@@ -9,9 +9,9 @@ import math
 
 import numpy as np
 import pytest
+from helpers import RIGID, legacy_dt, single_sphere_on_plane
 
 import warpdem as wd
-from helpers import legacy_dt, RIGID, single_sphere_on_plane
 
 G = 9.81
 R = 0.005

@@ -8,11 +8,11 @@ import subprocess
 import sys
 
 import pytest
+from helpers import run_cli
 
 import warpdem as wd
-from helpers import run_cli
-from warpdem import cli
-from warpdem.scene_toml import scene_from_dict
+from warpdem.apps import cli
+from warpdem.scene.toml import scene_from_dict
 
 BASE = {"materials": {"glass": {"density": 2500.0, "young": 1e7, "poisson": 0.3}},
         "spheres": [{"material": "glass", "positions": [[0.0, 0.0, 0.0]], "radius": 1e-3}],
@@ -80,7 +80,7 @@ def test_triangle_indices_are_whole_numbers_not_truncated(triangles, message):
 def test_read_errors_name_the_file(tmp_path):
     """Scene text that is not UTF-8, a particle file that is missing or not numbers, a results
     file that is not HDF5 or not complete: each message names the file."""
-    from warpdem.scene_toml import scene_from_toml
+    from warpdem.scene.toml import scene_from_toml
 
     (tmp_path / "binary.toml").write_bytes(bytes(range(200, 256)))
     with pytest.raises(ValueError, match=r"scene file '.*binary.toml': not UTF-8 text \(byte 0xc8 at position 0\)"):
@@ -178,9 +178,8 @@ def test_a_damaged_checkpoint_is_a_checkpoint_error_and_stale_temp_files_go(tmp_
 
     import h5py
 
-    from warpdem.checkpoint import CheckpointError
-
-    from warpdem.scene_toml import scene_from_text
+    from warpdem.io.checkpoint import CheckpointError
+    from warpdem.scene.toml import scene_from_text
 
     sim = wd.Simulation(scene_from_text(PILE), device="cpu")
     sim.run(steps=10)

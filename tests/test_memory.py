@@ -8,9 +8,9 @@ import sys
 import numpy as np
 import pytest
 import warp as wp
+from helpers import periodic_gas
 
 import warpdem as wd
-from helpers import periodic_gas
 from warpdem import budget as memory
 
 pytestmark = pytest.mark.filterwarnings("ignore::warpdem.NumericalSafetyWarning")  # (the gas collides fast)
@@ -64,7 +64,7 @@ def test_a_lattice_of_billions_of_sites_is_refused_at_once(tmp_path):
     (tmp_path / "big.toml").write_text(
         '[materials.sand]\ndensity = 2650.0\nyoung = 1e8\npoisson = 0.3\n[[spheres]]\nmaterial = "sand"\n'
         'radius = 1e-5\nlattice = {lo = [0, 0, 0], hi = [1, 1, 1], spacing = 5e-4}\n[run]\nduration = 1.0\n')
-    out = subprocess.run([sys.executable, "-m", "warpdem.cli", "run", "big.toml", "--dry-run", "--device", "cpu"],
+    out = subprocess.run([sys.executable, "-m", "warpdem", "run", "big.toml", "--dry-run", "--device", "cpu"],
                          cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert out.returncode == 2 and "needs at least" in out.stderr and "Traceback" not in out.stderr, out.stderr
     assert np.isfinite(memory.available_host_bytes() or 0.0)

@@ -4,7 +4,7 @@ import meshio
 import numpy as np
 import pytest
 
-from warpdem.mesh import load_mesh, mesh_from_arrays, placement_matrix
+from warpdem.walls.mesh.io import load_mesh, mesh_from_arrays, placement_matrix
 
 CUBE_V = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], float)
 # outward-facing, counter-clockwise seen from outside

@@ -6,7 +6,7 @@ import functools
 import numpy as np
 import warp as wp
 
-from warpdem.mesh_contact import FACE, make_mesh_contact
+from warpdem.walls.mesh.geometry import FACE, make_mesh_contact
 
 closest_point_on_triangle, distance_to_triangle, keep_contact = make_mesh_contact(wp.float64)
 

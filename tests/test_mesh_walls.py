@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 import warpdem as wd
-from warpdem.mesh import placement_matrix
-from warpdem.mesh_shapes import merge, rectangle, write_mesh
-from warpdem.scene_toml import scene_from_dict
-from warpdem.packing import lattice_positions, uniform_radii
+from warpdem.scene.packing import lattice_positions, uniform_radii
+from warpdem.scene.toml import scene_from_dict
+from warpdem.walls.mesh.io import placement_matrix
+from warpdem.walls.mesh.shapes import merge, rectangle, write_mesh
 
 
 def _scene(precision="float64", gravity=(0.0, 0.0, -9.81)):
@@ -286,7 +286,7 @@ velocity = [0.0, 0.0, 0.0]
     res = wd.read_results(tmp_path / "run.h5")
     assert res["mesh_force"].shape == (3, 1, 3) and res["mesh_force"][-1, 0, 2] < 0
     assert len(res["meshes"]) == 1 and res["meshes"][0]["triangles"].shape == (8, 3)
-    from warpdem.vtu import export_vtu
+    from warpdem.io.vtu import export_vtu
 
     export_vtu(tmp_path / "run.h5", tmp_path / "vtu")
     import meshio

@@ -4,9 +4,9 @@ import warnings
 
 import numpy as np
 import pytest
+from helpers import legacy_dt, periodic_gas
 
 import warpdem as wd
-from helpers import legacy_dt, periodic_gas
 
 
 def test_non_finite_value_raises_with_step_particle_and_keeps_last_good_state(tmp_path):

@@ -90,7 +90,7 @@ def _warpdem(tmp_path, ranks: int, *args, tuning="rows_by_id=1"):
     import os
 
     env = {**os.environ, "WARPDEM_STEP_TUNING": tuning}
-    command = [sys.executable, "-m", "warpdem.cli", "run", "pile.toml", "--no-progress", *args]
+    command = [sys.executable, "-m", "warpdem", "run", "pile.toml", "--no-progress", *args]
     if ranks > 1:
         mpiexec = _mpiexec()
         if mpiexec is None:
@@ -138,7 +138,7 @@ def test_mpirun_warpdem_run_equals_one_rank_bitwise_and_restarts_on_other_ranks(
     for name in STATE:
         np.testing.assert_array_equal(resumed[name][-1], one[name][-1], err_msg=name)
 
-    merged = subprocess.run([sys.executable, "-m", "warpdem.cli", "merge", "three/results.parts.json", "--out",
+    merged = subprocess.run([sys.executable, "-m", "warpdem", "merge", "three/results.parts.json", "--out",
                              "again.h5"], cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert merged.returncode == 0, merged.stderr
     again = wd.read_results(tmp_path / "again.h5")
@@ -159,7 +159,7 @@ def test_mpirun_dry_run_and_a_resume_from_another_scenes_checkpoint(tmp_path):
     assert not (tmp_path / "dry").exists()
     _warpdem(tmp_path, 2, "--out", "two", "--duration", "0.0006")
     (tmp_path / "pile.toml").write_text(PILE.replace("density = 2500.0", "density = 2600.0"))
-    refused = subprocess.run([mpiexec, "-n", "2", sys.executable, "-m", "warpdem.cli", "run", "pile.toml", "--resume",
+    refused = subprocess.run([mpiexec, "-n", "2", sys.executable, "-m", "warpdem", "run", "pile.toml", "--resume",
                               "two/checkpoint.h5", "--out", "two", "--no-progress"], cwd=tmp_path, capture_output=True,
                              text=True, timeout=600)
     assert refused.returncode == 2, refused.stderr[-2000:]
@@ -262,7 +262,7 @@ def _interrupted(tmp_path, out: str, snapshots: int) -> tuple:
     import time
 
     env = {**os.environ, "WARPDEM_STEP_TUNING": "rows_by_id=1"}
-    run = subprocess.Popen([_mpiexec(), "-n", "2", sys.executable, "-m", "warpdem.cli", "run", "pile.toml", "--out",
+    run = subprocess.Popen([_mpiexec(), "-n", "2", sys.executable, "-m", "warpdem", "run", "pile.toml", "--out",
                             out, "--no-progress"], cwd=tmp_path, env=env, stdout=subprocess.PIPE,
                            stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 120
@@ -302,7 +302,7 @@ def test_the_parts_of_a_killed_run_merge(tmp_path):
     (tmp_path / "pile.toml").write_text(PILE)
     _warpdem(tmp_path, 1, "--out", "one")
     env = {**os.environ, "WARPDEM_STEP_TUNING": "rows_by_id=1"}
-    run = subprocess.Popen([_mpiexec(), "-n", "2", sys.executable, "-m", "warpdem.cli", "run", "pile.toml", "--out",
+    run = subprocess.Popen([_mpiexec(), "-n", "2", sys.executable, "-m", "warpdem", "run", "pile.toml", "--out",
                             "two", "--no-progress"], cwd=tmp_path, env=env, stdout=subprocess.DEVNULL,
                            stderr=subprocess.DEVNULL, start_new_session=True)
     deadline = time.time() + 120
@@ -311,7 +311,7 @@ def test_the_parts_of_a_killed_run_merge(tmp_path):
     os.killpg(run.pid, signal.SIGKILL)  # mpiexec and both ranks at once
     run.wait(timeout=60)
     assert not (tmp_path / "two/results.h5").exists()
-    merged = subprocess.run([sys.executable, "-m", "warpdem.cli", "merge", "two/results.parts.json"], cwd=tmp_path,
+    merged = subprocess.run([sys.executable, "-m", "warpdem", "merge", "two/results.parts.json"], cwd=tmp_path,
                             capture_output=True, text=True, timeout=300)
     assert merged.returncode == 0, merged.stderr
     killed, one = wd.read_results(tmp_path / "two/results.h5"), wd.read_results(tmp_path / "one/results.h5")
@@ -344,7 +344,7 @@ def test_contacts_and_paraview_files_of_a_run_on_several_ranks(tmp_path):
     vtu_one, vtu_two = sorted(p.name for p in (tmp_path / "one/vtu").iterdir()), \
         sorted(p.name for p in (tmp_path / "two/vtu").iterdir())
     assert vtu_one == vtu_two and "contacts.pvd" in vtu_two and "particles.pvd" in vtu_two
-    exported = subprocess.run([sys.executable, "-m", "warpdem.cli", "export", "two/results.parts.json", "--vtu",
+    exported = subprocess.run([sys.executable, "-m", "warpdem", "export", "two/results.parts.json", "--vtu",
                                "again"], cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert exported.returncode == 0, exported.stderr
     assert "merged the parts" in exported.stdout and (tmp_path / "again/particles.pvd").exists()

@@ -10,11 +10,10 @@ import time
 import h5py
 import numpy as np
 import pytest
+from helpers import periodic_gas, run_cli
 
 import warpdem as wd
-from helpers import run_cli
-from warpdem.cli import NO_CUDA_DRIVER
-from helpers import periodic_gas
+from warpdem.apps.cli import NO_CUDA_DRIVER
 
 SCENE_TOML = textwrap.dedent(
     """
@@ -168,7 +167,7 @@ def test_demo_scene_is_valid(tmp_path):
 
 
 def test_scene_to_dict_round_trip():
-    from warpdem.scene_toml import scene_from_dict
+    from warpdem.scene.toml import scene_from_dict
 
     a = periodic_gas(friction=0.3)
     b = scene_from_dict(a.to_dict())

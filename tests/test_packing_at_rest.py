@@ -7,12 +7,12 @@ import warnings
 
 import numpy as np
 import pytest
+from helpers import legacy_dt
 
 import warpdem as wd
-from helpers import legacy_dt
-from warpdem import element_tests as et
-from warpdem import generate
-from warpdem.timestep import time_step_limits
+from warpdem.contact.timestep import time_step_limits
+from warpdem.scene import generate
+from warpdem.specimen import procedures as et
 
 SPIN_KICK = 1e-6  # rad/s, the perturbation's scale
 OVERLAP = 0.045  # of the radius: just inside the 5 % reference overlap of the critical step

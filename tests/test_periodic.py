@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
+from helpers import legacy_dt
 
 import warpdem as wd
-from helpers import legacy_dt
 
 L = 0.05
 R = 0.004

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import warpdem as wd
-from warpdem import element_tests as et
-from warpdem import generate
+from warpdem.scene import generate
+from warpdem.specimen import procedures as et
 
 L = 0.008
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import warp as wp
 
-from warpdem.rigid_rotation import make_free_rotation
+from warpdem.shapes.rotation import make_free_rotation
 
 
 @functools.cache

@@ -6,9 +6,9 @@ import warnings
 
 import numpy as np
 import pytest
+from helpers import legacy_dt
 
 import warpdem as wd
-from helpers import legacy_dt
 from warpdem.safety import OVERLAP_LIMIT
 
 
@@ -195,7 +195,7 @@ def test_a_resting_contact_far_from_the_origin_is_warned_and_really_off():
 def test_a_particle_fast_enough_to_cross_a_mesh_in_a_step_is_found():
     """A mesh is a surface: a sphere moving more than half its radius per step can step through a
     triangle. The report says so for a scene with a mesh, not for the same scene with a plane."""
-    from warpdem.mesh_shapes import rectangle
+    from warpdem.walls.mesh.shapes import rectangle
 
     def scene(mesh):
         s = wd.Scene(gravity=(0.0, 0.0, 0.0), precision="float64")
@@ -222,8 +222,8 @@ def test_a_list_growing_past_the_free_memory_is_refused(monkeypatch):
     system reports, the same run regrows."""
     from test_checkpoint import _pile
 
-    import warpdem.solver as solver_module
-    from warpdem.contact_table import available_memory
+    import warpdem.engine.solver as solver_module
+    from warpdem.engine.capacity import available_memory
 
     assert available_memory("cpu") is None or available_memory("cpu") > 0
     sim = wd.Simulation(_pile(), device="cpu", neighbor_capacity=1, safety_warnings=False)
@@ -239,8 +239,8 @@ def test_a_mesh_candidate_list_growing_past_the_free_memory_is_refused(monkeypat
     """A large sphere on a floor of 5000 small triangles needs more candidates than the initial
     8: with 16 B 'free' (its one row of ~60 int32 needs more) the regrowth is refused with the
     remedy (coarsen the mesh); with the system's figure it regrows."""
-    import warpdem.solver as solver_module
-    from warpdem.mesh_shapes import rectangle
+    import warpdem.engine.solver as solver_module
+    from warpdem.walls.mesh.shapes import rectangle
 
     def scene():
         s = wd.Scene(precision="float64")
@@ -277,7 +277,7 @@ def _funnel(faces, friction=0.5):
 def test_more_mesh_contacts_than_history_slots_are_reported(faces):
     """A sphere in a funnel of 6 faces has 6 mesh contacts, 2 more than its history slots: the
     monitor warns; in a funnel of 4 faces, or without friction (no history), it does not."""
-    from warpdem.mesh_kernels import MESH_SLOTS
+    from warpdem.walls.mesh.kernels import MESH_SLOTS
 
     for friction in (0.5, 0.0):
         sim = wd.Simulation(_funnel(faces, friction), device="cpu", allow_overlap=True)
@@ -295,7 +295,7 @@ def test_the_restitution_advice_says_what_step_it_needs():
     stronger damping lowers the dense-packing limit: at a dt stable for 0.3 but not for 0.1653 the
     advice names the step it needs (below the present one), so it never advises a setting that is
     unstable at the run's dt (and says that the default step follows a changed e by itself)."""
-    from warpdem.timestep import time_step_limits
+    from warpdem.contact.timestep import time_step_limits
 
     def scene(e):
         s = wd.Scene(gravity=(0.0, 0.0, 0.0))

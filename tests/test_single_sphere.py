@@ -4,9 +4,9 @@ import math
 
 import numpy as np
 import pytest
+from helpers import legacy_dt, single_sphere_on_plane
 
 import warpdem as wd
-from helpers import legacy_dt, single_sphere_on_plane
 
 G = 9.81
 

@@ -5,7 +5,7 @@ import pytest
 
 import warpdem as wd
 from warpdem import analysis
-from warpdem.packing import lattice_positions, uniform_radii
+from warpdem.scene.packing import lattice_positions, uniform_radii
 
 SIDE = 0.008  # [m]
 

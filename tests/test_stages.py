@@ -4,8 +4,8 @@ import h5py
 import numpy as np
 import pytest
 
-from warpdem import stages
-from warpdem.scene_toml import scene_from_text
+from warpdem.scene.toml import scene_from_text
+from warpdem.specimen import stages
 
 SCENE = """
 gravity = [0.0, 0.0, 0.0]
@@ -120,3 +120,15 @@ def test_from_stage_needs_the_earlier_files(tmp_path):
         stages.run_stages(scene_from_text(SCENE), "cpu", tmp_path, from_stage="shear", progress=False)
     with pytest.raises(ValueError, match="no such stage"):
         stages.run_stages(scene_from_text(SCENE), "cpu", tmp_path, from_stage="bake", progress=False)
+
+
+def test_the_stage_schema_names_the_procedures_parameters():
+    """The scene layer's table of stage keys (warpdem.scene.stage_schema) is each procedure's
+    signature (warpdem.specimen.procedures) after the simulation, and run's duration or steps."""
+    import inspect
+
+    from warpdem.scene.stage_schema import PROCEDURE_KEYS
+
+    assert set(PROCEDURE_KEYS) == {"run", *stages.PROCEDURES}
+    for name, function in stages.PROCEDURES.items():
+        assert PROCEDURE_KEYS[name] == tuple(list(inspect.signature(function).parameters)[1:]), name

@@ -2,11 +2,11 @@
 
 import numpy as np
 import pytest
+from helpers import legacy_dt, periodic_gas
 
 import warpdem as wd
-from helpers import legacy_dt, periodic_gas
-from warpdem.packing import lattice_positions
-from warpdem.step_tuning import ENVIRONMENT_VARIABLE, StepTuning
+from warpdem.engine.tuning import ENVIRONMENT_VARIABLE, StepTuning
+from warpdem.scene.packing import lattice_positions
 
 PLAIN = "packed_gather=0,packed_motion=0,hoist_material=0,lean_launch=0"
 ALL = "packed_gather=1,packed_motion=1,hoist_material=1,lean_launch=1"

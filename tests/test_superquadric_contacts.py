@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 
 import warpdem as wd
-from warpdem import superquadric as sq
-from warpdem.model import rotation_matrices
-from warpdem.packing import random_orientations
+from warpdem.scene.bodies import rotation_matrices
+from warpdem.scene.packing import random_orientations
+from warpdem.shapes.superquadric import shape as sq
 
 SPHERE = "sphere"
 PAIRS = [  # (shape A, shape B): (a, b, c, eps1, eps2) or ("sphere", r)

@@ -10,12 +10,12 @@ import math
 
 import numpy as np
 import pytest
+from helpers import RIGID, e_star_pair, hertz_impact, legacy_dt, track_contact
 
 import warpdem as wd
-from warpdem import superquadric as sq
-from warpdem.model import rotation_matrices
-from warpdem.packing import random_orientations
-from helpers import RIGID, e_star_pair, hertz_impact, legacy_dt, track_contact
+from warpdem.scene.bodies import rotation_matrices
+from warpdem.scene.packing import random_orientations
+from warpdem.shapes.superquadric import shape as sq
 
 G = 9.81
 
@@ -271,7 +271,7 @@ def test_superquadric_runs_are_bitwise_reproducible(monkeypatch):
         return sim
     a, b, small, threads = run(), run(), run(neighbor_capacity=1), run(pair_threads=3)
     compacted, compacted_small = run(pair_threads=0), run(neighbor_capacity=1, pair_threads=0)
-    from warpdem.step_tuning import ENVIRONMENT_VARIABLE
+    from warpdem.engine.tuning import ENVIRONMENT_VARIABLE
 
     monkeypatch.setenv(ENVIRONMENT_VARIABLE, "pair_max_registers=96")  # a CUDA option: compiles, changes nothing
     capped = run(pair_threads=0)
@@ -298,7 +298,7 @@ def test_solver_study_settings_reach_the_kernels():
     import importlib.util
     import pathlib
 
-    from warpdem.bench import bench_scene
+    from warpdem.apps.bench import bench_scene
 
     path = pathlib.Path(__file__).parents[1] / "examples" / "studies" / "superquadric_solver.py"
     spec = importlib.util.spec_from_file_location("superquadric_solver_study", path)
@@ -328,8 +328,8 @@ def test_a_cluster_in_another_particle_order_follows_the_original_bitwise(monkey
     bitwise (float64, friction, warm starts over rebuilds)."""
     import copy
 
-    from warpdem.scene import Particles
-    from warpdem.step_tuning import ENVIRONMENT_VARIABLE
+    from warpdem.engine.tuning import ENVIRONMENT_VARIABLE
+    from warpdem.scene.scene import Particles
 
     monkeypatch.setenv(ENVIRONMENT_VARIABLE, "rows_by_id=1")
     scene = _cluster()

@@ -5,8 +5,8 @@ import numpy as np
 import warp as wp
 
 import warpdem as wd
-from warpdem.mesh_shapes import rectangle
-from warpdem.superquadric_mesh import make_superquadric_triangle
+from warpdem.shapes.superquadric.triangle import make_superquadric_triangle
+from warpdem.walls.mesh.shapes import rectangle
 
 triangle_contact = make_superquadric_triangle(wp.float64)
 
@@ -185,7 +185,7 @@ def test_an_ellipsoid_across_a_ridge_rests_on_its_edge():
     half = 0.5
     left = rectangle((-half, 0.0, 0.0), (2 * half, 0.0, 0.0), (0.0, half, -half * s), (3, 2))
     right = rectangle((-half, 0.0, 0.0), (0.0, -half, -half * s), (2 * half, 0.0, 0.0), (2, 3))
-    from warpdem.mesh_shapes import merge
+    from warpdem.walls.mesh.shapes import merge
 
     vertices, triangles = merge(left, right)
     scene.add_mesh(vertices, "sand", triangles=triangles)

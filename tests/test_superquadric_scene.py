@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import warpdem as wd
-from warpdem import superquadric as sq
-from warpdem.scene_toml import scene_from_dict, scene_from_text
+from warpdem.scene.toml import scene_from_dict, scene_from_text
+from warpdem.shapes.superquadric import shape as sq
 
 
 def _scene():

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from warpdem import superquadric as sq
+from warpdem.shapes.superquadric import shape as sq
 
 SHAPES = [  # a, b, c, eps1, eps2
     (1.0, 0.7, 0.4, 1.0, 1.0),  # ellipsoid
@@ -90,7 +90,7 @@ def test_support_function_sphere_limit():
 def test_warp_support_point_matches_numpy(precision, ellipsoids):
     import warp as wp
 
-    from warpdem.superquadric_kernels import make_support_point
+    from warpdem.shapes.superquadric.surface import make_support_point
 
     ft = wp.float32 if precision == "float32" else wp.float64
     vec3 = wp.types.vector(3, ft)
@@ -122,7 +122,7 @@ def test_warp_plane_contact_overlap_is_support_distance():
     d it overlaps by exactly d, with the contact point under the deepest surface point."""
     import warp as wp
 
-    from warpdem.superquadric_kernels import make_plane_contact
+    from warpdem.shapes.superquadric.surface import make_plane_contact
 
     plane_contact = make_plane_contact(wp.float64)
 

@@ -6,12 +6,11 @@ import math
 import warnings
 
 import numpy as np
-
 import pytest
+from helpers import single_sphere_on_plane
 
 import warpdem as wd
-from helpers import single_sphere_on_plane
-from warpdem.timestep import DEFAULT_DT_FACTOR, REFERENCE_OVERLAP, leapfrog_limit, time_step_limits
+from warpdem.contact.timestep import DEFAULT_DT_FACTOR, REFERENCE_OVERLAP, leapfrog_limit, time_step_limits
 
 
 def test_rayleigh_time_step_glass():

@@ -6,8 +6,8 @@ import meshio
 import numpy as np
 
 import warpdem as wd
-from warpdem.packing import lattice_positions, random_orientations
-from warpdem.vtu import export_vtu
+from warpdem.io.vtu import export_vtu
+from warpdem.scene.packing import lattice_positions, random_orientations
 
 
 def _results(tmp_path, superquadrics=False, periodic=False):
@@ -88,7 +88,7 @@ def test_cli_export(tmp_path):
     import sys
 
     _, path = _results(tmp_path)
-    out = subprocess.run([sys.executable, "-m", "warpdem.cli", "export", str(path), "--vtu", str(tmp_path / "v")],
+    out = subprocess.run([sys.executable, "-m", "warpdem", "export", str(path), "--vtu", str(tmp_path / "v")],
                          capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert "particles" in out.stdout and (tmp_path / "v" / "particles.pvd").exists()

@@ -15,6 +15,9 @@ from __future__ import annotations
 
 import os
 
+import numpy as np
+import warp as wp
+
 LONG_RUN_STEPS = 100_000_000  # a run above this many steps needs --yes (it says how long it would take)
 # for the estimate shown with the refusal (docs/performance.md: one H100, one CPU core)
 GPU_RATE, CPU_CORE_RATE = 3.0e9, 3.5e6  # particle-steps/s
@@ -70,7 +73,6 @@ def check_fits(what: str, needed: int, available: int | None, where: str, remedy
 def check_simulation_memory(scene, device, neighbor_capacity: int = 16) -> int:
     """Refuse, before allocating, a Simulation of ``scene`` on ``device`` whose lower-bound
     estimate exceeds the device's free memory; returns the estimate [bytes]."""
-    import warp as wp
 
     dev = wp.get_device(device)
     count = scene.particles.count
@@ -91,7 +93,6 @@ def human_time(seconds: float) -> str:
 def check_run_length(scene, dt: float, total: int, yes: bool, option: str = "--yes") -> None:
     """Refuse a step that the precision cannot hold, and (without ``yes``) a run of more than
     LONG_RUN_STEPS steps, naming its length and what it would take."""
-    import numpy as np
 
     if not np.isfinite(dt) or dt <= 0.0 or (scene.precision == "float32" and float(np.float32(dt)) == 0.0):
         raise ValueError(f"time step dt = {dt!r} s: not a positive step in {scene.precision} (usually the stiffness "

@@ -12,8 +12,9 @@ import warnings
 
 import numpy as np
 
-from .errors import NumericalSafetyWarning, SimulationError
-from .model import kinetic_energy, rotation_matrices
+from warpdem.analysis import love_weber_stress
+from warpdem.errors import NumericalSafetyWarning, SimulationError, check_positive
+from warpdem.scene.bodies import kinetic_energy, rotation_matrices
 
 
 def sort_contacts(c: dict) -> dict:
@@ -89,8 +90,6 @@ def periodic_separation(xi: np.ndarray, xj: np.ndarray, periodic, box_length) ->
 def stress_tensor(sim, volume: float | None = None, particles=None, contacts: dict | None = None) -> np.ndarray:
     """``Simulation.stress_tensor`` for a Simulation or the ranks' whole scene: the Love-Weber
     stress over ``volume`` (default: the specimen's, or a fully periodic domain's)."""
-    from .analysis import love_weber_stress
-    from .errors import check_positive
 
     if volume is None:
         if sim.specimen is not None:

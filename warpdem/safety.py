@@ -38,9 +38,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .contact_params import PAIR_DAMPING, PAIR_RESTITUTION, PAIR_STIFFNESS_NORMAL, damping_ratio, pair_table
-from .errors import NumericalSafetyWarning
-from .timestep import time_step_limits
+from warpdem.contact.params import PAIR_DAMPING, PAIR_RESTITUTION, PAIR_STIFFNESS_NORMAL, damping_ratio, pair_table
+from warpdem.contact.timestep import time_step_limits
+from warpdem.errors import NumericalSafetyWarning
+from warpdem.scene.bodies import particle_masses, particle_sizes
 
 MIN_STEPS_PER_CONTACT = 10  # a collision resolved in fewer steps loses or gains energy by %
 OVERLAP_LIMIT = 0.05  # of the smaller radius: the usual DEM bound for a "small overlap"
@@ -140,7 +141,6 @@ def _pair_constants(sim):
     """Per used material: (density, mass of its smallest particle, its radius) and the pair table."""
     scene = sim.scene
     p = scene.particles
-    from .model import particle_masses, particle_sizes
 
     mass, size = particle_masses(scene), particle_sizes(scene)
     used = sorted(set(p.material.tolist()))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import signal
+import threading
 import time as _time
 import warnings
 from dataclasses import dataclass
@@ -9,19 +11,24 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
-from . import readouts
-from .errors import (NumericalSafetyWarning, SimulationError, check_choice, check_positive, check_range,
-                     check_whole_count)
-from .contact_table import ContactTableWatch
-from .safety import EnergyWatch, SafetyReport, safety_report, warn_findings
-from .budget import check_run_length, check_simulation_memory
-from .model import build_model, particle_masses, particle_sizes, principal_inertia
-from .progress import ProgressBar
-from .scene import Scene
-from .solver import Solver
-from .timestep import time_step_limits
-from .cell_control import PeriodicCell
-from .wall_control import SpecimenBox
+from warpdem import readouts
+from warpdem.budget import check_run_length, check_simulation_memory
+from warpdem.contact.params import PAIR_FRICTION, pair_table
+from warpdem.contact.timestep import time_step_limits
+from warpdem.engine.capacity import ContactTableWatch
+from warpdem.engine.ghosts import set_ghost_states
+from warpdem.engine.model import build_model
+from warpdem.engine.solver import Solver
+from warpdem.errors import (NumericalSafetyWarning, SimulationError, check_choice, check_positive, check_range,
+                            check_whole_count)
+from warpdem.io.checkpoint import load_checkpoint, save_checkpoint
+from warpdem.progress import ProgressBar
+from warpdem.safety import EnergyWatch, SafetyReport, safety_report, warn_findings
+from warpdem.scene.bodies import particle_masses, particle_sizes, principal_inertia
+from warpdem.scene.scene import Scene
+from warpdem.scene.toml import scene_from_dict, scene_to_dict
+from warpdem.specimen.box import SpecimenBox
+from warpdem.specimen.cell import PeriodicCell
 
 DEFAULT_BLOCK_STEPS = 64  # steps per recorded block (one CUDA graph each)
 OVERLAP_TOUCH_TOLERANCE = 1e-6  # initial overlaps below this fraction of the smaller radius are ignored
@@ -77,7 +84,7 @@ class RunSummary:
 class Simulation:
     """A scene running on one device.
 
-    Args:
+    Args (all but ``scene`` and ``device`` by keyword):
         scene: the Scene (validated here).
         device: Warp device, e.g. ``"cpu"`` or ``"cuda:0"`` (default: Warp's default device).
         dt: time step [s]; default ``dt_factor * dt_critical``. ``dt_critical`` is the stable step
@@ -118,6 +125,7 @@ class Simulation:
         self,
         scene: Scene,
         device=None,
+        *,
         dt: float | None = None,
         dt_factor: float | None = None,
         skin: float | None = None,
@@ -190,7 +198,6 @@ class Simulation:
         particles); pairs with walls keep theirs. The scene must have friction somewhere (a
         frictionless scene compiles no tangential history to switch on).
         """
-        from .contact_params import PAIR_FRICTION, pair_table
 
         table = self.model.pair_params.numpy()
         scene_table = pair_table(self.scene)
@@ -218,7 +225,6 @@ class Simulation:
 
     def save_checkpoint(self, path):
         """Write the complete state to ``path`` for an exact restart (see warpdem.checkpoint)."""
-        from .checkpoint import save_checkpoint
 
         return save_checkpoint(self, path)
 
@@ -226,15 +232,13 @@ class Simulation:
     def from_checkpoint(cls, path, device=None) -> "Simulation":
         """The simulation a checkpoint holds, ready to continue bitwise as if never stopped (on
         the device it was written on, or ``device``)."""
-        from .checkpoint import load_checkpoint
 
-        return load_checkpoint(path, device)
+        return load_checkpoint(path, cls, device)
 
     def current_scene(self) -> Scene:
         """The scene as it stands now: particles at their current positions, velocities, angular
         velocities, radii and orientations; walls through their current positions (specimen walls
         at rest, the others keeping their velocity). Contact history is not part of a scene."""
-        from .scene_toml import scene_from_dict, scene_to_dict
 
         p = self.scene.particles
         saved = (p.position, p.velocity, p.angular_velocity, p.orientation)
@@ -263,7 +267,6 @@ class Simulation:
         ``ghosts`` of the constructor; superquadric scenes also ``orientations`` (G, 4)). Raises
         the rebuild flag where a ghost moved more than skin / 2 since the last rebuild, as the
         step does for the others (on the device: warpdem/ghosts.py)."""
-        from .ghosts import set_ghost_states
 
         set_ghost_states(self, positions, velocities, angular_velocities, orientations)
 
@@ -721,9 +724,6 @@ class StopRequest:
     at the next chunk boundary and then stops (the handlers are restored afterwards)."""
 
     def __init__(self):
-        import signal
-        import threading
-
         self.requested = None
         self._previous = {}
         if threading.current_thread() is threading.main_thread():  # signals reach the main thread only
@@ -731,12 +731,8 @@ class StopRequest:
                 self._previous[sig] = signal.signal(sig, self._handle)
 
     def _handle(self, signum, frame):
-        import signal
-
         self.requested = signal.Signals(signum).name
 
     def release(self):
-        import signal
-
         for sig, handler in self._previous.items():
             signal.signal(sig, handler)

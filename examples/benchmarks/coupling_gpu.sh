@@ -4,6 +4,6 @@
 # and coupled (one fluid step per 50 DEM steps) at N = 1e6 and 1e5.
 set -euo pipefail
 python3 examples/benchmarks/coupling_profile.py 1000000 cuda:0
-python3 -m warpdem.cli bench --fluid-grid 64 128 256 --steps 1600
-python3 -m warpdem.cli bench --n 1000000 --fluid-interval 0 50 --steps 1024
-python3 -m warpdem.cli bench --n 100000 --fluid-interval 0 50 --steps 1024
+python3 -m warpdem bench --fluid-grid 64 128 256 --steps 1600
+python3 -m warpdem bench --n 1000000 --fluid-interval 0 50 --steps 1024
+python3 -m warpdem bench --n 100000 --fluid-interval 0 50 --steps 1024

@@ -13,7 +13,7 @@ import warp as wp  # noqa: E402
 
 wp.config.quiet = True
 import warpdem as wd  # noqa: E402
-from warpdem.bench import add_bench_fluid, bench_scene  # noqa: E402
+from warpdem.apps.bench import add_bench_fluid, bench_scene  # noqa: E402
 
 n = int(sys.argv[1]) if len(sys.argv) > 1 else 20000
 device = sys.argv[2] if len(sys.argv) > 2 else None

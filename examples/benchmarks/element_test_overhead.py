@@ -12,7 +12,7 @@ import numpy as np
 import warp as wp
 
 import warpdem as wd
-from warpdem import generate
+from warpdem.scene import generate
 
 
 def scene(n, kind, controlled):
@@ -66,7 +66,7 @@ def main():
 
 def _rebuild(packed, kind, controlled):
     """The packed scene with the specimen control switched on or off."""
-    from warpdem.scene_toml import scene_from_dict, scene_to_dict
+    from warpdem.scene.toml import scene_from_dict, scene_to_dict
 
     data = scene_to_dict(packed)
     if kind == "box":

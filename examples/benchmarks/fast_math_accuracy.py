@@ -22,7 +22,7 @@ import warpdem as wd
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "studies"))
 from timestep import PHASES, head_on, resting_overlap_error  # noqa: E402  (the same reference cases)
 
-from warpdem.step_tuning import ENVIRONMENT_VARIABLE  # noqa: E402
+from warpdem.engine.tuning import ENVIRONMENT_VARIABLE  # noqa: E402
 
 
 def main():

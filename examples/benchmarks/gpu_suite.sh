@@ -16,7 +16,7 @@ src=${ROOFLINE_SRC:-.gpu/part2/dembench.cu}
 log="$out/gpu_suite.txt"
 exec > >(tee -a "$log") 2>&1
 nvidia-smi --query-gpu=name,memory.total,clocks.max.sm,clocks.max.mem,driver_version --format=csv
-python3 -m warpdem.cli info
+python3 -m warpdem info
 if [ -f "$src" ] && command -v nvcc >/dev/null; then
   nvcc -O3 -arch=sm_90 -o /tmp/dembench "$src" && {
     /tmp/dembench L sc 100 200 20 8
@@ -26,7 +26,7 @@ fi
 if [ "${EXAMPLE_DEM:-0}" = 1 ]; then
   python3 examples/benchmarks/warp_example_dem.py --device cuda:0
 fi
-bench="python3 -m warpdem.cli bench --device cuda:0 --steps 1000"
+bench="python3 -m warpdem bench --device cuda:0 --steps 1000"
 $bench --n $sizes
 for row in $rows; do
   case $row in

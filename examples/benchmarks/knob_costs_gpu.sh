@@ -9,14 +9,14 @@ set -uo pipefail
 out=${1:-/tmp/warpdem-gpu}
 n=${2:-1000000}
 mkdir -p "$out"
-bench="python3 -m warpdem.cli bench --device cuda:0 --steps 1000 --n $n"
+bench="python3 -m warpdem bench --device cuda:0 --steps 1000 --n $n"
 if [ "${BENCH:-1}" = 1 ]; then
 {
   $bench --law hertz_mindlin linear
   $bench --rolling constant_torque
   $bench --fluid-interval 0 10 50 200
 } 2>&1 | grep -v "^Module" | tee "$out/knob_bench.txt"
-python3 -m warpdem.cli bench --device cuda:0 --fluid-grid 24 48 96 --steps 1600 2>&1 | grep -v "^Module" \
+python3 -m warpdem bench --device cuda:0 --fluid-grid 24 48 96 --steps 1600 2>&1 | grep -v "^Module" \
   | tee "$out/knob_fluid_grid.txt"
 fi
 [ "${SQ:-1}" = 1 ] && timeout ${SQ_TIMEOUT:-300} python3 examples/studies/superquadric_solver.py --device cuda:0 --n ${SQ_N:-100000} \

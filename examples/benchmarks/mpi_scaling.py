@@ -16,9 +16,9 @@ import warp as wp
 from mpi4py import MPI
 
 import warpdem as wd
-from warpdem.bench import bench_scene
-from warpdem.parallel.run import rank_device
+from warpdem.apps.bench import bench_scene
 from warpdem.parallel import runner
+from warpdem.parallel.run import rank_device
 from warpdem.parallel.runner import DistributedSimulation
 
 TIMED = getattr(runner, "TIMED", ())  # (older code, for an A/B: no breakdown)

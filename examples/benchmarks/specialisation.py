@@ -11,7 +11,7 @@ import argparse
 
 import warp as wp
 
-from warpdem.bench import format_row, measure
+from warpdem.apps.bench import format_row, measure
 
 VARIANTS = [
     ("baseline", {}),

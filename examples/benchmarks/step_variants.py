@@ -24,8 +24,8 @@ import numpy as np
 import warp as wp
 
 import warpdem as wd
-from warpdem.bench import bench_scene
-from warpdem.step_tuning import ENVIRONMENT_VARIABLE
+from warpdem.apps.bench import bench_scene
+from warpdem.engine.tuning import ENVIRONMENT_VARIABLE
 
 
 def settled_scene(n: int, device: str, save: str | None, shape: str = "sphere"):

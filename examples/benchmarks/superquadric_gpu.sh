@@ -7,4 +7,4 @@ n=${1:-1000000}
 shift || true
 shapes=${*:-ellipsoid superball blocky}
 nvidia-smi --query-gpu=name,memory.total,clocks.max.sm --format=csv,noheader
-python3 -m warpdem.cli bench --device cuda:0 --n $n --steps 1024 --shape sphere $shapes
+python3 -m warpdem bench --device cuda:0 --n $n --steps 1024 --shape sphere $shapes

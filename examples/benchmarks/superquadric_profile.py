@@ -24,7 +24,7 @@ import numpy as np
 import warp as wp
 
 import warpdem as wd
-from warpdem.bench import bench_scene
+from warpdem.apps.bench import bench_scene
 
 
 def main(n: int, shape: str, device: str = "cuda:0"):

@@ -16,8 +16,9 @@ import argparse
 import math
 import warnings
 
-import warpdem as wd
 from plotting import figure, mark_default
+
+import warpdem as wd
 from warpdem.safety import _collision
 
 R, E, NU, RHO = 0.002, 1e8, 0.3, 2500.0

@@ -19,8 +19,8 @@ import numpy as np
 
 import warpdem as wd
 from warpdem.analysis.volume import porosity as box_porosity
-from warpdem.element_tests import run_to_equilibrium
-from warpdem.generate import random_packing
+from warpdem.scene.generate import random_packing
+from warpdem.specimen.procedures import run_to_equilibrium
 
 RHO_F, MU = 1000.0, 1e-3
 LENGTH, HEIGHT, SUPERFICIAL = 12e-3, 24e-3, 1e-3

@@ -20,8 +20,8 @@ import numpy as np
 jax.config.update("jax_enable_x64", True)
 import warpdem as wd  # noqa: E402
 from coupling.porosity import porosity_field  # noqa: E402
-from warpdem.element_tests import run_to_equilibrium  # noqa: E402
-from warpdem.generate import random_packing  # noqa: E402
+from warpdem.scene.generate import random_packing  # noqa: E402
+from warpdem.specimen.procedures import run_to_equilibrium  # noqa: E402
 
 RHO, MU, G, U_MF = 1000.0, 1.0e-3, 9.81, 7.97e-3
 SIDE, HEIGHT = 8e-3, 50e-3

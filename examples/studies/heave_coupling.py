@@ -14,9 +14,9 @@ import time
 import warnings
 
 import numpy as np
+from fluid_grid import LATERAL, LENGTH, MU, RHO_F, deposited_bed
 
 import warpdem as wd
-from fluid_grid import LATERAL, LENGTH, MU, RHO_F, deposited_bed
 
 G, DENSITY = 9.81, 2650.0
 RAMP = 0.1  # s from 0.6 to 1.4 of the critical head

@@ -24,11 +24,11 @@ from pathlib import Path
 import numpy as np
 
 import warpdem as wd
-from warpdem.packing import lattice_positions, uniform_radii
+from warpdem.scene.packing import lattice_positions, uniform_radii
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from plotting import figure  # noqa: E402
-from timestep import E, NU, PHASES, RHO, head_on, resting_overlap_error  # noqa: E402  (the same reference cases)
+from timestep import NU, PHASES, RHO, E, head_on, resting_overlap_error  # noqa: E402  (the same reference cases)
 
 
 def restitution_error(precision: str) -> float:

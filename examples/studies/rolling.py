@@ -17,10 +17,10 @@ import time
 import warnings
 
 import numpy as np
+from plotting import figure
 
 import warpdem as wd
-from plotting import figure
-from warpdem.packing import lattice_positions, uniform_radii
+from warpdem.scene.packing import lattice_positions, uniform_radii
 
 
 def collapse(count: int, rolling_friction: float, duration: float = 0.6):

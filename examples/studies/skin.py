@@ -18,10 +18,10 @@ import warnings
 
 import numpy as np
 import warp as wp
+from plotting import figure, mark_default
 
 import warpdem as wd
-from plotting import figure, mark_default
-from warpdem.bench import RADIUS, bench_scene
+from warpdem.apps.bench import RADIUS, bench_scene
 
 SKINS = (0.1, 0.25, 0.5, 1.0, 2.0)  # x radius; default 0.5
 ROUNDS = 3  # timed windows of 512 steps per skin

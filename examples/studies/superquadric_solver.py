@@ -22,9 +22,9 @@ import numpy as np
 import warp as wp
 
 import warpdem as wd
-import warpdem.superquadric_contact as sqc
-from warpdem import superquadric_mesh
-from warpdem.bench import bench_scene
+import warpdem.shapes.superquadric.contact as sqc
+from warpdem.apps.bench import bench_scene
+from warpdem.shapes.superquadric import triangle as superquadric_mesh
 
 DEFAULT = {"midway_tolerance": 1e-5, "midway_cap": 30, "polish_cap": 12}
 SETTINGS = [

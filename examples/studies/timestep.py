@@ -26,10 +26,9 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+from plotting import figure, mark_default  # examples/studies/plotting.py
 
 import warpdem as wd
-
-from plotting import figure, mark_default  # examples/studies/plotting.py
 
 FRACTIONS = (0.02, 0.05, 0.1, 0.2, 0.3, 0.5)
 R, E, NU, RHO, V = 0.002, 1e7, 0.3, 2500.0, 0.5

@@ -15,7 +15,7 @@ the ranks through the host (the fluid's and the specimen walls' fixed-point depo
 
 import numpy as np
 
-from .decomposition import GridDecomposition
+from warpdem.parallel.decomposition import GridDecomposition
 
 
 def _select(arrays: dict, index: np.ndarray) -> dict:

@@ -8,7 +8,7 @@ particles with it. The fluid is replicated, not split: its cost does not shrink 
 count (the fluid grid split across devices is still to come; docs/parallel.md).
 """
 
-from .exchange import RankReducer
+from warpdem.parallel.exchange import RankReducer
 
 
 def replicated_fluid(reducer: RankReducer, scene, dt: float, device):

@@ -14,8 +14,8 @@ Simulation's scene order to global ids (default: the scene index itself).
 
 import numpy as np
 
-from ..contact_masks import MASK_BITS
-from ..mesh_kernels import MESH_SLOTS
+from warpdem.contact.masks import MASK_BITS
+from warpdem.walls.mesh.kernels import MESH_SLOTS
 
 
 def _global_ids(sim, ids) -> np.ndarray:

@@ -22,13 +22,16 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from ..model import particle_masses, principal_inertia
-from ..output import (CONTACT_FIELDS, HDF5Writer, append_contacts, append_rows, create_contact_datasets,
-                      fluid_spec_shapes, results_header)
-from ..readouts import sort_contacts, state_kinetic_energy
+from warpdem.io.checkpoint import DISTRIBUTED_FORMAT
+from warpdem.io.hdf5 import (CONTACT_FIELDS, HDF5Writer, append_contacts, append_rows, create_contact_datasets,
+                             fluid_spec_shapes, results_header)
+from warpdem.parallel.specimen import read_specimen_state, specimen_state, write_specimen_state
+from warpdem.readouts import sort_contacts, state_kinetic_energy
+from warpdem.scene.bodies import particle_masses, principal_inertia
+from warpdem.scene.toml import scene_from_text
 
 RESULTS_INDEX_FORMAT = "warpdem-results-parts"
-CHECKPOINT_FORMAT = "warpdem-distributed-checkpoint"
+CHECKPOINT_FORMAT = DISTRIBUTED_FORMAT
 STATE_FIELDS = ("position", "velocity", "angular_velocity")
 ROTATION_FIELDS = (("orientation", 4), ("angular_momentum", 3))  # superquadric scenes' parts also hold these
 
@@ -114,7 +117,6 @@ def merge_results(index: Path, out: Path | None = None, vtu: Path | None = None)
     returns its path (default: the index's ``results`` name beside it). The contacts are merged
     too where the parts hold them; ``vtu``: a directory for the ParaView files of each snapshot
     (as a one-rank run's ``[output] vtu`` writes them)."""
-    from ..scene_toml import scene_from_text
 
     index = Path(index)
     meta = json.loads(index.read_text())
@@ -222,8 +224,6 @@ def write_checkpoint(run, path: Path, scene_text: str) -> None:
     state = run._owned_state()
     specimen = None
     if run.specimen is not None:  # the specimen's state (the same on every rank)
-        from .specimen import specimen_state
-
         specimen = specimen_state(run.sim)
     history = run.owned_history(state["id"])
     with h5py.File(part_path(path, rank), "w") as f:
@@ -244,8 +244,6 @@ def write_checkpoint(run, path: Path, scene_text: str) -> None:
                 for name, value in run.fluid.state_arrays().items():
                     f[name] = value
             if specimen is not None:
-                from .specimen import write_specimen_state
-
                 write_specimen_state(f.create_group("specimen"), specimen)
         tmp.replace(path)
     comm.Barrier()
@@ -269,8 +267,6 @@ def read_checkpoint(path: Path) -> dict:
         fluid = {f"fluid/{name}": value[()] for name, value in f["fluid"].items()} if "fluid" in f else None
         specimen = None
         if "specimen" in f:
-            from .specimen import read_specimen_state
-
             specimen = read_specimen_state(f["specimen"])
     pieces, histories = [], []
     for name in parts:

@@ -17,13 +17,21 @@ from __future__ import annotations
 
 import os
 import time as _time
+import warnings
 from pathlib import Path
 
 import numpy as np
+import warp as wp
 
-from ..progress import ProgressBar
-from ..simulation import StopRequest
-from .parts import ResultsPart, merge_results, part_path, write_checkpoint, write_results_index
+from warpdem.budget import check_run_length
+from warpdem.contact.timestep import time_step_limits
+from warpdem.errors import NumericalSafetyWarning
+from warpdem.io.hdf5 import read_results
+from warpdem.parallel.parts import ResultsPart, merge_results, part_path, write_checkpoint, write_results_index
+from warpdem.parallel.runner import DistributedSimulation
+from warpdem.progress import ProgressBar
+from warpdem.simulation import StopRequest
+from warpdem.specimen.stages import run_stages
 
 # [run] keys the distributed run honours; the others are refused (they name single-rank machinery)
 RUN_KEYS = ("duration", "steps", "dt", "dt_factor", "skin", "device")
@@ -78,7 +86,6 @@ def _rank_device(comm, device: str) -> str:
     """This rank's device: ``"cuda"`` spreads a host's ranks over its GPUs (:func:`rank_device`)."""
     if device != "cuda":
         return device
-    import warp as wp
     from mpi4py import MPI
 
     local = comm.Split_type(MPI.COMM_TYPE_SHARED)
@@ -101,23 +108,42 @@ def dry_run_ranks(dist, remaining: int | None = None) -> str:
     return line
 
 
+class OnRanks:
+    """How :func:`warpdem.specimen.stages.run_stages` builds, restarts and reports a
+    DistributedSimulation over ``comm`` (on ``grid`` boxes, else the runner's choice)."""
+
+    kind = "distributed"
+
+    def __init__(self, comm, device, grid):
+        self.comm, self.device, self.grid = comm, device, grid
+        self.rank = comm.Get_rank()
+
+    def open(self, scene, allow_overlap: bool):
+        settings = {k: v for k, v in scene.run_settings.items() if k not in ("duration", "steps", "device")}
+        check_run_keys(settings, also=("allow_overlap",))  # (the local Simulations allow overlaps anyway)
+        return DistributedSimulation(self.comm, scene, grid=self.grid, device=self.device or "cpu",
+                                     dt=settings.get("dt"), dt_factor=settings.get("dt_factor"),
+                                     skin=settings.get("skin"))
+
+    def resume(self, checkpoint: Path, scene):
+        return DistributedSimulation.from_checkpoint(self.comm, scene, checkpoint, grid=self.grid,
+                                                     device=self.device or "cpu")
+
+    def dry_run_report(self, sim) -> str:
+        return dry_run_ranks(sim)
+
+
 def run_distributed_stages(scene, device, out_dir: Path, from_stage=None, progress: bool = True,
                            grid: str | None = None, dry_run: bool = False) -> int:
-    """A scene's ``[[stages]]`` on the ranks of MPI.COMM_WORLD (:func:`warpdem.stages.run_stages`)."""
+    """A scene's ``[[stages]]`` on the ranks of MPI.COMM_WORLD (:func:`warpdem.specimen.stages.run_stages`)."""
     from mpi4py import MPI
-
-    from ..stages import run_stages
 
     comm = MPI.COMM_WORLD
     if comm.Get_rank() != 0:  # every rank reaches the same measures and warnings: rank 0 speaks for all
-        import warnings
-
-        from ..errors import NumericalSafetyWarning
-
         warnings.filterwarnings("ignore", category=NumericalSafetyWarning)
     device = _rank_device(comm, device or scene.run_settings.get("device") or "cpu")
-    run_stages(scene, device, out_dir, from_stage=from_stage, progress=progress, comm=comm,
-               grid=parse_grid(grid, comm.Get_size()), dry_run=dry_run)
+    run_stages(scene, device, out_dir, from_stage=from_stage, progress=progress, dry_run=dry_run,
+               runner=OnRanks(comm, device, parse_grid(grid, comm.Get_size())))
     return 0
 
 
@@ -126,8 +152,6 @@ def run_distributed(scene, device, out_dir: Path, progress: bool = True, duratio
     """The distributed counterpart of ``cli.run_scene`` (same arguments, same files merged);
     ``grid``: ``"KXxKYxKZ"`` boxes (default: the grid that cuts the least area)."""
     from mpi4py import MPI
-
-    from .runner import DistributedSimulation
 
     comm = MPI.COMM_WORLD
     rank, ranks = comm.Get_rank(), comm.Get_size()
@@ -150,9 +174,6 @@ def run_distributed(scene, device, out_dir: Path, progress: bool = True, duratio
     path = out_dir / out.get("file", "results.h5")
     checkpoint = out_dir / out.get("checkpoint", "checkpoint.h5")
     if resume is None:
-        from ..budget import check_run_length
-        from ..timestep import time_step_limits
-
         dt = time_step_limits(scene).time_step(run.get("dt"), run.get("dt_factor"))
         check_run_length(scene, dt, steps if steps is not None else int(round(duration / dt)), yes)
         dist = DistributedSimulation(comm, scene, grid=boxes, device=device, dt=run.get("dt"),
@@ -170,8 +191,6 @@ def run_distributed(scene, device, out_dir: Path, progress: bool = True, duratio
         say(f"nothing to run: the checkpoint is at step {dist.step_count}, the run ends at step {total}")
         return 0
     if resume is not None:
-        from ..budget import check_run_length
-
         check_run_length(scene, dist.dt, remaining, yes)
     if dry_run:
         say(dry_run_ranks(dist, remaining))
@@ -239,8 +258,6 @@ def run_distributed(scene, device, out_dir: Path, progress: bool = True, duratio
     wall = comm.allreduce(_time.perf_counter() - t0, op=MPI.MAX)
     comm.Barrier()
     if rank == 0:
-        from ..output import read_results
-
         vtu = out_dir / out["vtu"] if out.get("vtu") else None  # written as the parts merge
         merged = merge_results(path.with_name(f"{path.stem}.parts.json"), path, vtu=vtu)
         last = read_results(merged)

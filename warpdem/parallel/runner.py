@@ -30,11 +30,19 @@ import time
 
 import numpy as np
 
-from ..timestep import time_step_limits
-from .decomposition import GridDecomposition, grid_shape, slabs
-from .exchange import GhostRefresh, RankReducer, exchange_ghosts, migrate, send_lists
-from .history import contact_history, empty_history, rows_of, set_contact_history
-from .whole_scene import WholeScene
+import warpdem as wd
+from warpdem.contact.timestep import time_step_limits
+from warpdem.engine.ghosts import RowPacker
+from warpdem.engine.model import load_units_of
+from warpdem.parallel.decomposition import GridDecomposition, grid_shape, slabs
+from warpdem.parallel.exchange import GhostRefresh, RankReducer, exchange_ghosts, migrate, send_lists
+from warpdem.parallel.fluid import replicated_fluid
+from warpdem.parallel.history import contact_history, empty_history, rows_of, set_contact_history
+from warpdem.parallel.parts import read_checkpoint
+from warpdem.parallel.specimen import DistributedSpecimen, cell_lengths, set_specimen_state, specimen_state
+from warpdem.parallel.whole_scene import WholeScene
+from warpdem.scene.scene import Particles
+from warpdem.specimen.box import default_max_speed
 
 FIELDS = ("position", "velocity", "angular_velocity")  # the motion every particle has
 ROTATION = ("orientation", "angular_momentum")  # and a superquadric scene's
@@ -107,7 +115,6 @@ class DistributedSimulation(WholeScene):
             everything["orientation"] = p.orientation.astype(np.float64)
             if angular_momenta is not None:
                 everything["angular_momentum"] = np.asarray(angular_momenta, dtype=np.float64).reshape(-1, 3)
-        from ..model import load_units_of
 
         # the wall loads' fixed point: the same on every rank, kept as the run started (a restart
         # after scale_radii passes them: the grown scene would give others)
@@ -118,13 +125,9 @@ class DistributedSimulation(WholeScene):
         self._specimen_state = specimen_state
         self._bounds_follow_cell()
         if scene.specimen_walls is not None or self.deforming:
-            from .specimen import DistributedSpecimen
-
             self.specimen = DistributedSpecimen(self)
         self.fluid = None
         if scene.fluid is not None:
-            from .fluid import replicated_fluid
-
             self.fluid = replicated_fluid(self.reducer, scene, self.dt, device)
             everything["external_force"] = (np.zeros((p.count, 3)) if external_force is None
                                              else np.asarray(external_force, dtype=np.float64).reshape(-1, 3))
@@ -139,7 +142,6 @@ class DistributedSimulation(WholeScene):
         """The run a distributed checkpoint (``path``, its index) holds, on this run's ranks
         (any number: a fresh decomposition) and ``grid``; ``scene`` is the checkpoint's scene
         (its particles' state is overwritten with the checkpoint's)."""
-        from .parts import read_checkpoint
 
         saved = read_checkpoint(path)
         for name in ("position", "velocity", "angular_velocity", "orientation", "radius"):
@@ -161,7 +163,6 @@ class DistributedSimulation(WholeScene):
 
     def _build(self, owned: dict, decomposition: GridDecomposition, history) -> None:
         """A fresh local Simulation of ``owned`` plus the ghosts ``decomposition`` gives them."""
-        import warpdem as wd
 
         rank = self.comm.Get_rank()
         self.decomposition = decomposition
@@ -204,7 +205,6 @@ class DistributedSimulation(WholeScene):
     def _local_scene(self, local: dict):
         """The scene with ``local``'s particles (owned, then ghosts), their values as they are (and
         a deforming cell as the bounds have it now)."""
-        from ..scene import Particles
 
         scene = copy.deepcopy(self.scene)
         if self.deforming:
@@ -220,15 +220,12 @@ class DistributedSimulation(WholeScene):
         """A deforming cell's cuts span the cell as the specimen's state has it (none yet: as the
         scene's domain)."""
         if self.deforming and self._specimen_state is not None:
-            from .specimen import cell_lengths
-
             self.bounds = (self.bounds[0], self.bounds[0] + cell_lengths(self._specimen_state))
 
     def _start_specimen(self) -> None:
         """The local Simulation's specimen, controlled over the ranks (``step`` sums the loads
         first): as the last local Simulation left it, or at the start with the whole scene's servo
         limit (the local scene's smallest particle and critical time step differ)."""
-        from .specimen import set_specimen_state
 
         self.sim.solver.specimen_controlled_outside = True
         self.sim.solver._invalidate()
@@ -239,8 +236,6 @@ class DistributedSimulation(WholeScene):
             self.sim.specimen.set_servo(max_strain_rate=self.sim.specimen.default_max_strain_rate(
                 self.scene, self.sim.overlap_warning))
         else:
-            from ..wall_control import default_max_speed
-
             self.sim.specimen.set_servo(max_speed=default_max_speed(self.scene, self.sim.overlap_warning))
 
     # ------------------------------------------------------------------ stepping
@@ -325,8 +320,6 @@ class DistributedSimulation(WholeScene):
             ghosts = self._refresh.exchange(np.zeros((0, self._refresh.width)))
         else:
             if self._packer is None:
-                from ..ghosts import RowPacker
-
                 self._packer = RowPacker(self.sim, self._refresh.send_rows, orientations=self.superquadrics)
             ghosts = self._refresh.exchange(self._packer())
         if self.ghost_count:
@@ -342,8 +335,6 @@ class DistributedSimulation(WholeScene):
 
     def _redecompose(self) -> None:
         if self.specimen is not None:
-            from .specimen import specimen_state
-
             self._specimen_state = specimen_state(self.sim)
             self._bounds_follow_cell()
         state = self._owned_state()

@@ -19,7 +19,8 @@ import json
 import numpy as np
 import warp as wp
 
-from ..wall_control import host_state, host_state_from_json, host_state_to_json, set_host_state
+from warpdem.analysis import love_weber_stress
+from warpdem.specimen.box import host_state, host_state_from_json, host_state_to_json, set_host_state
 
 # the model's arrays that are part of a specimen's state (names as a checkpoint's index has them)
 MODEL_ARRAYS = {"box": ("wall_origin", "wall_velocity"), "cell": ("cell",)}
@@ -98,7 +99,6 @@ class DistributedSpecimen:
     def stress_tensor(self, contacts: dict | None = None) -> np.ndarray:
         """The Love-Weber stress (3, 3) [Pa] over the cell or the box, as the one-rank
         ``stress_tensor``."""
-        from ..analysis import love_weber_stress
 
         run = self._run
         c = run.contacts() if contacts is None else contacts

@@ -13,15 +13,19 @@ read-out gathers the whole scene's contacts or state on every rank.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .. import readouts
-from ..errors import check_positive
-from ..model import particle_masses, particle_sizes, principal_inertia
-from ..simulation import DEFAULT_BLOCK_STEPS
+from warpdem import readouts
+from warpdem.errors import check_positive
+from warpdem.parallel.parts import write_checkpoint
+from warpdem.progress import ProgressBar
+from warpdem.scene.bodies import particle_masses, particle_sizes, principal_inertia
+from warpdem.scene.toml import scene_from_dict, scene_to_dict
+from warpdem.simulation import DEFAULT_BLOCK_STEPS
 
 
 @dataclass(frozen=True)
@@ -150,7 +154,6 @@ class WholeScene:
 
     def run(self, duration: float | None = None, steps: int | None = None, progress: bool = False) -> str:
         """Run for ``duration`` [s] (or ``steps``); returns a one-line report."""
-        from ..progress import ProgressBar
 
         if (duration is None) == (steps is None):
             raise ValueError("run: give exactly one of duration [s] or steps")
@@ -174,9 +177,6 @@ class WholeScene:
     def current_scene(self):
         """The whole scene as it stands now (``Simulation.current_scene``): the walls as a rank's
         local Simulation has them (every rank's are the same), the particles gathered."""
-        import copy
-
-        from ..scene_toml import scene_from_dict, scene_to_dict
 
         particles = copy.deepcopy(self.scene.particles)
         particles.position, particles.velocity = self.positions(), self.velocities()
@@ -196,7 +196,6 @@ class WholeScene:
 
     def save_checkpoint(self, path) -> None:
         """A distributed checkpoint (one part per rank plus the index ``path``) of this moment."""
-        from .parts import write_checkpoint
 
         write_checkpoint(self, Path(path), self.scene.source_text or "")
 
