@@ -1,10 +1,11 @@
-"""Ghost particles (Simulation(ghosts=G), the MPI issue's engine layer): read-only copies that
+"""Ghost particles (Simulation(part=RankPart(ghosts=G)), the MPI issue's engine layer): read-only copies that
 the step does not integrate but that act in the other particles' contacts."""
 
 import numpy as np
 import pytest
 
 import warpdem as wd
+from warpdem.simulation import RankPart
 from warpdem.scene.packing import lattice_positions
 
 R = 1e-3
@@ -34,7 +35,8 @@ def test_owned_particles_follow_the_full_run_when_the_ghosts_do():
     owned = pos[:, 0] < 0.006
     order = np.concatenate([np.flatnonzero(owned), np.flatnonzero(~owned)])  # owned first, then ghosts
     ghosts = int((~owned).sum())
-    part = wd.Simulation(_scene(pos[order], v[order]), device="cpu", ghosts=ghosts, safety_warnings=False,
+    part = wd.Simulation(_scene(pos[order], v[order]), device="cpu", part=RankPart(ghosts=ghosts),
+                         safety_warnings=False,
                          dt=full.dt, skin=full.skin)
     n_owned = len(order) - ghosts
     across = 0  # contacts between an owned particle and a ghost, summed over checks
@@ -58,7 +60,7 @@ def test_owned_particles_follow_the_full_run_when_the_ghosts_do():
 
 def test_ghosts_stay_where_they_are_put():
     pos, v = _pile_arrays()
-    sim = wd.Simulation(_scene(pos, v), device="cpu", ghosts=20, safety_warnings=False)
+    sim = wd.Simulation(_scene(pos, v), device="cpu", part=RankPart(ghosts=20), safety_warnings=False)
     before = sim.positions()[-20:]
     sim.step(300)
     assert np.array_equal(sim.positions()[-20:], before)
@@ -67,7 +69,7 @@ def test_ghosts_stay_where_they_are_put():
     with pytest.raises(ValueError, match="no ghosts"):
         wd.Simulation(_scene(pos, v), device="cpu", safety_warnings=False).set_ghost_states(pos, v, v)
     with pytest.raises(ValueError, match="ghosts = -1"):
-        wd.Simulation(_scene(pos, v), device="cpu", ghosts=-1)
+        wd.Simulation(_scene(pos, v), device="cpu", part=RankPart(ghosts=-1))
 
 
 def test_a_ghost_moved_into_reach_is_found():
@@ -76,7 +78,7 @@ def test_a_ghost_moved_into_reach_is_found():
     scene = wd.Scene(gravity=(0, 0, 0), precision="float64")
     scene.add_material("a", density=2500.0, young=5e7, poisson=0.25, friction=0.5, restitution=0.5)
     scene.add_spheres([[0.0, 0.0, 0.0], [0.01, 0.0, 0.0]], R, "a")  # owned, ghost 10 r apart
-    sim = wd.Simulation(scene, device="cpu", ghosts=1, safety_warnings=False)
+    sim = wd.Simulation(scene, device="cpu", part=RankPart(ghosts=1), safety_warnings=False)
     speed = 0.5  # m/s towards the owned sphere
     for k in range(1, 10**6):
         x = 0.01 - speed * k * sim.dt

@@ -4,6 +4,7 @@ import numpy as np
 from test_ghosts import R, _pile_arrays, _scene
 
 import warpdem as wd
+from warpdem.simulation import RankPart
 from warpdem.parallel.history import contact_history, set_contact_history
 
 
@@ -65,7 +66,7 @@ def test_superquadric_warm_starts_follow_the_particles_into_a_new_simulation(mon
 
     def restarted(with_history: bool):
         b = wd.Simulation(scene, device="cpu", safety_warnings=False, dt=a.dt, skin=a.skin, allow_overlap=True,
-                          global_ids=perm)  # a pair's warm start is relative to its lower id: the same ids
+                          part=RankPart(global_ids=perm))  # a pair's warm start is relative to its lower id: the same ids
         b.step_count = step_count
         if with_history:
             assert set_contact_history(b, history, ids=perm) > 5

@@ -4,8 +4,6 @@ turns every error into one paragraph with a documented exit code (--debug: the t
 
 import math
 import re
-import subprocess
-import sys
 
 import pytest
 from helpers import run_cli

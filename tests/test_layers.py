@@ -25,7 +25,7 @@ LAYERS = {
     # 3: the engine: model and state on the device, detection, the step, the solver, the specimen controls
     "warpdem.engine": 3, "warpdem.specimen.box": 3, "warpdem.specimen.cell": 3,
     # 4: the facade and what reads or writes it
-    "warpdem.simulation": 4, "warpdem.readouts": 4, "warpdem.safety": 4, "warpdem.io": 4, "coupling": 4,
+    "warpdem.simulation": 4, "warpdem.contact_reports": 4, "warpdem.readouts": 4, "warpdem.safety": 4, "warpdem.io": 4, "coupling": 4,
     # 5: workflows and applications
     "warpdem.specimen": 5, "warpdem.parallel": 5, "warpdem.apps": 5, "warpdem.__main__": 5, "warpdem": 5,
 }

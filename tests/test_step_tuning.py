@@ -5,6 +5,7 @@ import pytest
 from helpers import legacy_dt, periodic_gas
 
 import warpdem as wd
+from warpdem.simulation import RankPart
 from warpdem.engine.tuning import ENVIRONMENT_VARIABLE, StepTuning
 from warpdem.scene.packing import lattice_positions
 
@@ -120,7 +121,7 @@ def test_rows_by_id_make_the_force_sums_independent_of_the_particle_order(monkey
         original = wd.Simulation(pile, device="cpu", dt=legacy_dt(pile), safety_warnings=False)
         moved = _mixed_pile(order)
         moved.set_domain((-0.0173, -0.0091, -0.0127), (0.031, 0.029, 0.05))  # another cell grid
-        shuffled = wd.Simulation(moved, device="cpu", dt=legacy_dt(pile), safety_warnings=False, global_ids=order)
+        shuffled = wd.Simulation(moved, device="cpu", dt=legacy_dt(pile), safety_warnings=False, part=RankPart(global_ids=order))
         original.step(4000)
         shuffled.step(4000)
         assert original.solver.rebuild_count > 3 and len(original.contacts()["i"]) > 50

@@ -13,6 +13,7 @@ import pytest
 from helpers import RIGID, e_star_pair, hertz_impact, legacy_dt, track_contact
 
 import warpdem as wd
+from warpdem.simulation import RankPart
 from warpdem.scene.bodies import rotation_matrices
 from warpdem.scene.packing import random_orientations
 from warpdem.shapes.superquadric import shape as sq
@@ -323,7 +324,7 @@ def test_solver_study_settings_reach_the_kernels():
 
 def test_a_cluster_in_another_particle_order_follows_the_original_bitwise(monkeypatch):
     """A superquadric pair is solved once, from the side of its lower id in the whole scene
-    (``Simulation(global_ids=...)``, as an MPI rank's local part of a scene has them): the cluster
+    (``Simulation(part=RankPart(global_ids=...))``, as an MPI rank's local part of a scene has them): the cluster
     with its particles given in another order, rows sorted by those ids, follows the original
     bitwise (float64, friction, warm starts over rebuilds)."""
     import copy
@@ -340,7 +341,7 @@ def test_a_cluster_in_another_particle_order_follows_the_original_bitwise(monkey
     moved.particles.append(p.position[order], p.velocity[order], p.angular_velocity[order], p.radius[order],
                            p.material[order], p.shape[order], p.orientation[order])
     original = wd.Simulation(scene, device="cpu", dt=legacy_dt(scene), safety_warnings=False)
-    shuffled = wd.Simulation(moved, device="cpu", dt=legacy_dt(scene), safety_warnings=False, global_ids=order)
+    shuffled = wd.Simulation(moved, device="cpu", dt=legacy_dt(scene), safety_warnings=False, part=RankPart(global_ids=order))
     original.run(duration=0.1)
     shuffled.run(duration=0.1)
     assert original.solver.rebuild_count > 2 and original.kinetic_energy() < 0.9 * _cluster_energy()

@@ -3,7 +3,6 @@ of it; Cundall local damping."""
 
 import itertools
 import math
-import warnings
 
 import numpy as np
 import pytest

@@ -23,9 +23,9 @@ import math
 
 import numpy as np
 
+# the pair table's columns (warpdem.constants), also read from here by its users
 from warpdem.constants import (PAIR_DAMPING, PAIR_FRICTION, PAIR_PARAM_COUNT, PAIR_RESTITUTION,  # noqa: F401
-                               PAIR_ROLLING_FRICTION, PAIR_STIFFNESS_NORMAL, PAIR_STIFFNESS_TANGENTIAL,
-                               SPHERE_INERTIA_FACTOR, SPHERE_VOLUME_FACTOR, sphere_mass)
+                               PAIR_ROLLING_FRICTION, PAIR_STIFFNESS_NORMAL, PAIR_STIFFNESS_TANGENTIAL)
 from warpdem.scene.scene import Scene
 
 

@@ -1,7 +1,7 @@
 """The ghosts' state on the device: writing what arrives (``Simulation.set_ghost_states``,
 :class:`GhostWriter`) and packing what a rank sends (:class:`RowPacker`).
 
-A ghost is a read-only copy of a particle another MPI rank integrates (``Simulation(ghosts=G)``:
+A ghost is a read-only copy of a particle another MPI rank integrates (``Simulation(part=RankPart(ghosts=G))``:
 the scene's last G particles). After each step its owner's new state (and a superquadric's
 orientation) arrives on the host in scene order; one kernel over the particles writes it into
 the sorted state (a ghost's sorted slot is wherever the last rebuild put it) and raises the
@@ -68,7 +68,7 @@ def set_ghost_states(sim, positions, velocities, angular_velocities, orientation
     """See :meth:`warpdem.Simulation.set_ghost_states`."""
     m = sim.model
     if not m.config.ghosts:
-        raise ValueError("set_ghost_states: this Simulation has no ghosts (Simulation(..., ghosts=G))")
+        raise ValueError("set_ghost_states: this Simulation has no ghosts (Simulation(..., part=RankPart(ghosts=G)))")
     if m.config.superquadrics and orientations is None:
         raise ValueError("set_ghost_states: superquadric ghosts need their orientations")
     writer = getattr(sim, "_ghost_writer", None)

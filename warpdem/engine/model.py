@@ -15,11 +15,10 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
-from warpdem.constants import PAIR_FRICTION, PAIR_PARAM_COUNT, SPHERE_INERTIA_FACTOR, sphere_mass
+from warpdem.constants import PAIR_FRICTION, PAIR_PARAM_COUNT
 from warpdem.contact.laws import KernelConfig
 from warpdem.contact.params import pair_table
-from warpdem.scene.bodies import (angular_momentum, particle_masses, particle_sizes, principal_inertia,  # noqa: F401
-                                  rotation_matrices)
+from warpdem.scene.bodies import angular_momentum
 from warpdem.scene.scene import Scene
 from warpdem.shapes.superquadric import shape as sq
 

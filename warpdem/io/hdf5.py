@@ -9,17 +9,16 @@ leaves a file holding every completed snapshot (and it can be read while the run
 from __future__ import annotations
 
 import json
-import os
-from contextlib import contextmanager
 from pathlib import Path
 
 import h5py
 import numpy as np
 
 from warpdem._version import __version__
-from warpdem.io.results import (CONTACT_FIELDS, FORMAT,  # noqa: F401  (the format, read there); noqa: F401
-                                FORMAT_VERSION, complete_snapshots, open_results, read_fixed_part, read_results,
-                                repair_results)
+# the format and the reader (warpdem.io.results), also read from here as the one results module
+from warpdem.io.results import CONTACT_FIELDS, FORMAT, FORMAT_VERSION  # noqa: F401
+from warpdem.io.results import complete_snapshots, open_results, read_fixed_part, read_results  # noqa: F401
+from warpdem.io.results import repair_results  # noqa: F401
 from warpdem.io.vtu import VTUWriter
 
 

@@ -2,7 +2,7 @@
 and mesh walls, a specimen box, a pore fluid).
 
 Every rank builds the same global Scene; rank r integrates the particles of its box (a local
-:class:`warpdem.Simulation` whose last particles are ghosts, see ``Simulation(ghosts=...)``).
+:class:`warpdem.Simulation` whose last particles are ghosts, see ``Simulation(part=RankPart(ghosts=...))``).
 Each step:
 
 1. every rank steps its local Simulation once (with a fluid, at each coupling step first the
@@ -31,6 +31,7 @@ import time
 import numpy as np
 
 import warpdem as wd
+from warpdem.simulation import RankPart
 from warpdem.contact.timestep import time_step_limits
 from warpdem.engine.ghosts import RowPacker
 from warpdem.engine.model import load_units_of
@@ -179,8 +180,8 @@ class DistributedSimulation(WholeScene):
         self.sim = None  # a rank whose box holds no particle (nor ghost) still takes part in the exchanges
         if len(self.ids):
             self.sim = wd.Simulation(self._local_scene(local), device=self.device, dt=self.dt, skin=self.skin,
-                                     allow_overlap=True, ghosts=self.ghost_count, safety_warnings=False,
-                                     global_ids=self.ids, couple_fluid=False, load_units=self.load_units)
+                                     allow_overlap=True, safety_warnings=False, load_units=self.load_units,
+                                     part=RankPart(ghosts=self.ghost_count, global_ids=self.ids, couple_fluid=False))
             if "external_force" in owned:  # the fluid's force, held until the next coupling step (scene order)
                 held = np.zeros((len(self.ids), 3))
                 held[:self.owned_count] = owned["external_force"]

@@ -3,10 +3,15 @@ rotation matrices of orientations, kinetic energy and angular momentum."""
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from warpdem.constants import SPHERE_INERTIA_FACTOR, sphere_mass
 from warpdem.shapes.superquadric import shape as sq
+
+if TYPE_CHECKING:
+    from warpdem.scene.scene import Scene
 
 
 def rotation_matrices(q: np.ndarray) -> np.ndarray:
