@@ -18,7 +18,7 @@ LAYERS = {
     # 1: the host description, NumPy only (never warp)
     "warpdem.analysis": 1, "warpdem.scene": 1, "warpdem.shapes.superquadric.shape": 1,
     "warpdem.walls.mesh.io": 1, "warpdem.walls.mesh.shapes": 1, "warpdem.contact.params": 1,
-    "warpdem.contact.timestep": 1,
+    "warpdem.contact.timestep": 1, "warpdem.contact.law": 1,
     # 2: Warp function factories (warp and layers 0-1's constants; never a Scene)
     "warpdem.contact": 2, "warpdem.shapes": 2, "warpdem.walls": 2, "warpdem.engine.status": 2,
     "warpdem.shapes.superquadric.pair_pass": 3,  # (the superquadric pair solve's kernels, tuned like the step's)

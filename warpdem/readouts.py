@@ -13,6 +13,7 @@ import warnings
 import numpy as np
 
 from warpdem.analysis import love_weber_stress
+from warpdem.contact.law import law_of
 from warpdem.errors import NumericalSafetyWarning, SimulationError, check_positive
 from warpdem.scene.bodies import kinetic_energy, rotation_matrices
 
@@ -138,7 +139,7 @@ def elastic_energy(c: dict, law: str) -> float:
     """The elastic energy of the contacts' normal springs [J]: Hertz 2/5 F delta, linear
     1/2 F delta (F the normal force, whose dashpot part vanishes at rest; the tangential springs'
     share, at most of the order of mu^2 of it, is left out)."""
-    share = 0.4 if law == "hertz_mindlin" else 0.5
+    share = law_of(law).elastic_energy_share
     return float(share * (np.maximum(c["normal_force"], 0.0) * c["overlap"]).sum())
 
 

@@ -38,6 +38,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from warpdem.contact.law import law_of
 from warpdem.contact.params import PAIR_DAMPING, PAIR_RESTITUTION, PAIR_STIFFNESS_NORMAL, damping_ratio, pair_table
 from warpdem.contact.timestep import time_step_limits
 from warpdem.errors import NumericalSafetyWarning
@@ -62,15 +63,12 @@ def effective_restitution(law: str, restitution: float, clip: bool = True, steps
     are speed independent, so one integration serves every impact. Unclipped it returns the
     request (to the integration's 1e-4); clipped, more where damping is strong."""
     beta = damping_ratio(restitution)
-    hertz = law == "hertz_mindlin"
-    c = (2.0 * math.sqrt(5.0 / 6.0) if hertz else 2.0) * beta
-    dt = (10.0 if hertz else 3.0 * math.pi) / steps
+    contact_law = law_of(law)
+    c = contact_law.damping_factor * beta
+    dt = contact_law.restitution_time_span / steps
     x, v = 0.0, 1.0
     for _ in range(4 * steps):
-        if hertz:
-            f = x**1.5 + c * math.sqrt(1.5 * math.sqrt(max(x, 0.0))) * v
-        else:
-            f = x + c * v
+        f = contact_law.restitution_force(x, v, c)
         if clip and f <= 0.0 and v < 0.0:
             return -v  # released: it leaves at its present speed
         v -= max(f, 0.0) * dt if clip else f * dt
@@ -156,21 +154,14 @@ def _collision(law: str, stiffness: float, m_eff: float, r_eff: float, v: float)
     """(duration [s], largest overlap [m]) of an undamped collision at approach speed v."""
     if v <= 0:
         return math.inf, 0.0
-    if law == "hertz_mindlin":
-        e_star = stiffness
-        overlap = (15.0 * m_eff * v * v / (16.0 * e_star * math.sqrt(r_eff))) ** 0.4
-        duration = 2.868 * (m_eff * m_eff / (r_eff * e_star * e_star * v)) ** 0.2
-        return duration, overlap
-    return math.pi * math.sqrt(m_eff / stiffness), v * math.sqrt(m_eff / stiffness)
+    return law_of(law).collision(stiffness, m_eff, r_eff, v)
 
 
 def _resting_overlap(law: str, stiffness: float, mass: float, radius: float, g: float) -> float:
     """Overlap of a particle resting on a wall under its weight m g [m]."""
     if g <= 0:
         return 0.0
-    if law == "hertz_mindlin":
-        return (3.0 * mass * g / (4.0 * stiffness * math.sqrt(radius))) ** (2.0 / 3.0)
-    return mass * g / stiffness
+    return law_of(law).overlap_under(mass * g, stiffness, radius)
 
 
 def impact_speed(sim) -> float:

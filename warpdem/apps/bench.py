@@ -21,6 +21,7 @@ import numpy as np
 import warp as wp
 
 import warpdem as wd
+from warpdem.contact.law import LAWS
 from warpdem.scene.packing import lattice_positions, random_orientations, volume_uniform_radii
 from warpdem.shapes.superquadric import shape as sq
 
@@ -158,7 +159,7 @@ def add_arguments(p) -> None:
     p.add_argument("--settle-time", type=float, default=None,
                    help="untimed settling first [s of simulated time] (default: until the top layer has landed)")
     p.add_argument("--precision", nargs="+", default=["float32"], choices=["float32", "float64"])
-    p.add_argument("--law", nargs="+", default=["hertz_mindlin"], choices=["hertz_mindlin", "linear"])
+    p.add_argument("--law", nargs="+", default=["hertz_mindlin"], choices=list(LAWS))
     p.add_argument("--friction", nargs="+", type=float, default=[0.5],
                    help="friction coefficients (0: the kernels carry no tangential history)")
     p.add_argument("--rolling", nargs="+", default=["none"], choices=["none", "constant_torque"])

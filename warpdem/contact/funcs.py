@@ -14,6 +14,7 @@ from collections import namedtuple
 import warp as wp
 
 from warpdem.constants import PAIR_DAMPING, PAIR_PARAM_COUNT, SPHERE_INERTIA_FACTOR, SPHERE_VOLUME_FACTOR
+from warpdem.contact.law import law_of
 from warpdem.contact.laws import KernelConfig, make_contact_law
 from warpdem.shapes.superquadric.forces import make_superquadric_forces
 from warpdem.walls.mesh.kernels import make_mesh_contacts
@@ -28,6 +29,7 @@ def make_contact_funcs(cfg: KernelConfig) -> ContactFuncs:
     vec3 = wp.types.vector(3, ft)
     params_t = wp.types.vector(PAIR_PARAM_COUNT, ft)
     quat = wp.types.quaternion(ft)
+    servo_factor = law_of(cfg.law).servo_stiffness_factor  # dF/d delta = factor x F / delta
     contact = make_contact_law(cfg)
     px, py, pz = cfg.periodic
     sq = cfg.superquadrics
@@ -208,8 +210,8 @@ def make_contact_funcs(cfg: KernelConfig) -> ContactFuncs:
         stiffness = ft(0.0)
         if delta > ft(0.0):
             stiffness = wp.max(fn, ft(0.0)) / delta
-            if wp.static(cfg.law == "hertz_mindlin"):
-                stiffness = ft(1.5) * stiffness
+            if wp.static(servo_factor != 1.0):
+                stiffness = ft(servo_factor) * stiffness
         return stiffness, p[PAIR_DAMPING] * wp.sqrt(stiffness * m_eff)
 
     @wp.func

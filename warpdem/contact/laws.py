@@ -52,6 +52,38 @@ class KernelConfig:
     ghosts: bool = False  # the last particles are ghosts: read-only copies, not integrated (warpdem.parallel)
 
 
+def hertz_elastic(ft, params_t):
+    """Hertz-Mindlin (warpdem.contact.law.hertz_mindlin): F = 4/3 E* sqrt(R* delta) delta,
+    k_n = 2 E* sqrt(R* delta), k_t = 8 G* sqrt(R* delta)."""
+
+    @wp.func
+    def elastic(delta: ft, r_eff: ft, p: params_t):
+        root = wp.sqrt(r_eff * delta)
+        e_star = p[PAIR_STIFFNESS_NORMAL]
+        return (
+            ft(4.0 / 3.0) * e_star * root * delta,
+            ft(2.0) * e_star * root,
+            ft(8.0) * p[PAIR_STIFFNESS_TANGENTIAL] * root,
+        )
+
+    return elastic
+
+
+def linear_elastic(ft, params_t):
+    """Linear spring (warpdem.contact.law.linear): F = k_n delta, k_n, k_t."""
+
+    @wp.func
+    def elastic(delta: ft, r_eff: ft, p: params_t):
+        kn = p[PAIR_STIFFNESS_NORMAL]
+        return kn * delta, kn, p[PAIR_STIFFNESS_TANGENTIAL]
+
+    return elastic
+
+
+# each law's elastic force as a Warp function, by the name of its host module in contact/law/
+ELASTIC = {"hertz_mindlin": hertz_elastic, "linear": linear_elastic}
+
+
 def make_contact_law(cfg: KernelConfig):
     """Build ``contact(n, delta, r_eff, m_eff, i_eff, v_rel, w_rel, spring, params, dt)``.
 
@@ -61,23 +93,8 @@ def make_contact_law(cfg: KernelConfig):
     ft = cfg.float_type
     vec3 = wp.types.vector(3, ft)
     params_t = wp.types.vector(PAIR_PARAM_COUNT, ft)
-    hertz = cfg.law == "hertz_mindlin"
     constant_torque = cfg.rolling == "constant_torque"
-
-    @wp.func
-    def stiffnesses(delta: ft, r_eff: ft, p: params_t):
-        # (elastic normal force, normal contact stiffness, tangential stiffness)
-        if wp.static(hertz):
-            root = wp.sqrt(r_eff * delta)
-            e_star = p[PAIR_STIFFNESS_NORMAL]
-            return (
-                ft(4.0 / 3.0) * e_star * root * delta,
-                ft(2.0) * e_star * root,
-                ft(8.0) * p[PAIR_STIFFNESS_TANGENTIAL] * root,
-            )
-        else:
-            kn = p[PAIR_STIFFNESS_NORMAL]
-            return kn * delta, kn, p[PAIR_STIFFNESS_TANGENTIAL]
+    stiffnesses = ELASTIC[cfg.law](ft, params_t)  # (elastic normal force, normal stiffness, tangential stiffness)
 
     @wp.func
     def tangential(n: vec3, v_t: vec3, spring: vec3, kt: ft, ct: ft, fn: ft, mu: ft, dt: ft):

@@ -26,6 +26,7 @@ import numpy as np
 # the pair table's columns (warpdem.constants), also read from here by its users
 from warpdem.constants import (PAIR_DAMPING, PAIR_FRICTION, PAIR_PARAM_COUNT, PAIR_RESTITUTION,  # noqa: F401
                                PAIR_ROLLING_FRICTION, PAIR_STIFFNESS_NORMAL, PAIR_STIFFNESS_TANGENTIAL)
+from warpdem.contact.law import law_of
 from warpdem.scene.scene import Scene
 
 
@@ -40,6 +41,7 @@ def damping_ratio(restitution: float) -> float:
 def pair_table(scene: Scene) -> np.ndarray:
     """Contact parameters for every ordered pair of materials, shape (M, M, PAIR_PARAM_COUNT)."""
     mats = list(scene.materials.values())
+    law = law_of(scene.contact)
     table = np.zeros((len(mats), len(mats), PAIR_PARAM_COUNT))
     for ia, a in enumerate(mats):
         for ib, b in enumerate(mats):
@@ -54,29 +56,12 @@ def pair_table(scene: Scene) -> np.ndarray:
                 restitution = restitution if over.restitution is None else over.restitution
                 kn_override = over.normal_stiffness
             row = table[ia, ib]
-            if scene.contact == "hertz_mindlin":
-                if None in (a.young, a.poisson, b.young, b.poisson):
-                    continue  # unused pair with incomplete data; Scene.validate guards used ones
-                row[PAIR_STIFFNESS_NORMAL] = 1.0 / ((1 - a.poisson**2) / a.young + (1 - b.poisson**2) / b.young)
-                row[PAIR_STIFFNESS_TANGENTIAL] = 1.0 / (
-                    2 * (2 - a.poisson) * (1 + a.poisson) / a.young + 2 * (2 - b.poisson) * (1 + b.poisson) / b.young
-                )
-                row[PAIR_DAMPING] = 2.0 * math.sqrt(5.0 / 6.0) * damping_ratio(restitution)
-            else:
-                if a.normal_stiffness is None or b.normal_stiffness is None:
-                    continue
-                kn = kn_override or _series(a.normal_stiffness, b.normal_stiffness)
-                ratio = _series(a.stiffness_ratio * a.normal_stiffness, b.stiffness_ratio * b.normal_stiffness) / _series(
-                    a.normal_stiffness, b.normal_stiffness
-                )
-                row[PAIR_STIFFNESS_NORMAL] = kn
-                row[PAIR_STIFFNESS_TANGENTIAL] = ratio * kn
-                row[PAIR_DAMPING] = 2.0 * damping_ratio(restitution)
+            stiffness = law.pair_stiffness(a, b, kn_override)
+            if stiffness is None:
+                continue  # an unused pair with incomplete data; Scene.validate guards the used ones
+            row[PAIR_STIFFNESS_NORMAL], row[PAIR_STIFFNESS_TANGENTIAL] = stiffness
+            row[PAIR_DAMPING] = law.damping_factor * damping_ratio(restitution)
             row[PAIR_FRICTION] = friction
             row[PAIR_ROLLING_FRICTION] = rolling
             row[PAIR_RESTITUTION] = restitution
     return table
-
-
-def _series(ka: float, kb: float) -> float:
-    return 2.0 * ka * kb / (ka + kb)

@@ -41,8 +41,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from warpdem.contact.params import (PAIR_DAMPING, PAIR_FRICTION, PAIR_STIFFNESS_NORMAL, PAIR_STIFFNESS_TANGENTIAL,
-                                    pair_table)
+from warpdem.contact.law import law_of
+from warpdem.contact.params import PAIR_DAMPING, PAIR_FRICTION, pair_table
 from warpdem.errors import check_positive, check_range
 from warpdem.scene.bodies import particle_masses, particle_sizes, principal_inertia
 from warpdem.scene.scene import Scene
@@ -159,13 +159,9 @@ def _contact(scene: Scene, row, a: _Body, b: _Body | None, overlap_ratio: float)
     """(k_n, k_t, c_n, c_t) [N/m, N s/m] of a contact of a with b (None: a wall) at the reference
     overlap; k_t = c_t = 0 without friction (no tangential spring)."""
     m_eff = a.mass if b is None else a.mass * b.mass / (a.mass + b.mass)
-    if scene.contact == "hertz_mindlin":
-        r_eff = a.radius if b is None else a.radius * b.radius / (a.radius + b.radius)
-        delta = overlap_ratio * (a.size if b is None else min(a.size, b.size))
-        root = math.sqrt(r_eff * delta)
-        kn, kt = 2.0 * row[PAIR_STIFFNESS_NORMAL] * root, 8.0 * row[PAIR_STIFFNESS_TANGENTIAL] * root
-    else:
-        kn, kt = row[PAIR_STIFFNESS_NORMAL], row[PAIR_STIFFNESS_TANGENTIAL]
+    r_eff = a.radius if b is None else a.radius * b.radius / (a.radius + b.radius)
+    delta = overlap_ratio * (a.size if b is None else min(a.size, b.size))
+    kn, kt = law_of(scene.contact).stiffness_at(row, r_eff, delta)
     if row[PAIR_FRICTION] <= 0.0:
         kt = 0.0
     damping = float(row[PAIR_DAMPING])
@@ -268,11 +264,7 @@ def wall_speed_limit(scene: Scene, overlap_ratio: float = REFERENCE_OVERLAP) -> 
             (table[a.material, b.material], a.mass * b.mass / (a.mass + b.mass), a.radius * b.radius / (a.radius + b.radius))
             for b in bodies]
         for row, m_eff, r_eff in struck:
-            if scene.contact == "hertz_mindlin":
-                v = math.sqrt(16.0 * row[PAIR_STIFFNESS_NORMAL] * math.sqrt(r_eff) * delta**2.5 / (15.0 * m_eff))
-            else:
-                v = delta * math.sqrt(row[PAIR_STIFFNESS_NORMAL] / m_eff)
-            speed = min(speed, v)
+            speed = min(speed, law_of(scene.contact).impact_speed_for(row, m_eff, r_eff, delta))
     return speed
 
 
@@ -281,7 +273,7 @@ def rayleigh_time_step(scene: Scene) -> float | None:
     particle of each material [s] (R: radius, or a superquadric's smallest half-axis); None for
     the linear law. The usual reference of DEM codes (which take 0.1-0.4 of it); a wave-speed
     estimate, not the stability limit of a damped packing."""
-    if scene.contact != "hertz_mindlin":
+    if not law_of(scene.contact).rayleigh_time:
         return None
 
     p = scene.particles

@@ -16,9 +16,9 @@ import numpy as np
 
 from warpdem._version import __version__
 # the format and the reader (warpdem.io.results), also read from here as the one results module
-from warpdem.io.results import CONTACT_FIELDS, FORMAT, FORMAT_VERSION  # noqa: F401
-from warpdem.io.results import complete_snapshots, open_results, read_fixed_part, read_results  # noqa: F401
 from warpdem.io.results import repair_results  # noqa: F401
+from warpdem.io.results import (CONTACT_FIELDS, FORMAT, FORMAT_VERSION, complete_snapshots, open_results,  # noqa: F401
+                                read_fixed_part, read_results)
 from warpdem.io.vtu import VTUWriter
 
 

@@ -31,7 +31,6 @@ import time
 import numpy as np
 
 import warpdem as wd
-from warpdem.simulation import RankPart
 from warpdem.contact.timestep import time_step_limits
 from warpdem.engine.ghosts import RowPacker
 from warpdem.engine.model import load_units_of
@@ -43,6 +42,7 @@ from warpdem.parallel.parts import read_checkpoint
 from warpdem.parallel.specimen import DistributedSpecimen, cell_lengths, set_specimen_state, specimen_state
 from warpdem.parallel.whole_scene import WholeScene
 from warpdem.scene.scene import Particles
+from warpdem.simulation import RankPart
 from warpdem.specimen.box import default_max_speed
 
 FIELDS = ("position", "velocity", "angular_velocity")  # the motion every particle has

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from warpdem.contact.law import LAWS, law_of
 from warpdem.errors import check_choice, check_flag, check_positive, check_range, check_vector3, check_vectors
 from warpdem.scene.entities import (Domain, Material, MeshWall, PairOverride, Particles, Plane,  # noqa: F401
                                     SuperquadricShape)
@@ -21,7 +22,7 @@ from warpdem.scene.fluid_spec import make_fluid_spec
 from warpdem.shapes.superquadric import shape as sq
 from warpdem.walls.mesh.io import load_mesh, mesh_from_arrays, placement_matrix
 
-CONTACT_LAWS = ("hertz_mindlin", "linear")
+CONTACT_LAWS = tuple(LAWS)  # the registered laws (warpdem.contact.law)
 ROLLING_MODELS = ("none", "constant_torque")
 PRECISIONS = ("float32", "float64")
 
@@ -385,14 +386,10 @@ class Scene:
         names = list(self.materials)
         for k in sorted(used):
             m = self.materials[names[k]]
-            if self.contact == "hertz_mindlin":
-                for fld, unit in (("young", "Pa"), ("poisson", "-")):
-                    if getattr(m, fld) is None:
-                        raise ValueError(
-                            f"material {m.name!r} {fld} = None: contact='hertz_mindlin' needs it [{unit}]"
-                        )
-            elif m.normal_stiffness is None:
-                raise ValueError(f"material {m.name!r} normal_stiffness = None: contact='linear' needs it [N/m]")
+            law = law_of(self.contact)
+            for fld, unit in law.material_fields:
+                if getattr(m, fld) is None:
+                    raise ValueError(f"material {m.name!r} {fld} = None: contact={law.name!r} needs it [{unit}]")
         x = self.particles.position
         for w, plane in enumerate(self.planes):
             dist = (x - np.asarray(plane.point)) @ np.asarray(plane.normal)

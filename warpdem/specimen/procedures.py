@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from warpdem import analysis, readouts
+from warpdem.contact.law import law_of
 from warpdem.contact.params import PAIR_STIFFNESS_NORMAL, pair_table
 from warpdem.errors import NumericalSafetyWarning, check_positive
 
@@ -186,10 +187,7 @@ def expected_overlap_ratio(sim, stress: float) -> tuple[float, float]:
     row = pair_table(sim.scene)[k, k]
     d = float(np.mean(2.0 * p.radius))
     force = np.pi * d * d * stress / 3.0
-    if sim.scene.contact == "hertz_mindlin":
-        overlap = (3.0 * force / (4.0 * row[PAIR_STIFFNESS_NORMAL] * np.sqrt(d / 4.0))) ** (2.0 / 3.0)
-    else:
-        overlap = force / row[PAIR_STIFFNESS_NORMAL]
+    overlap = law_of(sim.scene.contact).overlap_under(force, row[PAIR_STIFFNESS_NORMAL], d / 4.0)
     mean = overlap / (0.5 * d)
     return mean, 4.0 * mean
 
