@@ -75,7 +75,7 @@ class NeighborList:
     ``neighbor[k, i]`` is the sorted index of i's k-th neighbour (k < ``count[i]``), ``spring[k, i]``
     that pair's tangential spring [m], ``wall_spring[w, i]`` the spring of i against wall w (with
     mesh walls, rows from ``model.wall_count`` on are the mesh contact slots of
-    :mod:`warpdem.mesh_kernels`; ``mesh_candidate[k, i]`` are i's candidate triangles), and
+    :mod:`warpdem.walls.mesh.kernels`; ``mesh_candidate[k, i]`` are i's candidate triangles), and
     (superquadric scenes only) ``warm_start[k, i]`` the pair's last midway point relative to the
     centre of the pair's lower-id particle [m] (0: none).
     """

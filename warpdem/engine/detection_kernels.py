@@ -24,7 +24,7 @@ def detection_kernels(ft, periodic: tuple, superquadrics: bool = False, deformin
     and whether the periodic cell deforms (its lengths then come from ``cell[0]`` on the device;
     the grid keeps its cell counts, each cell L / dims). ``touching_first``: each row lists the
     pairs touching at the rebuild (bounding spheres overlapping) before the others, so that the
-    lanes of a GPU warp take their contact branches at the same entries (see step_tuning.py).
+    lanes of a GPU warp take their contact branches at the same entries (see engine/tuning.py).
     ``rows_by_id`` (instead): each row sorted by the partners' particle ids, so that a particle sums
     its contact forces in an order that does not depend on where the particles sit in memory."""
     if rows_by_id:

@@ -38,7 +38,7 @@ class Solver:
         rebuild_every_step: rebuild the list before every step (for tests of the rebuild logic).
         tuning: how the step kernel is compiled and launched (the same physics, bitwise but for
             the list order's round-off; default: the measured best, with ``WARPDEM_STEP_TUNING``
-            applied - see :mod:`warpdem.step_tuning`).
+            applied - see :mod:`warpdem.engine.tuning`).
     """
 
     def __init__(self, model: Model, state: State, dt: float, skin: float, block_steps: int = 64,
@@ -72,11 +72,11 @@ class Solver:
         self.neighbors.clock, self.neighbors.dt = self.clock, self.dt  # a rebuild places the meshes at its step
         self.step_kernel, self.evaluate_kernel = step_kernels(model.config, self.tuning)
         self.pair_pass = make_superquadric_pass(model.config, self.tuning) if model.config.superquadrics else None
-        # (x, y, z, r) of each parity's state for the step's neighbour reads (step_tuning.py)
+        # (x, y, z, r) of each parity's state for the step's neighbour reads (engine/tuning.py)
         packed_count = model.particle_count if self.tuning.packed_gather else 1
         vec4 = wp.types.vector(4, model.config.float_type)
         self._packed = [wp.zeros(packed_count, dtype=vec4, device=dev) for _ in range(2)]
-        # (v, w) of each parity's state, two 4-vectors a particle (step_tuning.py)
+        # (v, w) of each parity's state, two 4-vectors a particle (engine/tuning.py)
         motion_count = 2 * model.particle_count if self.tuning.packed_motion else 1
         self._motion = [wp.zeros(motion_count, dtype=vec4, device=dev) for _ in range(2)]
         # the specimen box's servo state (None without one); its kernel runs after every step

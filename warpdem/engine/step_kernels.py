@@ -15,9 +15,9 @@ the same forces without committing anything, for reports.
 
 With superquadrics (``cfg.superquadrics``) every particle also has a shape (-1: sphere); pairs of
 two spheres keep the sphere path in the step kernel. Every other pair is solved once per step by
-the pair pass of :mod:`warpdem.superquadric_pass`, launched before the step kernel, which writes
+the pair pass of :mod:`warpdem.shapes.superquadric.pair_pass`, launched before the step kernel, which writes
 both rows' force, torque, spring and warm start (the step kernel sums them); superquadric-wall contacts go through
-:mod:`warpdem.superquadric_forces` in the step kernel, and superquadrics rotate by their angular
+:mod:`warpdem.shapes.superquadric.forces` in the step kernel, and superquadrics rotate by their angular
 momentum. Sphere-only scenes compile none of it.
 """
 
@@ -39,7 +39,7 @@ from warpdem.walls.mesh.kernels import MESH_SLOTS, make_mesh_contacts
 @functools.cache
 def step_kernels(cfg: KernelConfig, tuning: StepTuning = StepTuning()):
     """The step and evaluate kernels for one scene configuration (the step compiled as ``tuning``
-    says: see :mod:`warpdem.step_tuning`)."""
+    says: see :mod:`warpdem.engine.tuning`)."""
     ft = cfg.float_type
     vec3 = wp.types.vector(3, ft)
     vec4 = wp.types.vector(4, ft)
@@ -183,7 +183,7 @@ def step_kernels(cfg: KernelConfig, tuning: StepTuning = StepTuning()):
         load_stress = vec3(ft(0.0))
         load_stiffness = vec3(ft(0.0))
         load_damping = vec3(ft(0.0))
-        # which springs can be non-zero: see contact_masks.py
+        # which springs can be non-zero: see contact/masks.py
         was = wp.uint32(0)
         now = wp.uint32(0)
         if wp.static(cfg.friction):
@@ -195,7 +195,7 @@ def step_kernels(cfg: KernelConfig, tuning: StepTuning = StepTuning()):
             j = neighbor[k, i]
             if wp.static(sq):
                 if shape_i >= 0 or shape[j] >= 0:
-                    # solved by the pair pass (superquadric_pass.py) for both rows; its spring is already written
+                    # solved by the pair pass (shapes/superquadric/pair_pass.py) for both rows; its spring is already written
                     force = force + pair_force[k, i]
                     torque = torque + pair_torque[k, i]
                     if wp.static(cfg.friction):

@@ -21,7 +21,7 @@ Between two rebuilds no particle moves more than skin / 2, so the ghosts chosen 
 2 r_max + skin of a box hold every partner its particles can touch before the next one: the
 result is the single-rank run's to round-off (each particle's force sum sees the same partners
 in another order), and bitwise with rows sorted by particle id (``rows_by_id`` in
-:mod:`warpdem.step_tuning`). Host transfers every step: a correctness layer, not yet a fast one.
+:mod:`warpdem.engine.tuning`). Host transfers every step: a correctness layer, not yet a fast one.
 """
 
 import copy

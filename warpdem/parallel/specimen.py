@@ -10,8 +10,8 @@ rank moves the walls, or strains the cell, as one rank would, bit for bit. At a
 re-decomposition the specimen's whole state (:func:`specimen_state`: the control's device
 arrays, the wall planes or the cell's lengths and rates, and the host settings) passes from each
 rank's old local Simulation to its new one. :class:`DistributedSpecimen` is
-``DistributedSimulation.specimen``: the methods of :class:`warpdem.wall_control.SpecimenBox` or
-:class:`warpdem.cell_control.PeriodicCell`, called on every rank alike.
+``DistributedSimulation.specimen``: the methods of :class:`warpdem.specimen.box.SpecimenBox` or
+:class:`warpdem.specimen.cell.PeriodicCell`, called on every rank alike.
 """
 
 import json

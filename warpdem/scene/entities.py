@@ -15,7 +15,7 @@ class Material:
     ``young`` [Pa] and ``poisson`` [-] serve the Hertz-Mindlin law; ``normal_stiffness`` [N/m] and
     ``stiffness_ratio`` (kt/kn) serve the linear law. ``density`` [kg/m^3] is needed only for
     particle materials. ``friction``, ``rolling_friction`` [-] and ``restitution`` [-] are
-    mixed between two materials by the rule in :func:`warpdem.contact_params.mix` unless
+    mixed between two materials by the rule in :func:`warpdem.contact.params.mix` unless
     :meth:`Scene.set_pair` overrides them. ``fixed``: particles of this material never move (a
     fixed bed, an obstacle); contacts and fluid forces still act on them and are reported, and
     their own mass enters the contact's effective mass as a free particle's would.

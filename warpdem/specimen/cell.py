@@ -173,7 +173,7 @@ class PeriodicCell:
     def default_max_strain_rate(self, scene, overlap_warning: float) -> float:
         """The servo's default strain-rate limit [1/s] for a (whole) scene: two grains closing at
         it across the whole cell overlap by a fifth of ``overlap_warning`` at most
-        (:func:`warpdem.wall_control.default_max_speed` over the shortest cell length), within the
+        (:func:`warpdem.specimen.box.default_max_speed` over the shortest cell length), within the
         between-block grid check's limit."""
         return min(default_max_speed(scene, overlap_warning) / float(self.spans().min()), self._rate_limit())
 

@@ -8,7 +8,7 @@ as seen from their own particle (-spring from B).
 
 Rotation: the integrator's variable is the space-frame angular momentum L. A step kicks it,
 L_{n+1/2} = L_{n-1/2} + dt T_n, then rotates the body freely for dt with the DLM splitting of
-:mod:`warpdem.rigid_rotation` (body-frame momentum R^T L, gyroscopic term included), which keeps
+:mod:`warpdem.shapes.rotation` (body-frame momentum R^T L, gyroscopic term included), which keeps
 L, so a torque-free body conserves L exactly and its energy to O(dt^2) without drift. The stored
 angular velocity is w = R I^-1 R^T L at the new orientation.
 """

@@ -17,7 +17,7 @@ an edge has a face point and an edge point whose distances differ by less than r
 the edge point lies in the other triangle. The rule needs only the triangles' geometry, no
 connectivity; it is O(k^2) in the k candidates of one sphere (a few).
 
-:mod:`warpdem.mesh_kernels` uses it in the step.
+:mod:`warpdem.walls.mesh.kernels` uses it in the step.
 """
 
 import functools

@@ -16,7 +16,7 @@ The mesh also carries what a sphere-triangle contact needs to avoid counting one
 where a sphere meets several triangles of a flat or convex region: per triangle its unit normal
 and, per edge, the neighbouring triangle across it (-1 on a boundary).
 
-The contacts themselves: :mod:`warpdem.mesh_contact` (geometry), :mod:`warpdem.mesh_kernels` (the step).
+The contacts themselves: :mod:`warpdem.walls.mesh.geometry` (geometry), :mod:`warpdem.walls.mesh.kernels` (the step).
 """
 
 from __future__ import annotations
