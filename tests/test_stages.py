@@ -122,6 +122,27 @@ def test_from_stage_needs_the_earlier_files(tmp_path):
         stages.run_stages(scene_from_text(SCENE), "cpu", tmp_path, from_stage="bake", progress=False)
 
 
+@pytest.mark.parametrize("stage, message", [
+    ({"procedure": "run", "duration": "long"}, r"\[\[stages\]\] #1 \(run\) duration = 'long': must be a number \[s\], not a string"),
+    ({"procedure": "run", "steps": 2.5}, r"steps = 2.5: must be a whole number > 0"),
+    ({"procedure": "isotropic_compression", "p0": True}, r"p0 = True: must be a number \[Pa\], not a true/false value"),
+    ({"procedure": "isotropic_compression", "p0": -5e4}, r"p0 = -50000.0: must be a finite number > 0 \[Pa\]"),
+    ({"procedure": "radius_expansion", "porosity": 1.5}, r"porosity = 1.5: must lie in \(0.0, 1.0\)"),
+    ({"procedure": "shear", "sigma3": 5e4, "axial_strain_rate": 1.0, "axial_strain": float("nan")},
+     r"axial_strain = nan: must be a finite number"),
+    ({"procedure": "shear", "sigma3": 5e4, "axial_strain_rate": 1.0, "axial_strain": 0.1, "axis": "w"},
+     r"axis = 'w': must be one of 'x', 'y', 'z'"),
+    ({"procedure": "shear", "sigma3": 5e4, "axial_strain_rate": 1.0, "axial_strain": 0.1, "progress": "yes"},
+     r"progress = 'yes': must be true or false"),
+    ({"procedure": "equilibrium", "condition": "stable"}, r"condition: a Python function, not a scene-file value"),
+    ({"procedure": "equilibrium", "friction": -0.1}, r"friction = -0.1: must lie in \[0.0, 10.0\]"),
+])
+def test_stage_values_are_checked_when_the_file_is_read(stage, message):
+    """A stage's values by type and range before anything is built (not when the stage runs)."""
+    with pytest.raises(ValueError, match=message):
+        stages.check_stages([{"name": "a", **stage}])
+
+
 def test_the_stage_schema_names_the_procedures_parameters():
     """The scene layer's table of stage keys (warpdem.scene.stage_schema) is each procedure's
     signature (warpdem.specimen.procedures) after the simulation, and run's duration or steps."""
@@ -129,6 +150,10 @@ def test_the_stage_schema_names_the_procedures_parameters():
 
     from warpdem.scene.stage_schema import PROCEDURE_KEYS
 
+    from warpdem.scene.stage_schema import COMMON_KEYS, VALUE_CHECKS
+
     assert set(PROCEDURE_KEYS) == {"run", *stages.PROCEDURES}
+    assert {k for keys in PROCEDURE_KEYS.values() for k in keys} | set(COMMON_KEYS) - {"name", "procedure"} \
+        == set(VALUE_CHECKS)  # every key a file may give has its value check
     for name, function in stages.PROCEDURES.items():
         assert PROCEDURE_KEYS[name] == tuple(list(inspect.signature(function).parameters)[1:]), name
