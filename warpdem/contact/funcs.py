@@ -19,7 +19,7 @@ from warpdem.contact.laws import KernelConfig, make_contact_law
 from warpdem.shapes.superquadric.forces import make_superquadric_forces
 from warpdem.walls.mesh.kernels import make_mesh_contacts
 
-ContactFuncs = namedtuple("ContactFuncs", "sphere_mass pair_contact wall_contact shape_of wall_state cell_now add_affine wrap_periodic local_damping superquadric_body superquadric_pair superquadric_midway superquadric_finish particle_pair contact_stiffness_damping add_wall_load particle_wall mesh_candidate_contact")
+ContactFuncs = namedtuple("ContactFuncs", "sphere_mass pair_contact wall_contact shape_of wall_state cell_now add_affine wrap_periodic local_damping superquadric_body superquadric_pair superquadric_midway superquadric_finish particle_pair contact_stiffness_damping add_wall_load particle_wall wall_touch mesh_candidate_contact")
 
 
 @functools.cache
@@ -240,6 +240,42 @@ def make_contact_funcs(cfg: KernelConfig) -> ContactFuncs:
                                wall_velocity, spring, p, dt)
 
     @wp.func
+    def wall_touch(
+        w: int, i: int, t: ft, xi: vec3, qi: quat, shape_i: int, axes_i: vec3, exps_i: vec3, ri: ft, mi: ft,
+        inertia_i: vec3, vi: vec3, wi: vec3, mat_i: int, wall_origin: wp.array(dtype=vec3),
+        wall_normal: wp.array(dtype=vec3), wall_velocity: wp.array(dtype=vec3), wall_material: wp.array(dtype=wp.int32),
+        wall_spring: wp.array2d(dtype=vec3), pair_params: wp.array2d(dtype=params_t), dt: ft,
+    ):
+        # Particle i against plane w at time t, as the step applies it and evaluate_contacts reports
+        # it (one function: the two agree by construction): (touching, normal, overlap, normal
+        # force, force, torque, new spring, lever arm); i's spring with w read, not written.
+        normal = wall_normal[w]
+        plane_point = wall_state(t, w, wall_origin, wall_velocity)
+        h = wp.dot(xi - plane_point, normal)
+        touching = h < ri
+        n = vec3(ft(0.0))
+        delta = ft(0.0)
+        fn = ft(0.0)
+        f = vec3(ft(0.0))
+        torque = vec3(ft(0.0))
+        s_new = vec3(ft(0.0))
+        lever = vec3(ft(0.0))
+        if touching:
+            s = vec3(ft(0.0))
+            if wp.static(cfg.friction):
+                s = wall_spring[w, i]
+            p = pair_params[mat_i, wall_material[w]]
+            if wp.static(not sq):
+                n, delta, fn, f, torque, s_new, lever = wall_contact(h, normal, wall_velocity[w], ri, mi, vi, wi, s, p,
+                                                                     dt)
+            else:
+                touching, n, delta, fn, f, torque, s_new, lever = particle_wall(
+                    h, xi, qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi, wi, plane_point, normal,
+                    wall_velocity[w], s, p, dt,
+                )
+        return touching, n, delta, fn, f, torque, s_new, lever
+
+    @wp.func
     def mesh_candidate_contact(
         k: int, i: int, used: int, xi: vec3, qi: quat, shape_i: int, axes_i: vec3, exps_i: vec3, ri: ft, mi: ft,
         inertia_i: vec3, vi: vec3, wi: vec3, p_row: int, count: int, candidate: wp.array2d(dtype=wp.int32),
@@ -288,7 +324,7 @@ def make_contact_funcs(cfg: KernelConfig) -> ContactFuncs:
             xi, -normal, delta, deepest, shape_operator, ri, mi, inertia_i, vi, wi, surface_velocity, spring, p, dt)
         return True, -normal, delta, fn, f, torque, s_new, lever, slot, normal
 
-    return ContactFuncs(sphere_mass, pair_contact, wall_contact, shape_of, wall_state, cell_now, add_affine, wrap_periodic, local_damping, superquadric_body, superquadric_pair, superquadric_midway, superquadric_finish, particle_pair, contact_stiffness_damping, add_wall_load, particle_wall, mesh_candidate_contact)
+    return ContactFuncs(sphere_mass, pair_contact, wall_contact, shape_of, wall_state, cell_now, add_affine, wrap_periodic, local_damping, superquadric_body, superquadric_pair, superquadric_midway, superquadric_finish, particle_pair, contact_stiffness_damping, add_wall_load, particle_wall, wall_touch, mesh_candidate_contact)
 
 
 __all__ = ["ContactFuncs", "make_contact_funcs"]

@@ -61,14 +61,13 @@ def step_kernels(cfg: KernelConfig, tuning: StepTuning = StepTuning()):
     _, _, _, clear_slots, mesh_travel_exceeds = make_mesh_contacts(ft, cfg.moving_meshes)
 
     funcs = make_contact_funcs(cfg)
-    sphere_mass, pair_contact, wall_contact, wall_state = (funcs.sphere_mass, funcs.pair_contact, funcs.wall_contact,
-                                                           funcs.wall_state)
+    sphere_mass, pair_contact = funcs.sphere_mass, funcs.pair_contact
     cell_now, add_affine, wrap_periodic, local_damping = (funcs.cell_now, funcs.add_affine, funcs.wrap_periodic,
                                                           funcs.local_damping)
     superquadric_body, particle_pair, contact_stiffness_damping = (funcs.superquadric_body, funcs.particle_pair,
                                                                    funcs.contact_stiffness_damping)
-    add_wall_load, particle_wall, mesh_candidate_contact = (funcs.add_wall_load, funcs.particle_wall,
-                                                            funcs.mesh_candidate_contact)
+    add_wall_load, wall_touch, mesh_candidate_contact = (funcs.add_wall_load, funcs.wall_touch,
+                                                         funcs.mesh_candidate_contact)
 
     @wp.kernel(**step_options)
     def step(
@@ -273,29 +272,9 @@ def step_kernels(cfg: KernelConfig, tuning: StepTuning = StepTuning()):
         if wp.static(cfg.friction):
             was_wall = wall_contact_mask[i]
         for w in range(wall_normal.shape[0]):
-            normal = wall_normal[w]
-            plane_point = wall_state(t_now, w, wall_origin, wall_velocity)
-            h = wp.dot(xi - plane_point, normal)
-            touching = h < ri
-            s = vec3(ft(0.0))
-            n = vec3(ft(0.0))
-            delta = ft(0.0)
-            fn = ft(0.0)
-            f = vec3(ft(0.0))
-            t = vec3(ft(0.0))
-            s_new = vec3(ft(0.0))
-            lever = vec3(ft(0.0))
-            if touching:
-                if wp.static(cfg.friction):
-                    s = wall_spring[w, i]
-                p = pair_params[mat_i, wall_material[w]]
-                if wp.static(not sq):
-                    n, delta, fn, f, t, s_new, lever = wall_contact(h, normal, wall_velocity[w], ri, mi, vi, wi, s, p, dt)
-                else:
-                    touching, n, delta, fn, f, t, s_new, lever = particle_wall(
-                        h, xi, qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi, wi, plane_point, normal,
-                        wall_velocity[w], s, p, dt,
-                    )
+            touching, n, delta, fn, f, t, s_new, lever = wall_touch(
+                w, i, t_now, xi, qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi, wi, mat_i, wall_origin,
+                wall_normal, wall_velocity, wall_material, wall_spring, pair_params, dt)
             if not touching:
                 if wp.static(cfg.friction):
                     if spring_may_be_set(was_wall, w):
@@ -508,38 +487,18 @@ def step_kernels(cfg: KernelConfig, tuning: StepTuning = StepTuning()):
                     contact_tangential_force[k, i] = f + fn * n
                     contact_lever[k, i] = lever
         for w in range(wall_normal.shape[0]):
-            normal = wall_normal[w]
-            plane_point = wall_state(time, w, wall_origin, wall_velocity)
-            h = wp.dot(xi - plane_point, normal)
+            touching, n, delta, fn, f, t, s_new, lever = wall_touch(
+                w, i, time, xi, qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi, wi, mat_i, wall_origin,
+                wall_normal, wall_velocity, wall_material, wall_spring, pair_params, dt)
             wall_overlap[w, i] = ft(0.0)
             wall_normal_force[w, i] = ft(0.0)
             wall_tangential_force[w, i] = zero
             wall_lever[w, i] = zero
-            touching = h < ri
             if touching:
-                s = zero
-                if wp.static(cfg.friction):
-                    s = wall_spring[w, i]
-                p = pair_params[mat_i, wall_material[w]]
-                n = vec3(ft(0.0))
-                delta = ft(0.0)
-                fn = ft(0.0)
-                f = vec3(ft(0.0))
-                t = vec3(ft(0.0))
-                s_new = vec3(ft(0.0))
-                lever = vec3(ft(0.0))
-                if wp.static(not sq):
-                    n, delta, fn, f, t, s_new, lever = wall_contact(h, normal, wall_velocity[w], ri, mi, vi, wi, s, p, dt)
-                else:
-                    touching, n, delta, fn, f, t, s_new, lever = particle_wall(
-                        h, xi, qi, shape_i, axes_i, exps_i, ri, mi, inertia_i, vi, wi, plane_point, normal,
-                        wall_velocity[w], s, p, dt,
-                    )
-                if touching:
-                    wall_overlap[w, i] = delta
-                    wall_normal_force[w, i] = fn
-                    wall_tangential_force[w, i] = f + fn * n
-                    wall_lever[w, i] = lever
+                wall_overlap[w, i] = delta
+                wall_normal_force[w, i] = fn
+                wall_tangential_force[w, i] = f + fn * n
+                wall_lever[w, i] = lever
         if wp.static(cfg.meshes):
             # per candidate k: the contact the step would apply (overlap 0: none); the torque on i
             # (for the mesh's moment: -(x_i - pivot) x f - torque)
