@@ -199,7 +199,7 @@ def test_an_output_directory_that_does_not_exist_is_an_error_before_the_run(tmp_
     assert "particle-steps/s" not in out.stdout  # refused before any step
 
 
-def test_run_length_limits_and_dry_run(tmp_path):
+def test_run_length_limits_and_dry_run(tmp_path, monkeypatch):
     (tmp_path / "long.toml").write_text(PILE.replace("steps = 200", "duration = 1.0e4"))
     out = _cli("run", "long.toml", "--device", "cpu", "--out", "o", "--no-progress", cwd=tmp_path)
     assert out.returncode == cli.EXIT_INPUT and "More than 1e+08 steps needs --yes" in out.stderr
@@ -213,6 +213,14 @@ def test_run_length_limits_and_dry_run(tmp_path):
     (tmp_path / "ok.toml").write_text(PILE)
     dry = _cli("run", "ok.toml", "--device", "cpu", "--out", "dry", "--dry-run", cwd=tmp_path)
     assert dry.returncode == 0 and "dry run: 200 steps" in dry.stdout and "numerical safety" in dry.stdout
+    # --yes carries through to the run itself (Simulation.run checks lengths too): a limit below
+    # this run's 200 steps refuses it without --yes and runs it with
+    from warpdem import budget
+
+    monkeypatch.setattr(budget, "LONG_RUN_STEPS", 100)
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["run", "ok.toml", "--device", "cpu", "--out", "short", "--no-progress"]) == cli.EXIT_INPUT
+    assert cli.main(["run", "ok.toml", "--device", "cpu", "--out", "long", "--no-progress", "--yes"]) == 0
     assert not (tmp_path / "dry").exists()
 
 

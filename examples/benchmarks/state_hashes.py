@@ -122,41 +122,25 @@ def seepage(precision):
     return wd.Simulation(scene, device=DEVICE), 1000
 
 
-PILE_TOML = """gravity = [0.0, 0.0, -9.81]
-precision = "float64"
-[materials.glass]
-density = 2500.0
-young = 5.0e7
-poisson = 0.25
-friction = 0.5
-restitution = 0.5
-[[spheres]]
-material = "glass"
-lattice = { lo = [0.0, 0.0, 0.0], hi = [0.012, 0.012, 0.03], spacing = 0.0024, jitter = 0.0002, count = 200 }
-radius_range = [0.0008, 0.0011]
-seed = 3
-[[boxes]]
-lo = [-0.0001, -0.0001, -0.0001]
-hi = [0.0121, 0.0121, 0.04]
-material = "glass"
-[run]
-steps = 3000
-dt = 6.0e-6
-"""
 
 
 def mpi_pile() -> str:
-    """The pile on 2 MPI ranks through the command line (rows by particle id): the last snapshot."""
+    """The MPI tests' pile on 2 MPI ranks through the command line (rows by particle id), its
+    first 3000 steps: the last snapshot."""
     import os
 
     cli = "warpdem.cli" if importlib.util.find_spec("warpdem.cli") is not None and \
         (Path(wd.__file__).parent / "cli.py").exists() else "warpdem"
     mpiexec = Path(sys.executable).parent / "mpiexec"
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tests"))
+    from test_mpi import PILE  # the MPI tests' pile (200 spheres into a box, 8000 steps of 6e-6 s)
+
     with tempfile.TemporaryDirectory() as tmp:
-        (Path(tmp) / "pile.toml").write_text(PILE_TOML)
+        (Path(tmp) / "pile.toml").write_text(PILE)
         env = {**os.environ, "WARPDEM_STEP_TUNING": "rows_by_id=1"}
         subprocess.run([str(mpiexec), "-n", "2", sys.executable, "-m", cli, "run", "pile.toml", "--out", "out",
-                        "--no-progress"], cwd=tmp, env=env, check=True, capture_output=True)
+                        "--no-progress", "--duration", repr(3000 * 6e-6)],
+                       cwd=tmp, env=env, check=True, capture_output=True)
         res = wd.read_results(Path(tmp) / "out" / "results.h5")
     return digest(res["position"][-1], res["velocity"][-1], res["angular_velocity"][-1])
 

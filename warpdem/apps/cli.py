@@ -133,7 +133,8 @@ def run_scene(scene, device, out_dir: Path, progress: bool = True, duration=None
     with wd.HDF5Writer(path, contacts=bool(out.get("contacts", False)), scene_text=provenance,
                        vtu=vtu) as writer:
         summary = sim.run(steps=remaining, progress=progress, output=writer, output_interval=out.get("interval"),
-                          checkpoint=checkpoint, checkpoint_interval=out.get("checkpoint_interval"))
+                          checkpoint=checkpoint, checkpoint_interval=out.get("checkpoint_interval"),
+                          allow_long=True)  # (its length was checked before it was built, with --yes)
     print(summary)
     if sim.fluid is not None:
         print(sim.fluid.summary())
