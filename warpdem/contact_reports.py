@@ -9,6 +9,13 @@ import numpy as np
 import warp as wp
 
 from warpdem import readouts
+from warpdem.engine import groups
+
+# the evaluate kernel's outputs, in the order of the buffers (engine/groups.py: Reports)
+REPORT_FIELDS = ("contact_overlap", "contact_normal", "contact_normal_force", "contact_tangential_force",
+                 "contact_lever", "contact_evaluations", "wall_overlap", "wall_normal_force", "wall_tangential_force",
+                 "wall_lever", "mesh_overlap", "mesh_normal", "mesh_normal_force", "mesh_tangential_force",
+                 "mesh_lever", "mesh_torque")
 
 
 class ContactReports:
@@ -31,19 +38,12 @@ class ContactReports:
                 + [wp.zeros(wshape, dtype=k, device=dev) for k in (ft, ft, v3, v3)]
                 + [wp.zeros(mshape, dtype=k, device=dev) for k in (ft, v3, ft, v3, v3, v3)]
             )
-        s = self.solver.state
-        wp.launch(
-            self.solver.evaluate_kernel, n,
-            inputs=[s.position, s.velocity, s.angular_velocity, s.orientation, s.radius, s.material, s.particle_id,
-                    nl.row_key, s.shape, nl.count, nl.neighbor, nl.spring, nl.warm_start, m.wall_origin, m.wall_normal,
-                    m.wall_velocity, m.wall_material, nl.wall_spring, m.pair_params, m.material_density,
-                    m.shape_half_axes, m.shape_exponents, m.shape_volume, m.shape_inertia, v3(*m.box_length), m.cell,
-                    ft(self.time), ft(self.dt)],
-            outputs=[*self._contact_buffers[:10], nl.mesh_candidate_count, nl.mesh_candidate, m.mesh_triangles,
-                     m.triangle_mesh, m.mesh_center, m.mesh_velocity, m.mesh_angular_velocity, m.mesh_material,
-                     self._mesh_time(), *self._contact_buffers[10:]],
-            device=dev,
-        )
+        solver = self.solver
+        named = solver.step_groups(solver.parity)
+        # the step clock at this step, so that walls and meshes stand where the next step places them
+        named["settings"].clock = wp.array([float(self.step_count)], dtype=wp.float64, device=dev)
+        named["reports"] = groups.report_group(m, **dict(zip(REPORT_FIELDS, self._contact_buffers)))
+        wp.launch(solver.evaluate_kernel, n, inputs=groups.by_name(solver.evaluate_kernel, named), device=dev)
         return [b.numpy().astype(np.float64) for b in self._contact_buffers]
 
     def _mesh_time(self) -> float:

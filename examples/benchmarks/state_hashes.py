@@ -6,6 +6,8 @@ runs against any earlier commit: run it in each checkout and compare the lines.
     python examples/benchmarks/state_hashes.py [--device cpu] [--cases pile ...] [--mpi]
     (cd OLD_CHECKOUT && PYTHONPATH=$PWD python /path/to/state_hashes.py) | diff - <(python state_hashes.py)
 
+Each line: the state's hash and (unless ``--no-contacts``) the contact report's.
+
 Cases: a walled sphere pile with neighbour-list rebuilds, a superquadric pile, spheres in a mesh
 hopper, a servo-controlled specimen box, a deforming periodic cell, the `warpdem bench` beds of
 spheres and ellipsoids (float32 and float64 each), a coupled seepage column (float64), and with
@@ -43,6 +45,13 @@ def state(sim) -> str:
     return digest(sim.positions(), sim.velocities(), sim.angular_velocities(), sim.orientations())
 
 
+def contacts(sim) -> str:
+    """A hash of the contact report (what the next step applies, each contact once)."""
+    c = sim.contacts()
+    return digest(*(c[k] for k in ("i", "j", "wall", "mesh", "normal", "overlap", "normal_force",
+                                   "tangential_force", "point")))
+
+
 def lattice(lo, hi, spacing, seed, count=None):
     return wd.packing.lattice_positions(lo, hi, spacing, jitter=0.1 * spacing, seed=seed, count=count)
 
@@ -63,7 +72,7 @@ def superquadrics(precision):
     scene.add_superquadrics(pos, (0.001, 0.0007, 0.0005), (0.5, 0.5), "grain",
                             orientations=wd.packing.random_orientations(len(pos), seed=2))
     scene.add_box((-0.0001, -0.0001, -0.0001), (0.0101, 0.0101, 0.04), "grain")
-    return wd.Simulation(scene, device=DEVICE), 1500
+    return wd.Simulation(scene, device=DEVICE), 6000
 
 
 def hopper(precision):
@@ -76,7 +85,7 @@ def hopper(precision):
     pos = pos[np.hypot(pos[:, 0], pos[:, 1]) < 0.012]
     scene.add_spheres(pos, 0.001, "glass")
     scene.add_plane((0, 0, 0), (0, 0, 1), "steel")
-    return wd.Simulation(scene, device=DEVICE), 2000
+    return wd.Simulation(scene, device=DEVICE), 6000
 
 
 def _specimen_scene(precision, periodic):
@@ -151,9 +160,11 @@ def _bench_bed(n, shape, precision, steps):
         from warpdem.apps import bench
     except ImportError:
         from warpdem import bench
-    scene, _ = bench.bench_scene(n, precision, shape=shape)
-    return wd.Simulation(scene, device=DEVICE, dt=wd.timestep.time_step_limits(scene).resolution,
-                         safety_warnings=False), steps
+    scene, settle = bench.bench_scene(n, precision, shape=shape)
+    sim = wd.Simulation(scene, device=DEVICE, dt=wd.timestep.time_step_limits(scene).resolution, safety_warnings=False)
+    if BENCH_SETTLED:  # the settled bed `warpdem bench` times (contacts everywhere), then the steps
+        sim.step(int(settle / sim.dt))
+    return sim, steps
 
 
 def bench_spheres(precision):
@@ -165,21 +176,25 @@ def bench_ellipsoids(precision):
 
 
 BENCH_N = {"sphere": 20000, "ellipsoid": 5000}  # (--bench-n N M: 1e6 and 1e5 on a GPU)
+BENCH_SETTLED = False  # --bench-settled
 CASES = {"pile": pile, "superquadrics": superquadrics, "hopper": hopper, "servo_box": servo_box,
          "deforming_cell": deforming_cell, "seepage": seepage, "bench_spheres": bench_spheres,
          "bench_ellipsoids": bench_ellipsoids}
 
 
 def main():
-    global DEVICE
+    global DEVICE, BENCH_SETTLED
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--cases", nargs="+", default=list(CASES))
     parser.add_argument("--precisions", nargs="+", default=["float32", "float64"])
     parser.add_argument("--mpi", action="store_true")
+    parser.add_argument("--no-contacts", action="store_true", help="leave out the contact reports' hash")
     parser.add_argument("--bench-n", type=int, nargs=2, default=None, metavar=("SPHERES", "ELLIPSOIDS"))
+    parser.add_argument("--bench-settled", action="store_true",
+                        help="the bench beds settled first (as `warpdem bench` times them)")
     args = parser.parse_args()
-    DEVICE = args.device
+    DEVICE, BENCH_SETTLED = args.device, args.bench_settled
     if args.bench_n:
         BENCH_N.update(sphere=args.bench_n[0], ellipsoid=args.bench_n[1])
     for name in args.cases:
@@ -187,7 +202,8 @@ def main():
             sim, steps = CASES[name](precision)
             if steps:
                 sim.step(steps)
-            print(f"{name:<15} {precision:<8} step {sim.step_count:>6}  {state(sim)}", flush=True)
+            report = "" if args.no_contacts else f"  contacts {contacts(sim)}"
+            print(f"{name:<15} {precision:<8} step {sim.step_count:>6}  {state(sim)}{report}", flush=True)
     if args.mpi:
         print(f"{'mpi_pile':<15} {'float64':<8} 2 ranks      {mpi_pile()}", flush=True)
 

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
+from warpdem.engine import groups
 from warpdem.engine.detection_kernels import detection_kernels
 from warpdem.engine.model import Model, State
 from warpdem.walls.mesh.kernels import INITIAL_MESH_CAPACITY, MESH_SLOTS, mesh_candidate_kernel
@@ -233,17 +234,15 @@ class NeighborList:
         self.cell_start.zero_()
         self.cell_end.zero_()
         wp.launch(ranges_k, n, inputs=[self.keys, n], outputs=[self.cell_start, self.cell_end], device=dev)
-        wp.launch(
-            gather_k,
-            n,
-            inputs=[self.order, status, state.position, state.velocity, state.angular_velocity, state.orientation,
-                    state.angular_momentum, state.radius, state.material, state.particle_id, state.shape,
-                    self.wall_spring, self.wall_contact_mask],
-            outputs=[scratch.position, scratch.velocity, scratch.angular_velocity, scratch.orientation,
-                     scratch.angular_momentum, scratch.radius, scratch.material, scratch.particle_id, scratch.shape,
-                     self.sorted_wall_spring, self.sorted_wall_contact_mask],
-            device=dev,
-        )
+        walls = groups.wall_group(m, self)
+        sorted_walls = groups.wall_group(m, self)
+        sorted_walls.spring, sorted_walls.contact_mask = self.sorted_wall_spring, self.sorted_wall_contact_mask
+        flags = groups.step_output_group(m, None, None, status, rebuild_flag)
+        named = dict(order=self.order, outputs=flags, state=groups.state_group(m, state, None, None),
+                     attrs=groups.attribute_group(m, state), walls=walls, sorted_walls=sorted_walls,
+                     sorted_state=groups.state_group(m, scratch, None, None),
+                     sorted_attrs=groups.attribute_group(m, scratch))
+        wp.launch(gather_k, n, inputs=groups.by_name(gather_k, named), device=dev)
         wp.launch(
             build_k,
             n,
@@ -263,20 +262,12 @@ class NeighborList:
                         m.mesh_angular_velocity, self.clock, m.config.float_type(self.dt), block_step, status],
                 outputs=[self.mesh_candidate_count, self.mesh_candidate, self.mesh_rebuild_time], device=dev,
             )
-        wp.launch(
-            commit_k,
-            n,
-            inputs=[status, rebuild_flag, self.keep_springs, m.cell, scratch.position, scratch.velocity,
-                    scratch.angular_velocity, scratch.orientation, scratch.angular_momentum, scratch.radius,
-                    scratch.material, scratch.particle_id, scratch.shape, self.sorted_wall_spring,
-                    self.sorted_wall_contact_mask, self.new_count, self.new_neighbor, self.new_spring,
-                    self.new_warm_start, self.new_contact_mask],
-            outputs=[state.position, state.velocity, state.angular_velocity, state.orientation,
-                     state.angular_momentum, state.radius, state.material, state.particle_id, state.shape,
-                     self.wall_spring, self.wall_contact_mask, self.reference_position, self.count, self.neighbor,
-                     self.spring, self.warm_start, self.pair_gap, self.contact_mask],
-            device=dev,
-        )
+        new = groups.neighbor_group(m, self)
+        new.count, new.neighbor, new.spring, new.warm_start, new.contact_mask = (
+            self.new_count, self.new_neighbor, self.new_spring, self.new_warm_start, self.new_contact_mask)
+        named.update(keep_springs=self.keep_springs, domain=groups.domain_group(m, 0.0), new_nbrs=new,
+                     nbrs=groups.neighbor_group(m, self))
+        wp.launch(commit_k, n, inputs=groups.by_name(commit_k, named), device=dev)
 
 
 __all__ = ["CellGrid", "NeighborList"]

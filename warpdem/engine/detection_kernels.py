@@ -14,6 +14,7 @@ import warp as wp
 from warpdem.contact.laws import make_minimum_image
 from warpdem.contact.masks import mask_bit
 from warpdem.engine import status as st
+from warpdem.engine.groups import kernel_groups
 
 
 @functools.cache
@@ -29,8 +30,8 @@ def detection_kernels(ft, periodic: tuple, superquadrics: bool = False, deformin
     its contact forces in an order that does not depend on where the particles sit in memory."""
     if rows_by_id:
         touching_first = False
+    G = kernel_groups(ft)
     vec3 = wp.types.vector(3, ft)
-    quat = wp.types.quaternion(ft)
     minimum_image = make_minimum_image(ft, periodic)
 
     @wp.func
@@ -107,50 +108,33 @@ def detection_kernels(ft, periodic: tuple, superquadrics: bool = False, deformin
         if q == count - 1 or sorted_keys[q + 1] != c:
             cell_end[c] = q + 1
 
-    @wp.kernel(module="unique", enable_backward=False)
-    def gather_particles(
-        order: wp.array(dtype=wp.int32),
-        status: wp.array(dtype=wp.int32),
-        position: wp.array(dtype=vec3),
-        velocity: wp.array(dtype=vec3),
-        angular_velocity: wp.array(dtype=vec3),
-        orientation: wp.array(dtype=quat),
-        angular_momentum: wp.array(dtype=vec3),
-        radius: wp.array(dtype=ft),
-        material: wp.array(dtype=wp.int32),
-        particle_id: wp.array(dtype=wp.int32),
-        shape: wp.array(dtype=wp.int32),
-        wall_spring: wp.array2d(dtype=vec3),
-        wall_contact_mask: wp.array(dtype=wp.uint32),
-        out_position: wp.array(dtype=vec3),
-        out_velocity: wp.array(dtype=vec3),
-        out_angular_velocity: wp.array(dtype=vec3),
-        out_orientation: wp.array(dtype=quat),
-        out_angular_momentum: wp.array(dtype=vec3),
-        out_radius: wp.array(dtype=ft),
-        out_material: wp.array(dtype=wp.int32),
-        out_particle_id: wp.array(dtype=wp.int32),
-        out_shape: wp.array(dtype=wp.int32),
-        out_wall_spring: wp.array2d(dtype=vec3),
-        out_wall_contact_mask: wp.array(dtype=wp.uint32),
-    ):
-        q = wp.tid()
-        if status[st.FROZEN] != 0:
-            return
-        p = order[q]
-        out_position[q] = position[p]
-        out_velocity[q] = velocity[p]
-        out_angular_velocity[q] = angular_velocity[p]
-        out_radius[q] = radius[p]
-        out_material[q] = material[p]
-        out_particle_id[q] = particle_id[p]
+    @wp.func
+    def copy_particle(to: int, source: int, state: G.ParticleState, attrs: G.ParticleAttributes, walls: G.Walls,
+                      state_to: G.ParticleState, attrs_to: G.ParticleAttributes, walls_to: G.Walls):
+        # particle ``source`` of (state, attrs, walls' springs and mask) to row ``to`` of the others
+        state_to.position[to] = state.position[source]
+        state_to.velocity[to] = state.velocity[source]
+        state_to.angular_velocity[to] = state.angular_velocity[source]
+        attrs_to.radius[to] = attrs.radius[source]
+        attrs_to.material[to] = attrs.material[source]
+        attrs_to.particle_id[to] = attrs.particle_id[source]
         if wp.static(superquadrics):
-            out_orientation[q] = orientation[p]
-            out_angular_momentum[q] = angular_momentum[p]
-            out_shape[q] = shape[p]
-        for w in range(wall_spring.shape[0]):
-            out_wall_spring[w, q] = wall_spring[w, p]
-        out_wall_contact_mask[q] = wall_contact_mask[p]
+            state_to.orientation[to] = state.orientation[source]
+            state_to.angular_momentum[to] = state.angular_momentum[source]
+            attrs_to.shape[to] = attrs.shape[source]
+        for w in range(walls.spring.shape[0]):
+            walls_to.spring[w, to] = walls.spring[w, source]
+        walls_to.contact_mask[to] = walls.contact_mask[source]
+
+    @wp.kernel(module="unique", enable_backward=False)
+    def gather_particles(order: wp.array(dtype=wp.int32), outputs: G.StepOutputs, state: G.ParticleState,
+                         attrs: G.ParticleAttributes, walls: G.Walls, sorted_state: G.ParticleState,
+                         sorted_attrs: G.ParticleAttributes, sorted_walls: G.Walls):
+        # row q of the sorted copies: particle order[q]
+        q = wp.tid()
+        if outputs.status[st.FROZEN] != 0:
+            return
+        copy_particle(q, order[q], state, attrs, walls, sorted_state, sorted_attrs, sorted_walls)
 
     @wp.func
     def sort_row_by_id(q: int, count: int, particle_id: wp.array(dtype=wp.int32), row_key: wp.array(dtype=wp.int32),
@@ -294,81 +278,32 @@ def detection_kernels(ft, periodic: tuple, superquadrics: bool = False, deformin
             status[st.FROZEN] = 1
 
     @wp.kernel(module="unique", enable_backward=False)
-    def commit_rebuild(
-        status: wp.array(dtype=wp.int32),
-        rebuild_flag: wp.array(dtype=wp.int32),
-        keep_springs: wp.bool,
-        periodic_cell: wp.array(dtype=vec3),
-        sorted_position: wp.array(dtype=vec3),
-        sorted_velocity: wp.array(dtype=vec3),
-        sorted_angular_velocity: wp.array(dtype=vec3),
-        sorted_orientation: wp.array(dtype=quat),
-        sorted_angular_momentum: wp.array(dtype=vec3),
-        sorted_radius: wp.array(dtype=ft),
-        sorted_material: wp.array(dtype=wp.int32),
-        sorted_particle_id: wp.array(dtype=wp.int32),
-        sorted_shape: wp.array(dtype=wp.int32),
-        sorted_wall_spring: wp.array2d(dtype=vec3),
-        sorted_wall_contact_mask: wp.array(dtype=wp.uint32),
-        new_count: wp.array(dtype=wp.int32),
-        new_neighbor: wp.array2d(dtype=wp.int32),
-        new_spring: wp.array2d(dtype=vec3),
-        new_warm_start: wp.array2d(dtype=vec3),
-        new_contact_mask: wp.array(dtype=wp.uint32),
-        position: wp.array(dtype=vec3),
-        velocity: wp.array(dtype=vec3),
-        angular_velocity: wp.array(dtype=vec3),
-        orientation: wp.array(dtype=quat),
-        angular_momentum: wp.array(dtype=vec3),
-        radius: wp.array(dtype=ft),
-        material: wp.array(dtype=wp.int32),
-        particle_id: wp.array(dtype=wp.int32),
-        shape: wp.array(dtype=wp.int32),
-        wall_spring: wp.array2d(dtype=vec3),
-        wall_contact_mask: wp.array(dtype=wp.uint32),
-        reference_position: wp.array(dtype=vec3),
-        count: wp.array(dtype=wp.int32),
-        neighbor: wp.array2d(dtype=wp.int32),
-        spring: wp.array2d(dtype=vec3),
-        warm_start: wp.array2d(dtype=vec3),
-        pair_gap: wp.array2d(dtype=ft),
-        contact_mask: wp.array(dtype=wp.uint32),
-    ):
+    def commit_rebuild(keep_springs: wp.bool, domain: G.Domain, outputs: G.StepOutputs,
+                       sorted_state: G.ParticleState, sorted_attrs: G.ParticleAttributes, sorted_walls: G.Walls,
+                       new_nbrs: G.Neighbors, state: G.ParticleState, attrs: G.ParticleAttributes, walls: G.Walls,
+                       nbrs: G.Neighbors):
         # The new order and list replace the old ones only when the build did not overflow, so an
         # overflow leaves a consistent (old) state for the host to regrow from.
         q = wp.tid()
-        if status[st.FROZEN] != 0:
+        if outputs.status[st.FROZEN] != 0:
             return
-        x = sorted_position[q]
-        position[q] = x
-        reference_position[q] = x
+        copy_particle(q, q, sorted_state, sorted_attrs, sorted_walls, state, attrs, walls)
+        nbrs.reference_position[q] = sorted_state.position[q]
         if wp.static(deforming):
             if q == 0:
-                periodic_cell[2] = periodic_cell[0]  # the lengths the reference positions belong to
-        velocity[q] = sorted_velocity[q]
-        angular_velocity[q] = sorted_angular_velocity[q]
-        radius[q] = sorted_radius[q]
-        material[q] = sorted_material[q]
-        particle_id[q] = sorted_particle_id[q]
-        if wp.static(superquadrics):
-            orientation[q] = sorted_orientation[q]
-            angular_momentum[q] = sorted_angular_momentum[q]
-            shape[q] = sorted_shape[q]
-        for w in range(wall_spring.shape[0]):
-            wall_spring[w, q] = sorted_wall_spring[w, q]
-        wall_contact_mask[q] = sorted_wall_contact_mask[q]
-        contact_mask[q] = new_contact_mask[q]
-        n = new_count[q]
-        count[q] = n
+                domain.cell[2] = domain.cell[0]  # the lengths the reference positions belong to
+        nbrs.contact_mask[q] = new_nbrs.contact_mask[q]
+        n = new_nbrs.count[q]
+        nbrs.count[q] = n
         for k in range(n):
-            neighbor[k, q] = new_neighbor[k, q]
+            nbrs.neighbor[k, q] = new_nbrs.neighbor[k, q]
             if keep_springs:
-                spring[k, q] = new_spring[k, q]
+                nbrs.spring[k, q] = new_nbrs.spring[k, q]
             if wp.static(superquadrics):
-                warm_start[k, q] = new_warm_start[k, q]
-                pair_gap[k, q] = ft(0.0)  # the entries changed: solve every pair once
+                nbrs.warm_start[k, q] = new_nbrs.warm_start[k, q]
+                nbrs.pair_gap[k, q] = ft(0.0)  # the entries changed: solve every pair once
         if q == 0:
-            rebuild_flag[0] = 0
-            status[st.REBUILD_COUNT] = status[st.REBUILD_COUNT] + 1
+            outputs.rebuild_flag[0] = 0
+            outputs.status[st.REBUILD_COUNT] = outputs.status[st.REBUILD_COUNT] + 1
 
     return compute_cell_keys, find_cell_ranges, gather_particles, build_neighbors, commit_rebuild

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 import warp as wp
 
+from warpdem.engine import groups
 from warpdem.engine import status as st
 from warpdem.engine.capacity import available_memory, check_list_growth, check_mesh_candidate_growth
 from warpdem.engine.detection import NeighborList
@@ -140,46 +141,32 @@ class Solver:
         for launch in launches:
             launch.launch()
 
-    def _record_step_launches(self):
+    def step_groups(self, parity: int) -> dict:
+        """The step kernel's argument groups from ``parity``'s state (engine/groups.py)."""
         m, nl = self.model, self.neighbors
-        ft, v3 = m.config.float_type, m.vec3
-        wc = self.wall_control
-        wall_load = self._no_wall_load if wc is None else wc.wall_load
+        wc, cc = self.wall_control, self.cell_control
         inverse_units = (0.0, 0.0, 0.0) if wc is None else tuple(1.0 / u for u in m.load_units)
-        launches = []
-        for parity in (0, 1):
-            cur = self._views[parity][0]
-            out = self._views[1 - parity][0]
-            launches.append(
-                wp.launch(
-                    self.step_kernel,
-                    m.particle_count,
-                    inputs=[
-                        cur.position, cur.velocity, cur.angular_velocity, cur.orientation, cur.angular_momentum,
-                        cur.radius, cur.material, cur.particle_id, cur.shape, nl.count, nl.neighbor, nl.spring,
-                        nl.warm_start, nl.pair_force, nl.pair_torque, nl.contact_mask, m.wall_origin,
-                        m.wall_normal, m.wall_velocity,
-                        m.wall_material, nl.wall_spring, nl.wall_contact_mask, m.wall_slot, wall_load,
-                        wp.vec3d(*inverse_units), nl.mesh_candidate_count, nl.mesh_candidate, m.mesh_triangles,
-                        m.triangle_mesh, m.mesh_center, m.mesh_velocity, m.mesh_angular_velocity, m.mesh_material,
-                        m.mesh_reach, nl.mesh_rebuild_time, ft(0.5 * self._trigger_distance),
-                        m.pair_params, m.material_density, m.material_fixed,
-                        m.shape_half_axes, m.shape_exponents, m.shape_volume, m.shape_inertia, v3(*m.gravity),
-                        self.external_force, ft(m.local_damping), v3(*m.domain_lo), v3(*m.box_length), m.cell,
-                        self._no_cell_load if self.cell_control is None else self.cell_control.cell_load,
-                        ft(2.0 * m.radius_max + nl.skin), nl.reference_position,
-                        ft(self._trigger), self.clock, ft(self.dt), 0, self.status, self.rebuild_flag,
-                        m.ghost_start,
-                        self._packed[parity], self._motion[parity],
-                    ],
-                    outputs=[out.position, out.velocity, out.angular_velocity, out.orientation, out.angular_momentum,
-                             self._packed[1 - parity], self._motion[1 - parity]],
-                    device=m.device,
-                    block_dim=self.tuning.block_dim,
-                    record_cmd=True,
-                )
-            )
-        return launches
+        cur, out = self._views[parity][0], self._views[1 - parity][0]
+        return dict(
+            state=groups.state_group(m, cur, self._packed[parity], self._motion[parity]),
+            attrs=groups.attribute_group(m, cur), nbrs=groups.neighbor_group(m, nl), walls=groups.wall_group(m, nl),
+            meshes=groups.mesh_group(m, nl), materials=groups.material_group(m), shapes=groups.shape_group(m),
+            domain=groups.domain_group(m, 2.0 * m.radius_max + nl.skin),
+            settings=groups.settings_group(m, self.dt, self.clock, self.external_force, self._trigger,
+                                           0.5 * self._trigger_distance, inverse_units),
+            block_step=0,
+            out=groups.state_group(m, out, self._packed[1 - parity], self._motion[1 - parity]),
+            outputs=groups.step_output_group(m, self._no_wall_load if wc is None else wc.wall_load,
+                                             self._no_cell_load if cc is None else cc.cell_load, self.status,
+                                             self.rebuild_flag),
+            reports=groups.report_group(m),
+        )
+
+    def _record_step_launches(self):
+        m = self.model
+        return [wp.launch(self.step_kernel, m.particle_count,
+                          inputs=groups.by_name(self.step_kernel, self.step_groups(parity)), device=m.device,
+                          block_dim=self.tuning.block_dim, record_cmd=True) for parity in (0, 1)]
 
     def _record_control_launches(self):
         """The specimen's update after each step, as (launch, takes block_step): the walls of a

@@ -147,6 +147,61 @@ def run_distributed_stages(scene, device, out_dir: Path, from_stage=None, progre
     return 0
 
 
+def _run_length(run: dict, duration):
+    """(steps, duration [s]) of a run: ``duration`` given overrides the scene's [run]."""
+    if duration is not None:
+        return None, duration
+    if run.get("duration") is None and run.get("steps") is None:
+        raise ValueError("[run]: give duration [s] or steps")
+    return run.get("steps"), run.get("duration")
+
+
+def _to_next_rebuild(dist, done: int, remaining: int, next_snapshot: int, interval: int, write_snapshot):
+    """Single steps until every rank has just rebuilt its list (snapshots written on the way):
+    where a superquadric run's checkpoint is taken. A pair's solve depends on which pairs known
+    to be apart were solved since the last rebuild (their warm starts), which a checkpoint does
+    not hold; a resume rebuilds, so from there it continues bitwise. Returns (done, next_snapshot)."""
+    before = dist.decompositions
+    while dist.decompositions == before and done < remaining:
+        if done == next_snapshot:
+            write_snapshot()
+            next_snapshot += interval
+        dist.step(1)
+        done += 1
+    return done, next_snapshot
+
+
+def _build(comm, scene, run: dict, boxes, device, resume, steps, duration, yes: bool, path: Path, say):
+    """The DistributedSimulation of a run (new, its length checked first, or resumed from a
+    checkpoint), and the results path (a resumed run's named by its first step)."""
+    if resume is None:
+        dt = time_step_limits(scene).time_step(run.get("dt"), run.get("dt_factor"))
+        check_run_length(scene, dt, steps if steps is not None else int(round(duration / dt)), yes)
+        dist = DistributedSimulation(comm, scene, grid=boxes, device=device, dt=run.get("dt"),
+                                     dt_factor=run.get("dt_factor"), skin=run.get("skin"))
+        return dist, path
+    dist = DistributedSimulation.from_checkpoint(comm, scene, Path(resume), grid=boxes, device=device)
+    say(f"resumed from {resume} at step {dist.step_count} (t = {dist.time:.6g} s) on {comm.Get_size()} ranks")
+    return dist, path.with_name(f"{path.stem}_from_step{dist.step_count}{path.suffix}")
+
+
+def _merge_and_report(dist, out: dict, out_dir: Path, path: Path, checkpoint: Path, done: int, wall: float,
+                      ranks: int) -> None:
+    """Rank 0 after a run: the parts merged into one results file (and VTU), and the summary."""
+    vtu = out_dir / out["vtu"] if out.get("vtu") else None  # written as the parts merge
+    merged = merge_results(path.with_name(f"{path.stem}.parts.json"), path, vtu=vtu)
+    last = read_results(merged)
+    print(f"{done} steps in {wall:.1f} s ({dist.particle_count * done / wall:.3g} particle-steps/s on "
+          f"{ranks} ranks), {dist.decompositions} decompositions, load imbalance {dist.imbalance():.3f}\n"
+          f"final kinetic energy {last['kinetic_energy'][-1]:.4e} J, coordination {last['coordination_number'][-1]:.3f}")
+    print(f"results               {merged}  (parts: {path.stem}.rank*.h5)")
+    print(f"checkpoint            {checkpoint}  (parts: {checkpoint.stem}.rank*.h5)")
+    if vtu is not None:
+        print(f"ParaView              {vtu}/particles.pvd")
+    if dist.fluid is not None:
+        print(dist.fluid.summary())
+
+
 def run_distributed(scene, device, out_dir: Path, progress: bool = True, duration=None, resume=None,
                     grid: str | None = None, dry_run: bool = False, yes: bool = False) -> int:
     """The distributed counterpart of ``cli.run_scene`` (same arguments, same files merged);
@@ -160,28 +215,14 @@ def run_distributed(scene, device, out_dir: Path, progress: bool = True, duratio
     run = dict(scene.run_settings)
     check_run_keys(run)
     device = _rank_device(comm, device or run.get("device") or "cpu")
-    steps = run.get("steps")
-    if duration is None:
-        duration = run.get("duration")
-    else:
-        steps = None
-    if duration is None and steps is None:
-        raise ValueError("[run]: give duration [s] or steps")
+    steps, duration = _run_length(run, duration)
     out = scene.output_settings
     contacts = bool(out.get("contacts", False))
     if not dry_run:
         out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / out.get("file", "results.h5")
     checkpoint = out_dir / out.get("checkpoint", "checkpoint.h5")
-    if resume is None:
-        dt = time_step_limits(scene).time_step(run.get("dt"), run.get("dt_factor"))
-        check_run_length(scene, dt, steps if steps is not None else int(round(duration / dt)), yes)
-        dist = DistributedSimulation(comm, scene, grid=boxes, device=device, dt=run.get("dt"),
-                                     dt_factor=run.get("dt_factor"), skin=run.get("skin"))
-    else:
-        dist = DistributedSimulation.from_checkpoint(comm, scene, Path(resume), grid=boxes, device=device)
-        say(f"resumed from {resume} at step {dist.step_count} (t = {dist.time:.6g} s) on {ranks} ranks")
-        path = path.with_name(f"{path.stem}_from_step{dist.step_count}{path.suffix}")
+    dist, path = _build(comm, scene, run, boxes, device, resume, steps, duration, yes, path, say)
     total = steps if steps is not None else int(round(duration / dist.dt))
     remaining = total - dist.step_count
     say(f"warpdem: {scene.summary()}\n{ranks} MPI ranks, {dist.decomposition.describe()}, device {device}, "
@@ -228,17 +269,7 @@ def run_distributed(scene, device, out_dir: Path, progress: bool = True, duratio
             bar.update(done, dist.time)
             stopping = comm.allreduce(stop.requested is not None, op=MPI.LOR)  # all ranks stop together
             if (done == next_checkpoint or stopping) and dist.superquadrics and done < remaining:
-                # A superquadric pair's solve depends on which pairs known to be apart were solved
-                # since the last list rebuild (their warm starts), which a checkpoint does not hold;
-                # write it where every rank has just rebuilt its list, so that a resume, which
-                # rebuilds, continues bitwise.
-                before = dist.decompositions
-                while dist.decompositions == before and done < remaining:
-                    if done == next_snapshot:
-                        write_snapshot()
-                        next_snapshot += interval
-                    dist.step(1)
-                    done += 1
+                done, next_snapshot = _to_next_rebuild(dist, done, remaining, next_snapshot, interval, write_snapshot)
                 next_checkpoint = done  # the checkpoint now (the schedule continues from here)
             if done == next_checkpoint or done == remaining or stopping:
                 write_checkpoint(dist, checkpoint, scene.source_text or "")
@@ -258,18 +289,7 @@ def run_distributed(scene, device, out_dir: Path, progress: bool = True, duratio
     wall = comm.allreduce(_time.perf_counter() - t0, op=MPI.MAX)
     comm.Barrier()
     if rank == 0:
-        vtu = out_dir / out["vtu"] if out.get("vtu") else None  # written as the parts merge
-        merged = merge_results(path.with_name(f"{path.stem}.parts.json"), path, vtu=vtu)
-        last = read_results(merged)
-        print(f"{done} steps in {wall:.1f} s ({dist.particle_count * done / wall:.3g} particle-steps/s on "
-              f"{ranks} ranks), {dist.decompositions} decompositions, load imbalance {dist.imbalance():.3f}\n"
-              f"final kinetic energy {last['kinetic_energy'][-1]:.4e} J, coordination {last['coordination_number'][-1]:.3f}")
-        print(f"results               {merged}  (parts: {path.stem}.rank*.h5)")
-        print(f"checkpoint            {checkpoint}  (parts: {checkpoint.stem}.rank*.h5)")
-        if vtu is not None:
-            print(f"ParaView              {vtu}/particles.pvd")
-        if dist.fluid is not None:
-            print(dist.fluid.summary())
+        _merge_and_report(dist, out, out_dir, path, checkpoint, done, wall, ranks)
     else:
         dist.imbalance()  # collective
     if interrupted is not None:
