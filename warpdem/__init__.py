@@ -17,7 +17,7 @@ from warpdem._version import __version__
 from warpdem.contact import timestep
 from warpdem.errors import NumericalSafetyWarning, SimulationError
 from warpdem.io.hdf5 import HDF5Writer, read_results
-from warpdem.scene import packing
+from warpdem.scene import clumps, packing
 from warpdem.scene.scene import Scene
 from warpdem.simulation import Monitor, RunSummary, Simulation
 
@@ -62,6 +62,7 @@ class _AliasLoader:
 _sys.meta_path.append(_OldPathFinder)
 
 __all__ = [
+    "clumps",
     "Scene",
     "Simulation",
     "HDF5Writer",

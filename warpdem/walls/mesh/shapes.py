@@ -1,4 +1,5 @@
-"""Simple triangle meshes made in code: rectangles, open boxes, a conical hopper.
+"""Simple triangle meshes made in code: rectangles, open boxes, a conical hopper, a closed
+(optionally bumpy) ellipsoid for a grain.
 
 Each function returns ``(vertices (V, 3) [m], triangles (T, 3))`` for :meth:`Scene.add_mesh`
 (``scene.add_mesh(vertices, material, triangles=triangles)``) or :func:`write_mesh`.
@@ -67,6 +68,31 @@ def conical_hopper(top_radius: float, outlet_radius: float, height: float, segme
     c, d = a + segments, b + segments
     triangles = np.concatenate([np.stack([a, c, b], axis=1), np.stack([b, c, d], axis=1)])
     return vertices, triangles
+
+
+def ellipsoid(half_axes, rings: int = 16, segments: int = 32, bumps: float = 0.0, seed: int = 0):
+    """A closed surface: the ellipsoid of ``half_axes`` (a, b, c) [m] about the origin, ``rings``
+    latitude bands and ``segments`` longitudes, outward normals; ``bumps`` > 0 scales each
+    vertex's distance from the centre by a random factor in [1 - bumps, 1 + bumps] (seeded): a
+    crude stand-in for a scanned grain."""
+    a, b, c = (float(v) for v in half_axes)
+    theta = np.pi * np.arange(1, rings) / rings
+    phi = 2.0 * np.pi * np.arange(segments) / segments
+    t, p = np.meshgrid(theta, phi, indexing="ij")
+    ring = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], axis=-1).reshape(-1, 3)
+    unit = np.vstack([[0.0, 0.0, 1.0], ring, [0.0, 0.0, -1.0]])
+    if bumps > 0.0:
+        unit = unit * np.random.default_rng(seed).uniform(1.0 - bumps, 1.0 + bumps, (len(unit), 1))
+    vertices = unit * [a, b, c]
+    top, bottom = 0, len(vertices) - 1
+    index = lambda i, j: 1 + i * segments + (j % segments)  # noqa: E731
+    faces = [(top, index(0, j), index(0, j + 1)) for j in range(segments)]
+    for i in range(rings - 2):
+        for j in range(segments):
+            faces += [(index(i, j), index(i + 1, j), index(i + 1, j + 1)), (index(i, j), index(i + 1, j + 1),
+                                                                             index(i, j + 1))]
+    faces += [(bottom, index(rings - 2, j + 1), index(rings - 2, j)) for j in range(segments)]
+    return vertices, np.array(faces, dtype=np.int64)
 
 
 def write_mesh(path, vertices, triangles) -> None:
