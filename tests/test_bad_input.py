@@ -136,3 +136,15 @@ def test_unknown_toml_keys_are_listed(tmp_path):
     path.write_text("contact = \n")
     with pytest.raises(ValueError, match="not valid TOML"):
         wd.Scene.from_toml(path)
+
+
+def test_an_error_in_a_block_names_the_block_first(tmp_path):
+    """An API message that happens to mention the block's kind (add_spheres for [[spheres]]) still
+    gets the block's number in front: a file with several blocks says which one."""
+    path = tmp_path / "s.toml"
+    path.write_text('[materials.glass]\ndensity = 2500.0\nyoung = 1e7\npoisson = 0.3\nfriction = 0.5\n'
+                    'restitution = 0.5\n'
+                    '[[spheres]]\nmaterial = "glass"\npositions = [[0.0, 0.0, 0.0]]\nradius = 0.001\n'
+                    '[[spheres]]\nmaterial = "glass"\npositions = [[0.01, 0.0, 0.0]]\nradius = -0.001\n')
+    with pytest.raises(ValueError, match=r"^scene file '.*s.toml': \[\[spheres\]\] #2: .*radi"):
+        wd.Scene.from_toml(path)

@@ -186,7 +186,8 @@ def _blocks(data: dict, key: str) -> list:
 @contextlib.contextmanager
 def _in_block(where: str):
     """Errors raised while one block of a scene file is built, as ValueError naming the block
-    (a missing key, a value of a type no check expected: never a traceback)."""
+    first (a missing key, a value of a type no check expected: never a traceback), whatever the
+    message says after it (the API's own message names the argument and the allowed range)."""
     try:
         yield
     except (TypeError, ValueError, KeyError, IndexError, AttributeError, OverflowError) as e:
@@ -194,8 +195,8 @@ def _in_block(where: str):
         missing = re.findall(r"'(\w+)'", text) if isinstance(e, TypeError) and "required" in text else []
         if missing:
             text = f"missing key(s) {', '.join(missing)}"
-        if text.startswith(where) or (isinstance(e, ValueError) and where.split()[0].strip("[]") in text):
-            raise
+        if text.startswith(where):
+            raise  # already names the block
         raise ValueError(f"{where}: {text}") from e
 
 
