@@ -11,8 +11,9 @@ import warpdem as wd  # noqa: E402
 from warpdem.scene.toml import scene_from_dict, scene_to_dict  # noqa: E402
 
 
-def cloud_scene():
-    """30 glass beads (d = 1 mm) settling in a closed water-filled box, cells of 4 mm."""
+def cloud_scene(smoothing_length=None):
+    """30 glass beads (d = 1 mm) settling in a closed water-filled box, cells of 4 mm (the
+    porosity smoothed over ``smoothing_length`` [m] if given)."""
     scene = wd.Scene(precision="float64")
     scene.add_material("glass", density=2500.0, young=1e7, poisson=0.3, friction=0.4, restitution=0.3)
     scene.set_domain((0, 0, 0), (0.012, 0.012, 0.024))
@@ -22,7 +23,7 @@ def cloud_scene():
     positions = 0.002 + grid * [0.004, 0.004, 0.003] + 0.0005 * rng.random((30, 3)) + [0, 0, 0.01]
     scene.add_spheres(positions, np.full(30, 5e-4), "glass")
     scene.add_fluid(cells=(3, 3, 6), coupling_interval=5, drag_law="beetstra",
-                    boundaries={"z+": {"kind": "pressure", "value": 0.0}})
+                    boundaries={"z+": {"kind": "pressure", "value": 0.0}}, smoothing_length=smoothing_length)
     return scene
 
 
@@ -32,13 +33,15 @@ def test_fluid_survives_the_toml_round_trip():
     assert again.fluid == scene.fluid
 
 
-def test_coupled_restart_is_bitwise(tmp_path):
-    straight = wd.Simulation(cloud_scene(), device="cpu")
+@pytest.mark.parametrize("smoothing_length", [None, 3e-3])
+def test_coupled_restart_is_bitwise(tmp_path, smoothing_length):
+    straight = wd.Simulation(cloud_scene(smoothing_length), device="cpu")
     straight.step(300)
-    first = wd.Simulation(cloud_scene(), device="cpu")
+    first = wd.Simulation(cloud_scene(smoothing_length), device="cpu")
     first.step(132)  # between two fluid steps (every 5): the held fluid force must come back
     first.save_checkpoint(tmp_path / "c.h5")
     resumed = wd.Simulation.from_checkpoint(tmp_path / "c.h5")
+    assert resumed.scene.fluid.smoothing_length == smoothing_length  # the checkpoint's scene keeps it
     resumed.step(168)
     assert np.array_equal(resumed.positions(), straight.positions())
     assert np.array_equal(resumed.velocities(), straight.velocities())

@@ -467,6 +467,30 @@ interval = 0.004
 """
 
 
+def test_a_smoothed_porosity_under_mpirun_equals_one_rank(tmp_path):
+    """The porosity's diffusion smoothing ([fluid] smoothing_length) runs on the fluid every rank
+    holds, after the deposits are summed: 2 ranks write one rank's results bitwise, the smoothed
+    porosity included, and it is smoother than the raw one of the same scene."""
+    import numpy as np
+
+    import warpdem as wd
+
+    text = SEEPAGE.replace("coupling_interval = 10", "coupling_interval = 10\nsmoothing_length = 0.003")
+    text = text.replace("steps = 4000", "steps = 400").replace("interval = 0.004", "interval = 0.001")
+    (tmp_path / "pile.toml").write_text(text)
+    _warpdem(tmp_path, 1, "--out", "one")
+    _warpdem(tmp_path, 2, "--out", "two", "--grid", "2x1x1")
+    one, two = wd.read_results(tmp_path / "one/results.h5"), wd.read_results(tmp_path / "two/results.h5")
+    for name in (*STATE, "fluid_porosity", "fluid_pressure", "fluid_velocity"):
+        np.testing.assert_array_equal(two[name], one[name], err_msg=name)
+    (tmp_path / "pile.toml").write_text(text.replace("smoothing_length = 0.003\n", ""))
+    _warpdem(tmp_path, 1, "--out", "raw", "--duration", repr(float(one["time"][1])))
+    raw = wd.read_results(tmp_path / "raw/results.h5")
+    profile = lambda eps: eps.mean(axis=(0, 1))  # noqa: E731
+    assert np.abs(np.diff(profile(one["fluid_porosity"][1]))).max() < \
+        np.abs(np.diff(profile(raw["fluid_porosity"][1]))).max()
+
+
 def test_a_coupled_scene_under_mpirun_equals_one_rank_and_restarts_on_other_ranks(tmp_path):
     """A pore fluid on several ranks (every rank holds the whole fluid, the deposits summed over
     the ranks): `mpiexec -n 2 warpdem run` of spheres settling through upward seepage writes one
