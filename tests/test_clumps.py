@@ -159,3 +159,70 @@ def test_filling_a_grain_converges_toward_its_volume_and_inertia(tmp_path):
     again, report = clumps.from_mesh(tmp_path / "grain.stl", spheres=12, voxels=32)
     np.testing.assert_allclose(again.radii, template.radii, rtol=1e-6)
     assert "12 spheres" in report.summary()
+
+
+# ---------------------------------------------------------------- clumps in a scene and its file
+import warpdem as wd  # noqa: E402
+from warpdem.scene.toml import scene_from_dict, scene_to_dict  # noqa: E402
+
+
+def _clump_scene():
+    scene = wd.Scene(precision="float64")
+    scene.add_material("sand", density=2650.0, young=1e8, poisson=0.25)
+    scene.add_clump_template("dimer", [[0.0, 0.0, 0.0], [0.0012, 0.0, 0.0]], 0.001)
+    scene.add_clump_template("heavy", [[0.0, 0.0, 0.0]], [0.001], density=7800.0)
+    ids = scene.add_clumps([[0.0, 0.0, 0.01], [0.005, 0.0, 0.01]], "dimer", material="sand",
+                           orientations=wd.packing.random_orientations(2, seed=1), velocities=[[0.0, 0.0, -0.1]] * 2)
+    assert ids.tolist() == [0, 1]
+    assert scene.add_clumps([[0.0, 0.005, 0.01]], "heavy", material="sand").tolist() == [2]
+    return scene
+
+
+def test_clumps_in_a_scene_survive_the_toml_round_trip_and_are_not_simulated_yet(tmp_path):
+    scene = _clump_scene()
+    assert scene.clump_count == 3 and "3 clumps (2 templates)" in scene.summary()
+    data = scene_to_dict(scene)
+    again = scene_from_dict(data)
+    assert scene_to_dict(again) == data
+    np.testing.assert_array_equal(again.clump_templates["dimer"].centers, scene.clump_templates["dimer"].centers)
+    np.testing.assert_array_equal(again.clumps[0].orientations, scene.clumps[0].orientations)
+    assert again.clump_templates["heavy"].density == 7800.0
+    with pytest.raises(ValueError, match="3 clumps.*does not simulate them yet"):
+        wd.Simulation(scene, device="cpu")
+    # a template filled from a mesh file named relative to the scene file
+    vertices, triangles = mesh_shapes.ellipsoid((0.002, 0.0012, 0.0008))
+    mesh_shapes.write_mesh(tmp_path / "grain.stl", vertices, triangles)
+    (tmp_path / "s.toml").write_text(
+        '[materials.sand]\ndensity = 2650.0\nyoung = 1e8\npoisson = 0.25\n'
+        '[[clump_templates]]\nname = "grain"\nmesh = "grain.stl"\nspheres = 4\nvoxels = 24\n'
+        '[[clumps]]\ntemplate = "grain"\nmaterial = "sand"\nrandom_orientations = true\nseed = 3\n'
+        'lattice = { lo = [0.0, 0.0, 0.0], hi = [0.02, 0.02, 0.01], spacing = 0.005 }\n')
+    read = wd.Scene.from_toml(tmp_path / "s.toml")
+    assert len(read.clump_templates["grain"].radii) == 4 and read.clump_count > 1
+    assert scene_to_dict(scene_from_dict(scene_to_dict(read))) == scene_to_dict(read)
+
+
+def test_bad_clumps_are_refused_before_anything_is_built(tmp_path):
+    scene = _clump_scene()
+    with pytest.raises(ValueError, match="name = 'dimer': already defined"):
+        scene.add_clump_template("dimer", [[0.0, 0.0, 0.0]], 0.001)
+    with pytest.raises(ValueError, match=r"template = 'trimer': unknown clump template \(known: 'dimer', 'heavy'\)"):
+        scene.add_clumps([[0.0, 0.0, 0.0]], "trimer", material="sand")
+    scene.add_material("steel", young=2e11, poisson=0.3)  # no density
+    with pytest.raises(ValueError, match="density = None"):
+        scene.add_clumps([[0.0, 0.0, 0.0]], "dimer", material="steel")
+    scene.add_clumps([[0.0, 0.0, 0.0]], "heavy", material="steel")  # the template's density serves
+    with pytest.raises(ValueError, match="add_clumps orientations.*unit quaternion"):
+        scene.add_clumps([[0.0, 0.0, 0.0]], "dimer", material="sand", orientations=[[2.0, 0.0, 0.0, 0.0]])
+    with pytest.raises(ValueError, match="add_clumps positions"):
+        scene.add_clumps([[0.0, np.nan, 0.0]], "dimer", material="sand")
+    path = tmp_path / "s.toml"
+    path.write_text('[[clump_templates]]\nname = "g"\ncenters = [[0.0, 0.0, 0.0]]\nradius = 0.001\nspheres = 3\n')
+    with pytest.raises(ValueError, match=r"\[\[clump_templates\]\] #1: spheres only go with a mesh"):
+        wd.Scene.from_toml(path)
+    path.write_text('[[clump_templates]]\nname = "g"\ncenters = [[0.0, 0.0, 0.0], [0.01, 0.0, 0.0]]\nradius = 0.001\n')
+    with pytest.raises(ValueError, match=r"\[\[clump_templates\]\] #1: .*member 1 neither touches"):
+        wd.Scene.from_toml(path)
+    path.write_text('[[clumps]]\ntemplate = "g"\nmaterial = "sand"\npositions = [[0.0, 0.0, 0.0]]\n')
+    with pytest.raises(ValueError, match=r"\[\[clumps\]\] #1: add_clumps template = 'g': unknown"):
+        wd.Scene.from_toml(path)

@@ -155,6 +155,9 @@ class Simulation(ContactReports):
         load_units=None,
     ):
         self.scene = scene
+        if scene.clumps:
+            raise ValueError(f"the scene holds {scene.clump_count} clumps: this version describes clumps (templates, "
+                             "placement, scene files) but does not simulate them yet (issue 26: the engine is to come)")
         self.memory_estimate = check_simulation_memory(scene, device, neighbor_capacity)  # [bytes], a lower bound
         part = RankPart() if part is None else part
         self.model, state = build_model(scene, device, part.ghosts, load_units)

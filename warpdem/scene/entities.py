@@ -161,3 +161,21 @@ class Particles:
         self.shape = np.concatenate([self.shape, shape]).astype(np.int32)
         self.orientation = np.concatenate([self.orientation, orientation])
         return np.arange(first, self.count)
+
+
+@dataclass
+class ClumpSet:
+    """Rigid clumps of one template and material, added together (``Scene.add_clumps``): their
+    centres of mass (N, 3) [m], orientations (N, 4) unit quaternions (w, x, y, z) body to space,
+    velocities (N, 3) [m/s] and angular velocities (N, 3) [rad/s]."""
+
+    template: str
+    material: str
+    positions: np.ndarray
+    orientations: np.ndarray
+    velocities: np.ndarray
+    angular_velocities: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return len(self.positions)

@@ -18,7 +18,9 @@ from warpdem.contact.law import LAWS, law_of
 from warpdem.errors import check_choice, check_flag, check_positive, check_range, check_vector3, check_vectors
 from warpdem.scene.entities import (Domain, Material, MeshWall, PairOverride, Particles, Plane,  # noqa: F401
                                     SuperquadricShape)
+from warpdem.scene.clump_scene import ClumpDescription
 from warpdem.scene.fluid_spec import make_fluid_spec
+from warpdem.scene.particle_checks import initial_motion, per_particle, unit_quaternions
 from warpdem.shapes.superquadric import shape as sq
 from warpdem.walls.mesh.io import load_mesh, mesh_from_arrays, placement_matrix
 
@@ -27,7 +29,7 @@ ROLLING_MODELS = ("none", "constant_torque")
 PRECISIONS = ("float32", "float64")
 
 
-class Scene:
+class Scene(ClumpDescription):
     """A DEM scene: materials, spheres, planes, domain and physics options.
 
     Args:
@@ -71,6 +73,8 @@ class Scene:
         self.output_settings: dict = {}  # [output] table of a scene file
         self.stages: list[dict] = []  # [[stages]] of a scene file: an element-test workflow (stages.py)
         self.fluid = None  # a FluidSpec (add_fluid): the pore fluid of a coupled CFD-DEM run
+        self.clump_templates: dict = {}  # name -> ClumpTemplate (add_clump_template; scene/clump_scene.py)
+        self.clumps: list = []  # ClumpSet per add_clumps call
 
     # ------------------------------------------------------------------ materials
     def add_material(
@@ -163,7 +167,7 @@ class Scene:
         if bad.any():
             k = int(np.argmax(bad))
             raise ValueError(f"add_spheres radii[{k}] = {r[k]}: must be a finite number > 0 [m]")
-        vel, ang = _initial_motion("add_spheres", velocities, angular_velocities, n)
+        vel, ang = initial_motion("add_spheres", velocities, angular_velocities, n)
         return self.particles.append(pos, vel, ang, r, np.full(n, mat_index), np.full(n, -1),
                                      np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)))
 
@@ -187,7 +191,7 @@ class Scene:
         mat_index = self._particle_material(material, "add_superquadrics material")
         pos = check_vectors("add_superquadrics positions", positions, None, "m")
         n = pos.shape[0]
-        axes = _per_particle("add_superquadrics half_axes", half_axes, n, 3, "m")
+        axes = per_particle("add_superquadrics half_axes", half_axes, n, 3, "m")
         bad = ~(axes > 0).all(axis=1)
         if bad.any():
             k = int(np.argmax(bad))
@@ -195,18 +199,18 @@ class Scene:
         if (exponents is None) == (blockiness is None):
             raise ValueError("add_superquadrics: give exactly one of exponents (eps1, eps2) or blockiness (n1, n2)")
         if exponents is None:
-            block = _per_particle("add_superquadrics blockiness", blockiness, n, 2, "-")
+            block = per_particle("add_superquadrics blockiness", blockiness, n, 2, "-")
             if (block <= 0).any():
                 raise ValueError(f"add_superquadrics blockiness = {block[np.argmax((block <= 0).any(1))].tolist()}: "
                                  "must be > 0")
             eps = 2.0 / block
         else:
-            eps = _per_particle("add_superquadrics exponents", exponents, n, 2, "-")
+            eps = per_particle("add_superquadrics exponents", exponents, n, 2, "-")
         rows, inverse = np.unique(np.concatenate([axes, eps], axis=1), axis=0, return_inverse=True)
         for row in rows:
             sq.check_exponents("add_superquadrics exponents", *row[3:])
-        quat = _unit_quaternions("add_superquadrics orientations", orientations, n)
-        vel, ang = _initial_motion("add_superquadrics", velocities, angular_velocities, n)
+        quat = unit_quaternions("add_superquadrics orientations", orientations, n)
+        vel, ang = initial_motion("add_superquadrics", velocities, angular_velocities, n)
         known = {shape: k for k, shape in enumerate(self.shapes)}
         row_shape, row_bound = np.empty(len(rows), dtype=np.int32), np.empty(len(rows))
         for k, row in enumerate(rows):
@@ -467,45 +471,10 @@ class Scene:
         kinds = f"{p.count - nsq} spheres, {nsq} superquadrics ({len(self.shapes)} shapes)" if nsq else f"{p.count} spheres"
         return (
             f"{kinds}{f' (bounding radius {p.radius.min():.4g}-{p.radius.max():.4g} m)' if p.count else ''}, "
+            f"{f'{self.clump_count} clumps ({len(self.clump_templates)} templates), ' if self.clumps else ''}"
             f"{len(self.planes)} planes, {len(self.meshes)} meshes, {len(self.materials)} materials, contact={self.contact}, "
             f"rolling={self.rolling}, precision={self.precision}"
         )
-
-
-def _initial_motion(where: str, velocities, angular_velocities, n: int):
-    """Checked (velocities [m/s], angular velocities [rad/s]), each (n, 3); None gives zeros."""
-    vel = np.zeros((n, 3)) if velocities is None else check_vectors(f"{where} velocities", velocities, n, "m/s")
-    ang = (np.zeros((n, 3)) if angular_velocities is None
-           else check_vectors(f"{where} angular_velocities", angular_velocities, n, "rad/s"))
-    return vel, ang
-
-
-def _per_particle(field_name: str, values, n: int, width: int, unit: str) -> np.ndarray:
-    """One row of ``width`` numbers for all particles, or one per particle: shape (n, width)."""
-    try:
-        a = np.asarray(values, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{field_name}: expected numbers of shape ({width},) or ({n}, {width}) [{unit}]") from exc
-    if a.shape == (width,):
-        a = np.tile(a, (n, 1))
-    if a.shape != (n, width) or not np.isfinite(a).all():
-        raise ValueError(f"{field_name}: expected finite numbers of shape ({width},) or ({n}, {width}) [{unit}], "
-                         f"got shape {a.shape}")
-    return a
-
-
-def _unit_quaternions(field_name: str, values, n: int) -> np.ndarray:
-    """Quaternions (w, x, y, z) of shape (n, 4), normalised; their norms must be 1 within 1e-3."""
-    if values is None:
-        return np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
-    q = _per_particle(field_name, values, n, 4, "-")
-    norm = np.linalg.norm(q, axis=1)
-    bad = np.abs(norm - 1.0) > 1e-3
-    if bad.any():
-        k = int(np.argmax(bad))
-        raise ValueError(f"{field_name}[{k}] = {q[k].tolist()}: a unit quaternion (w, x, y, z) has norm 1, "
-                         f"this one {norm[k]:.6g}")
-    return q / norm[:, None]
 
 
 def _pair_key(a: str, b: str) -> tuple[str, str]:

@@ -3,7 +3,9 @@
 Top-level keys are the ``Scene(...)`` arguments; tables ``[materials.NAME]``, ``[[pairs]]``,
 ``[[spheres]]``, ``[[superquadrics]]``, ``[[planes]]``, ``[[boxes]]``, ``[[meshes]]``, ``[domain]`` mirror
 ``add_material``, ``set_pair``, ``add_spheres``, ``add_superquadrics``, ``add_plane``, ``add_box``, ``add_mesh`` and
-``set_domain`` (spheres get their ids before superquadrics); ``[run]`` and ``[output]`` hold
+``set_domain`` (spheres get their ids before superquadrics); ``[[clump_templates]]`` and
+``[[clumps]]`` mirror ``add_clump_template`` (or ``add_clump_template_from_mesh`` with ``mesh``)
+and ``add_clumps``; ``[run]`` and ``[output]`` hold
 the ``Simulation`` and run settings the CLI uses. Unknown keys are errors that list the valid ones.
 """
 
@@ -29,7 +31,7 @@ else:  # pragma: no cover
 
 SCENE_KEYS = ("gravity", "contact", "precision", "rolling", "local_damping", "clip_normal_force")
 TOP_KEYS = SCENE_KEYS + ("materials", "pairs", "spheres", "superquadrics", "planes", "boxes", "meshes", "domain", "run",
-                         "output", "specimen_walls", "stages", "fluid")
+                         "output", "specimen_walls", "stages", "fluid", "clump_templates", "clumps")
 MATERIAL_KEYS = ("density", "young", "poisson", "friction", "restitution", "rolling_friction", "normal_stiffness",
                  "stiffness_ratio", "fixed")
 PAIR_KEYS = ("materials", "friction", "restitution", "rolling_friction", "normal_stiffness")
@@ -40,6 +42,9 @@ PACKING_KEYS = ("lo", "hi", "porosity", "count", "sieve_sizes", "percent_passing
 SUPERQUADRIC_KEYS = ("material", "positions", "lattice", "seed", "half_axes", "exponents", "blockiness",
                      "orientations", "random_orientations", "velocities", "velocity", "angular_velocities")
 LATTICE_KEYS = ("lo", "hi", "spacing", "jitter", "count")
+CLUMP_TEMPLATE_KEYS = ("name", "centers", "radii", "radius", "density", "mesh", "spheres", "tolerance", "voxels")
+CLUMP_KEYS = ("template", "material", "positions", "lattice", "seed", "orientations", "random_orientations",
+              "velocities", "velocity", "angular_velocities")
 PLANE_KEYS = ("point", "normal", "material", "velocity")
 BOX_KEYS = ("lo", "hi", "material", "specimen")
 MESH_KEYS = ("file", "vertices", "triangles", "material", "transform", "velocity", "angular_velocity", "center", "name")
@@ -134,6 +139,12 @@ def scene_from_dict(data: dict, base_dir=Path(".")) -> Scene:
     for k, block in enumerate(_blocks(data, "superquadrics")):
         with _in_block(f"[[superquadrics]] #{k + 1}"):
             _add_superquadric_block(scene, block, f"[[superquadrics]] #{k + 1}")
+    for k, block in enumerate(_blocks(data, "clump_templates")):
+        with _in_block(f"[[clump_templates]] #{k + 1}"):
+            _add_clump_template_block(scene, block, f"[[clump_templates]] #{k + 1}", base_dir)
+    for k, block in enumerate(_blocks(data, "clumps")):
+        with _in_block(f"[[clumps]] #{k + 1}"):
+            _add_clump_block(scene, block, f"[[clumps]] #{k + 1}")
     for k, plane in enumerate(_blocks(data, "planes")):
         where = f"[[planes]] #{k + 1}"
         _check_keys(where, plane, PLANE_KEYS)
@@ -299,6 +310,50 @@ def _random_packing(spec: dict, where: str, seed: int):
 
 def _add_superquadric_block(scene: Scene, block: dict, where: str) -> None:
     _check_keys(where, block, SUPERQUADRIC_KEYS)
+    if "half_axes" not in block:
+        raise ValueError(f"{where}: half_axes = [a, b, c] [m] is required")
+    positions, orientations = _positions_and_orientations(block, where)
+    n = len(positions)
+    velocities = _block_velocities(block, n)
+    scene.add_superquadrics(positions, block["half_axes"], exponents=block.get("exponents"),
+                            blockiness=block.get("blockiness"), material=block.get("material"),
+                            orientations=orientations, velocities=velocities,
+                            angular_velocities=block.get("angular_velocities"))
+
+
+def _add_clump_template_block(scene: Scene, block: dict, where: str, base_dir) -> None:
+    _check_keys(where, block, CLUMP_TEMPLATE_KEYS)
+    if "name" not in block:
+        raise ValueError(f"{where}: name is required")
+    if "mesh" in block:
+        if "centers" in block or "radii" in block or "radius" in block:
+            raise ValueError(f"{where}: give members (centers and radii) or a mesh, not both")
+        path = Path(block["mesh"])
+        scene.add_clump_template_from_mesh(block["name"], path if path.is_absolute() or base_dir is None else
+                                           Path(base_dir) / path, spheres=block.get("spheres"),
+                                           tolerance=block.get("tolerance"), voxels=block.get("voxels", 48),
+                                           density=block.get("density"))
+        return
+    extra = [k for k in ("spheres", "tolerance", "voxels") if k in block]
+    if extra:
+        raise ValueError(f"{where}: {', '.join(extra)} only go with a mesh")
+    radii = [k for k in ("radii", "radius") if k in block]
+    if "centers" not in block or len(radii) != 1:
+        raise ValueError(f"{where}: give centers (M, 3) [m] and one of radii (M) or radius [m]")
+    scene.add_clump_template(block["name"], block["centers"], block[radii[0]], density=block.get("density"))
+
+
+def _add_clump_block(scene: Scene, block: dict, where: str) -> None:
+    _check_keys(where, block, CLUMP_KEYS)
+    positions, orientations = _positions_and_orientations(block, where)
+    scene.add_clumps(positions, block.get("template"), orientations=orientations, material=block.get("material"),
+                     velocities=_block_velocities(block, len(positions)),
+                     angular_velocities=block.get("angular_velocities"))
+
+
+def _positions_and_orientations(block: dict, where: str):
+    """A block's positions (``positions`` or a ``lattice``) and orientations (``orientations`` or
+    ``random_orientations = true``, seeded by ``seed``)."""
     sources = [k for k in ("positions", "lattice") if k in block]
     if len(sources) != 1:
         raise ValueError(f"{where}: give exactly one of positions or lattice (got {sources or 'none'})")
@@ -308,19 +363,12 @@ def _add_superquadric_block(scene: Scene, block: dict, where: str) -> None:
         positions = lattice_positions(seed=seed, **block["lattice"])
     else:
         positions = block["positions"]
-    n = len(positions)
-    if "half_axes" not in block:
-        raise ValueError(f"{where}: half_axes = [a, b, c] [m] is required")
     orientations = block.get("orientations")
     if block.get("random_orientations", False):
         if orientations is not None:
             raise ValueError(f"{where}: give orientations or random_orientations = true, not both")
-        orientations = random_orientations(n, seed=seed + 2)
-    velocities = _block_velocities(block, n)
-    scene.add_superquadrics(positions, block["half_axes"], exponents=block.get("exponents"),
-                            blockiness=block.get("blockiness"), material=block.get("material"),
-                            orientations=orientations, velocities=velocities,
-                            angular_velocities=block.get("angular_velocities"))
+        orientations = random_orientations(len(positions), seed=seed + 2)
+    return positions, orientations
 
 
 def _block_velocities(block: dict, n: int):
@@ -366,6 +414,17 @@ def scene_to_dict(scene: Scene, include_particles: bool = True) -> dict:
         out["fluid"].update(lo=list(f.lo), hi=list(f.hi), cells=list(f.cells))
         out["fluid"]["boundaries"] = {side: {"kind": b.kind, "value": b.value, "rate": b.rate}
                                       for side, b in f.boundaries.items()}
+    if scene.clump_templates:
+        out["clump_templates"] = [
+            {"name": t.name, "centers": t.source_centers.tolist(), "radii": t.source_radii.tolist(),
+             **({} if t.density is None else {"density": t.density})} for t in scene.clump_templates.values()
+        ]
+    if include_particles and scene.clumps:
+        out["clumps"] = [
+            {"template": c.template, "material": c.material, "positions": c.positions.tolist(),
+             "orientations": c.orientations.tolist(), "velocities": c.velocities.tolist(),
+             "angular_velocities": c.angular_velocities.tolist()} for c in scene.clumps
+        ]
     if include_particles:
         p = scene.particles
         if p.is_superquadric.any() and (~p.is_superquadric).any() and \

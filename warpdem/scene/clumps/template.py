@@ -66,6 +66,8 @@ class ClumpTemplate:
     offset: np.ndarray
     density: float | None = None
     error: float = 0.0
+    source_centers: np.ndarray | None = None  # the members as given (M, 3) [m] (a scene file keeps these)
+    source_radii: np.ndarray | None = None
 
     @classmethod
     def from_members(cls, name: str, centers, radii, density: float | None = None) -> "ClumpTemplate":
@@ -84,7 +86,7 @@ class ClumpTemplate:
         rotation = axes.T
         body = (centers - props.center) @ rotation.T
         return cls(name, body, radii.copy(), props.volume, moments, rotation, props.center,
-                   None if density is None else float(density), props.error)
+                   None if density is None else float(density), props.error, centers.copy(), radii.copy())
 
     @property
     def equivalent_diameter(self) -> float:
