@@ -321,16 +321,14 @@ def _add_superquadric_block(scene: Scene, block: dict, where: str) -> None:
                             angular_velocities=block.get("angular_velocities"))
 
 
-def _add_clump_template_block(scene: Scene, block: dict, where: str, base_dir) -> None:
+def _add_clump_template_block(scene: Scene, block: dict, where: str, base_dir: Path) -> None:
     _check_keys(where, block, CLUMP_TEMPLATE_KEYS)
     if "name" not in block:
         raise ValueError(f"{where}: name is required")
     if "mesh" in block:
         if "centers" in block or "radii" in block or "radius" in block:
             raise ValueError(f"{where}: give members (centers and radii) or a mesh, not both")
-        path = Path(block["mesh"])
-        scene.add_clump_template_from_mesh(block["name"], path if path.is_absolute() or base_dir is None else
-                                           Path(base_dir) / path, spheres=block.get("spheres"),
+        scene.add_clump_template_from_mesh(block["name"], Path(base_dir) / block["mesh"], spheres=block.get("spheres"),
                                            tolerance=block.get("tolerance"), voxels=block.get("voxels", 48),
                                            density=block.get("density"))
         return
